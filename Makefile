@@ -1,0 +1,101 @@
+# bvhopt - see README.md. `make` builds, `make test` runs the suite,
+# `make asan` runs it under ASan+UBSan, `make run` runs the demo job.
+
+CC      ?= cc
+OPT     ?= -O2 -g
+CFLAGS  := -std=c11 $(OPT) -Wall -Wextra -D_DEFAULT_SOURCE -D_GNU_SOURCE -pthread $(EXTRA_CFLAGS)
+LDLIBS  := -lm -pthread
+SANITIZE ?= 0
+ifeq ($(SANITIZE),1)
+BUILD   ?= build-asan
+CFLAGS  += -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+LDFLAGS += -fsanitize=address,undefined
+else
+BUILD   ?= build
+endif
+ifeq ($(NATIVE),1)
+CFLAGS  += -march=native
+endif
+
+# Debian packages the project needs, and the pkg-config names that prove them.
+DEBS    := pkg-config libpng-dev zlib1g-dev
+PCS     := libpng
+
+CORE_SRC   := $(wildcard core/*.c)
+CORE_OBJ   := $(CORE_SRC:%.c=$(BUILD)/%.o)
+CLIENT_SRC := $(wildcard client/*.c)
+CLIENT_OBJ := $(CLIENT_SRC:%.c=$(BUILD)/%.o)
+TEST_SRC   := $(wildcard tests/test_*.c)
+TEST_BIN   := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
+TESTLIB_OBJ := $(BUILD)/tests/testlib.o
+
+PNG_CFLAGS = $(shell pkg-config --cflags libpng 2>/dev/null)
+PNG_LIBS   = $(shell pkg-config --libs libpng 2>/dev/null || echo -lpng)
+
+LIB := $(BUILD)/libbvhcore.a
+
+.PHONY: all test asan run deps check-deps clean
+all: check-deps $(LIB) $(BUILD)/bvhopt
+
+# The daemon's rules (server/server.mk) and the benchmark's (tests/bench/bench.mk)
+# add their targets, Debian packages (DEBS) and pkg-config names (PCS).
+-include server/server.mk
+-include tests/bench/bench.mk
+
+$(LIB): $(CORE_OBJ)
+	@mkdir -p $(@D)
+	$(AR) rcs $@ $^
+
+$(BUILD)/core/%.o: core/%.c
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -MMD -MP -c $< -o $@
+
+$(BUILD)/client/%.o: client/%.c
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(PNG_CFLAGS) -Icore -MMD -MP -c $< -o $@
+
+$(BUILD)/bvhopt: $(CLIENT_OBJ) $(LIB)
+	$(CC) $(LDFLAGS) -o $@ $(CLIENT_OBJ) $(LIB) $(PNG_LIBS) $(LDLIBS)
+
+$(BUILD)/tests/%.o: tests/%.c
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -Icore -Itests -MMD -MP -c $< -o $@
+
+$(BUILD)/tests/test_%: $(BUILD)/tests/test_%.o $(TESTLIB_OBJ) $(LIB)
+	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
+test: all $(TEST_BIN) $(TEST_EXTRA)
+	@BUILD=$(BUILD) sh tests/run.sh
+
+asan:
+	$(MAKE) SANITIZE=1 test
+
+ifndef RUN_RECIPE_DEFINED
+run: all
+	@mkdir -p var
+	$(BUILD)/bvhopt gen sphere --tris 20000 -o var/sample_sphere.obj
+	$(BUILD)/bvhopt run var/sample_sphere.obj --time-limit 5 --render 320x240
+endif
+
+
+# Installs missing Debian packages when root; otherwise prints the command.
+deps:
+	@missing=""; for p in $(DEBS); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -z "$$missing" ]; then echo "deps: all Debian packages present"; exit 0; fi; \
+	if [ "$$(id -u)" = 0 ]; then \
+	  echo "deps: installing$$missing"; \
+	  export DEBIAN_FRONTEND=noninteractive; \
+	  apt-get install -y --no-install-recommends $$missing || \
+	  { apt-get update && apt-get install -y --no-install-recommends $$missing; }; \
+	else \
+	  echo "deps: missing Debian packages:$$missing"; \
+	  echo "deps: run: sudo apt-get install -y$$missing"; exit 1; \
+	fi
+
+check-deps:
+	@pkg-config --exists $(PCS) 2>/dev/null || $(MAKE) --no-print-directory deps
+
+clean:
+	rm -rf build build-asan tests/bench/out
+
+-include $(shell find $(BUILD) -name '*.d' 2>/dev/null)

@@ -1,0 +1,45 @@
+/* bvh_io.h - BVH serialization: a streamed JSON form and a compact binary form.
+ *
+ * JSON (written as a stream, constant extra memory):
+ *   {"format":"bvhopt-bvh","version":1,
+ *    "offset":[x,y,z],            add to every box coordinate for the input's frame
+ *    "triangles":N, "root":R, "node_count":M,
+ *    "nodes":[ {"lo":[..],"hi":[..],"children":[a,b]} |
+ *              {"lo":[..],"hi":[..],"first":f,"count":c}, ...],
+ *    "tris":[t0,t1,...]}          leaf ranges index this; values are mesh triangle ids
+ * Floats are printed with enough digits to read back bit-identically.
+ *
+ * Binary (all integers and floats little-endian):
+ *   header 64 bytes: magic "BVHOPTB\0", u32 version (1), u32 endian tag 0x01020304,
+ *   u32 node_count, u32 tri_count, u32 root, u32 reserved, f64 offset[3],
+ *   then node_count records of 6 f32 (lo, hi) + u32 a + u32 b + u32 count
+ *   (inner: a, b children, count 0; leaf: a = first, b = 0xFFFFFFFF, count),
+ *   then tri_count u32 triangle ids. */
+#ifndef BVH_BVH_IO_H
+#define BVH_BVH_IO_H
+
+#include <stddef.h>
+#include <stdio.h>
+
+#include "bvh.h"
+
+/* Output sink: writes len bytes, returns 0 on success, non-zero to abort. */
+typedef int (*bvh_write_fn)(void *ctx, const void *data, size_t len);
+
+/* A bvh_write_fn over a FILE* (ctx is the FILE*). */
+int bvh_write_file_fn(void *ctx, const void *data, size_t len);
+
+/* Writes the JSON form; offset may be NULL (zeros). */
+int bvh_write_json(const bvh_t *t, const double offset[3], bvh_write_fn fn, void *ctx,
+                   char *err, size_t errlen);
+
+/* Writes the binary form. */
+int bvh_write_binary(const bvh_t *t, const double offset[3], bvh_write_fn fn, void *ctx,
+                     char *err, size_t errlen);
+
+/* Reads either form back (detected from the first bytes). The tree is
+ * checked structurally (links, ranges, counts); offset may be NULL. */
+int bvh_read(const void *data, size_t len, bvh_t *out, double offset[3], char *err,
+             size_t errlen);
+
+#endif

@@ -1,0 +1,43 @@
+/* gen.h - generated scenes, so tests, the demo and benchmarks need no outside data.
+ *
+ * Kinds: "sphere" (closed UV sphere), "cube" (closed subdivided cube), "grid"
+ * (flat heightfield-like grid with gentle relief), "soup" (random triangles in a
+ * cube), and the hard cases of DESIGN.md section 5: "far_offset" (small
+ * triangles 1e7 from the origin), "degenerate_mix" (zero-area triangles of
+ * several kinds among normal ones), "slivers" (long thin diagonal triangles),
+ * "coplanar" (everything in z = 0), "duplicates" (one triangle repeated
+ * thousands of times plus a few others), "multiscale" (sizes 1e-6 .. 1e3).
+ * Coordinates are doubles so the far-offset case can be written exactly. */
+#ifndef BVH_GEN_H
+#define BVH_GEN_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#include "mesh.h"
+
+typedef struct gen_mesh {
+    double *v;     /* 3 * nverts */
+    uint32_t *idx; /* 3 * ntris */
+    uint32_t nverts, ntris;
+} gen_mesh;
+
+/* Fills *out with about `tris` triangles (exact for soup; nearest feasible
+ * for structured kinds) of the given kind, deterministically from seed.
+ * Returns 0, or BVH_EINVAL for an unknown kind / bad count. */
+int gen_scene(const char *kind, uint32_t tris, uint64_t seed, gen_mesh *out, char *err,
+              size_t errlen);
+
+/* Space-separated list of the kind names, for --help. */
+const char *gen_kinds(void);
+
+/* Writes Wavefront OBJ (v / f lines, 17 significant digits) to f. */
+int gen_write_obj(const gen_mesh *g, FILE *f, char *err, size_t errlen);
+
+/* Converts to a mesh via mesh_from_doubles. */
+int gen_to_mesh(const gen_mesh *g, mesh_t *out, char *err, size_t errlen);
+
+void gen_free(gen_mesh *g);
+
+#endif

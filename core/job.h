@@ -1,0 +1,64 @@
+/* job.h - one optimization job, end to end: build a BVH over a mesh, render it,
+ * optimize it, optionally collapse leaves, render again, and describe the
+ * result as JSON. The CLI's `run` and the daemon's workers both run jobs
+ * through this module, so a job gives the same result wherever it runs. */
+#ifndef BVH_JOB_H
+#define BVH_JOB_H
+
+#include <stdatomic.h>
+
+#include "build.h"
+#include "bvh.h"
+#include "image.h"
+#include "json_out.h"
+#include "mesh.h"
+#include "optimize.h"
+#include "render.h"
+
+typedef struct job_params {
+    bvh_build_opts build;   /* builder, leaf size, cost model (shared with opt) */
+    opt_params opt;         /* optimizer and termination; opt.cost = build.cost */
+    int collapse;           /* merge leaves after optimization where SAH says so */
+    uint32_t collapse_leaf; /* largest leaf collapse may make (default 8) */
+    int render;             /* render before and after (default off) */
+    render_params rp;
+    int want_image;         /* keep a shaded image of the final render */
+    int want_heatmap;       /* keep a nodes-visited heat map of the final render */
+} job_params;
+
+/* Defaults a user gets without tuning (binned SAH, leaf 1, insertion with
+ * default termination, no collapse, no render). */
+void job_params_default(job_params *p);
+
+/* Checks ranges and combinations; the message names the parameter. */
+int job_params_check(const job_params *p, char *err, size_t errlen);
+
+typedef struct job_result {
+    double build_seconds, build_cost;
+    uint32_t build_nodes, build_depth;
+    opt_result opt;          /* history, costs, stop reason */
+    int collapsed;
+    double collapse_seconds, collapse_cost;
+    uint32_t collapse_nodes, collapse_leaves;
+    int rendered;
+    render_stats before, after;
+    double improvement_pct;  /* wall time of the same rays, before vs after */
+    size_t trace_bytes;      /* traversal layout of the final tree */
+    uint32_t final_depth;
+    double final_cost;
+    bvh_t tree;              /* the final tree */
+    image_rgb image, heatmap;
+} job_result;
+
+/* Runs the job. Progress callbacks and the cancel flag come from p->opt.
+ * On success *r holds the result (free with job_result_free); on failure a
+ * BVH_E* code and a message. */
+int job_run(const mesh_t *m, const job_params *p, job_result *r, char *err, size_t errlen);
+void job_result_free(job_result *r);
+
+/* Writes the job summary object: mesh, cost_model, build, optimize (with the
+ * history when with_history), collapse, render, memory. */
+void job_write_json(json_out *j, const mesh_t *m, const job_params *p, const job_result *r,
+                    int with_history);
+
+#endif

@@ -1,0 +1,176 @@
+/* mesh_internal.h - what the mesh loaders share (not a public API).
+ *
+ * mesh_acc collects double vertices and triangles while a loader parses, in
+ * two arrays that grow by realloc (large blocks are moved by the kernel, not
+ * copied, and capacity that is never written costs no memory).
+ * mesh_acc_finish converts the doubles IN PLACE to floats in the mesh frame
+ * (float i goes to bytes [12i, 12i+12), double i was at [24i, 24i+24); each
+ * vertex is read before it is overwritten) and shrinks both arrays, so the
+ * index array is never copied and the peak is about 24 bytes/vertex +
+ * 12 bytes/triangle over the input.
+ *
+ * mesh_text hands out the lines of a text buffer such that every line ends
+ * with '\n' and is followed by at least MESH_TEXT_PAD readable bytes: the
+ * last lines (within MESH_TEXT_PAD bytes of the end) are copied into a padded
+ * buffer, with a '\n' appended if missing. Parsers stop at '\n', may load 8
+ * bytes at a time (parse_num.h) and need no end pointer. */
+#ifndef BVH_MESH_INTERNAL_H
+#define BVH_MESH_INTERNAL_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "mesh.h"
+
+#define MESH_HARD_LIMIT 2147483647ull
+
+#if defined(__GNUC__)
+#define MESH_INLINE static inline __attribute__((always_inline))
+#else
+#define MESH_INLINE static inline
+#endif
+
+typedef struct mesh_acc {
+    double *v;             /* 3 * vcap doubles */
+    uint32_t *t;           /* 3 * tcap indices */
+    size_t nv, vcap;       /* vertices stored / room */
+    size_t nt, tcap;       /* triangles stored / room */
+    uint64_t max_v, max_t; /* effective limits */
+    uint64_t hint_v, hint_t; /* first capacities */
+    double lo[3], hi[3];
+} mesh_acc;
+
+/* Starts an empty accumulator with the limits in lim (NULL: hard limits) and
+ * room for about hint_v vertices and hint_t triangles (0: a small default).
+ * Hints are clamped to the limits; they reserve address space, not memory. */
+void mesh_acc_init(mesh_acc *a, const mesh_limits *lim, uint64_t hint_v, uint64_t hint_t);
+void mesh_acc_free(mesh_acc *a);
+
+/* Slow paths of the push helpers: make room for at least one more vertex /
+ * triangle. BVH_ELIMIT when the limit is reached, BVH_ENOMEM when allocation
+ * fails (the accumulator stays valid either way). */
+int mesh_acc_vgrow(mesh_acc *a);
+int mesh_acc_tgrow(mesh_acc *a);
+
+/* Adds a vertex that the caller has already validated (mesh_coord_ok). */
+MESH_INLINE int mesh_acc_vertex(mesh_acc *a, double x, double y, double z)
+{
+    if (a->nv == a->vcap) {
+        int rc = mesh_acc_vgrow(a);
+        if (rc)
+            return rc;
+    }
+    double *d = a->v + 3 * a->nv++;
+    d[0] = x;
+    d[1] = y;
+    d[2] = z;
+    a->lo[0] = x < a->lo[0] ? x : a->lo[0];
+    a->lo[1] = y < a->lo[1] ? y : a->lo[1];
+    a->lo[2] = z < a->lo[2] ? z : a->lo[2];
+    a->hi[0] = x > a->hi[0] ? x : a->hi[0];
+    a->hi[1] = y > a->hi[1] ? y : a->hi[1];
+    a->hi[2] = z > a->hi[2] ? z : a->hi[2];
+    return 0;
+}
+
+/* Adds a triangle whose indices the caller has checked (or will check). */
+MESH_INLINE int mesh_acc_tri(mesh_acc *a, uint32_t i0, uint32_t i1, uint32_t i2)
+{
+    if (a->nt == a->tcap) {
+        int rc = mesh_acc_tgrow(a);
+        if (rc)
+            return rc;
+    }
+    uint32_t *t = a->t + 3 * a->nt++;
+    t[0] = i0;
+    t[1] = i1;
+    t[2] = i2;
+    return 0;
+}
+
+/* Moves the accumulated mesh into *out (mesh frame, float, degenerate count)
+ * and empties a. The caller has checked that there is at least one vertex and
+ * one triangle, all indices < nv. Returns 0 or BVH_ENOMEM (then a is freed
+ * and *out zeroed). */
+int mesh_acc_finish(mesh_acc *a, mesh_t *out);
+
+/* Asks the kernel to back a large buffer with huge pages (page faults are the
+ * main cost of filling fresh memory); a no-op where unsupported. */
+void mesh_advise_huge(void *p, size_t bytes);
+
+/* 1 if |x| <= MESH_MAX_COORD (false for NaN and infinities). */
+static inline int mesh_coord_ok(double x) { return x >= -MESH_MAX_COORD && x <= MESH_MAX_COORD; }
+
+/* What is wrong with a coordinate that failed mesh_coord_ok, e.g. "is NaN". */
+const char *mesh_coord_problem(double x);
+
+/* Allocates out->pos / out->idx for nv vertices and nt triangles (other
+ * fields zeroed). Returns 0 or BVH_ENOMEM. */
+int mesh_alloc(mesh_t *out, uint32_t nv, uint32_t nt);
+
+/* Sets out->lo/hi to the given input-frame bounds and out->offset to their
+ * centre. */
+void mesh_set_frame(mesh_t *out, const double lo[3], const double hi[3]);
+
+/* Counts the degenerate triangles of m into m->degenerate. */
+void mesh_count_degenerate(mesh_t *m);
+
+/* The effective limits (0 or NULL -> MESH_HARD_LIMIT, never above it). */
+void mesh_limits_get(const mesh_limits *lim, uint64_t *max_v, uint64_t *max_t);
+
+#define MESH_TEXT_PAD 64
+
+typedef struct mesh_text {
+    const char *p, *end;  /* current region; end[-1] == '\n' */
+    char *tail_copy;      /* the last lines, '\n'-terminated and padded */
+    size_t tail_len;      /* bytes of tail_copy up to its final '\n' */
+    uint64_t line;        /* number of the line last returned (1-based) */
+} mesh_text;
+
+/* Returns 0 or BVH_ENOMEM (copying the last lines). */
+int mesh_text_init(mesh_text *t, const char *data, size_t len);
+/* Next line (ends at the first '\n' at or after it), or NULL after the last. */
+const char *mesh_text_next(mesh_text *t);
+void mesh_text_free(mesh_text *t);
+
+/* Text helpers: whitespace within a line is ' ', '\t', '\r', '\v', '\f'. */
+static inline int mesh_isspace(char c)
+{
+    return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f';
+}
+static inline const char *mesh_skip_space(const char *p)
+{
+    while (mesh_isspace(*p))
+        p++;
+    return p;
+}
+/* A byte that may end a number or word: whitespace or '\n'. */
+static inline int mesh_isdelim(char c) { return c == '\n' || mesh_isspace(c); }
+
+/* Writes a short printable excerpt of the token at p (up to its end) into buf,
+ * for messages ("'3.1+e2'"). */
+const char *mesh_token_excerpt(const char *p, char *buf, size_t n);
+
+/* The loaders (data need not be NUL-terminated; *out is zeroed on entry).
+ * mapped: data is a private read-only file mapping of our own, whose parsed
+ * part the OBJ loader may drop from memory as it goes (MADV_DONTNEED). */
+int mesh_load_obj(const char *data, size_t len, const mesh_limits *lim, int mapped, mesh_t *out,
+                  char *err, size_t errlen);
+int mesh_load_ply(const char *data, size_t len, const mesh_limits *lim, int mapped, mesh_t *out,
+                  char *err, size_t errlen);
+
+/* For a private read-only file mapping (mapped != 0 above): maps the pages of
+ * [p, e) in one call (fewer page faults), and drops the whole pages of
+ * [*done, upto) from memory, advancing *done. Clean file pages are simply
+ * reread by the kernel if touched again; failures are harmless. */
+void mesh_map_prefault(const char *p, const char *e);
+void mesh_map_drop(const char **done, const char *upto);
+int mesh_load_stl(const char *data, size_t len, const mesh_limits *lim, mesh_t *out, char *err,
+                  size_t errlen);
+int mesh_load_off(const char *data, size_t len, const mesh_limits *lim, mesh_t *out, char *err,
+                  size_t errlen);
+
+/* Names what data is when no loader claims it ("a PNG image", "UTF-16 text"). */
+const char *mesh_detect_describe(const void *data, size_t len);
+
+#endif

@@ -1,0 +1,226 @@
+/* mesh_load.c - loader entry points: format dispatch, memory-mapped files,
+ * and the line reader the text loaders share. */
+#include <errno.h>
+#include <fcntl.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "err.h"
+#include "mesh.h"
+#include "mesh_internal.h"
+
+/* ---- text lines ------------------------------------------------------------ */
+
+int mesh_text_init(mesh_text *t, const char *data, size_t len)
+{
+    memset(t, 0, sizeof *t);
+    /* The main region ends at the last '\n' that has MESH_TEXT_PAD bytes
+     * after it; the rest is copied. */
+    size_t body = len > MESH_TEXT_PAD ? len - MESH_TEXT_PAD : 0;
+    while (body > 0 && data[body - 1] != '\n')
+        body--;
+    t->p = data;
+    t->end = data + body;
+    size_t rest = len - body;
+    if (rest > 0) {
+        int nl = data[len - 1] == '\n';
+        t->tail_copy = malloc(rest + 1 + MESH_TEXT_PAD);
+        if (!t->tail_copy)
+            return BVH_ENOMEM;
+        memcpy(t->tail_copy, data + body, rest);
+        if (!nl)
+            t->tail_copy[rest++] = '\n';
+        memset(t->tail_copy + rest, 0, MESH_TEXT_PAD);
+        t->tail_len = rest;
+    }
+    return 0;
+}
+
+const char *mesh_text_next(mesh_text *t)
+{
+    if (t->p == t->end) {
+        if (!t->tail_copy || t->end == t->tail_copy + t->tail_len)
+            return NULL;
+        t->p = t->tail_copy;
+        t->end = t->tail_copy + t->tail_len;
+    }
+    const char *s = t->p;
+    const char *nl = memchr(s, '\n', (size_t)(t->end - s));
+    t->p = nl + 1; /* a '\n' always exists: end[-1] == '\n' */
+    t->line++;
+    return s;
+}
+
+void mesh_text_free(mesh_text *t)
+{
+    free(t->tail_copy);
+    memset(t, 0, sizeof *t);
+}
+
+const char *mesh_token_excerpt(const char *p, char *buf, size_t n)
+{
+    size_t k = 0;
+    while (k + 1 < n && !mesh_isdelim(p[k])) {
+        unsigned char c = (unsigned char)p[k];
+        buf[k] = c >= 0x20 && c < 0x7f ? (char)c : '?';
+        k++;
+    }
+    buf[k] = 0;
+    return buf;
+}
+
+/* ---- file mappings ------------------------------------------------------------- */
+
+static uintptr_t mesh_page_size(void)
+{
+    long ps = sysconf(_SC_PAGESIZE);
+    return ps > 0 ? (uintptr_t)ps : 4096;
+}
+
+void mesh_map_prefault(const char *p, const char *e)
+{
+#if defined(MADV_POPULATE_READ)
+    uintptr_t pg = mesh_page_size(), a = (uintptr_t)p & ~(pg - 1);
+    if ((uintptr_t)e > a)
+        (void)madvise((void *)a, (size_t)((uintptr_t)e - a), MADV_POPULATE_READ);
+#else
+    (void)p;
+    (void)e;
+#endif
+}
+
+void mesh_map_drop(const char **done, const char *upto)
+{
+#if defined(MADV_DONTNEED)
+    uintptr_t pg = mesh_page_size();
+    uintptr_t a = ((uintptr_t)*done + pg - 1) & ~(pg - 1), e = (uintptr_t)upto & ~(pg - 1);
+    if (e > a) {
+        (void)madvise((void *)a, (size_t)(e - a), MADV_DONTNEED);
+        *done = (const char *)e;
+    }
+#else
+    (void)done;
+    (void)upto;
+#endif
+}
+
+/* ---- dispatch -------------------------------------------------------------- */
+
+static int mesh_load_buf(const void *data, size_t len, mesh_format fmt, const mesh_limits *lim,
+                         int mapped, mesh_t *out, char *err, size_t errlen)
+{
+    if (!out)
+        return bvh_seterr(err, errlen, BVH_EINVAL, "mesh_load_memory: no output");
+    memset(out, 0, sizeof *out);
+    if (!data && len)
+        return bvh_seterr(err, errlen, BVH_EINVAL, "mesh_load_memory: no data");
+    if (len == 0)
+        return bvh_seterr(err, errlen, BVH_EINVAL, "byte 0: empty file (no mesh)");
+    if (fmt == MESH_FMT_AUTO) {
+        fmt = mesh_detect(data, len);
+        if (fmt == MESH_FMT_AUTO)
+            return bvh_seterr(err, errlen, BVH_EINVAL,
+                              "byte 0: not a mesh in a known format (OBJ, PLY, STL, OFF): %s",
+                              mesh_detect_describe(data, len));
+    }
+    int rc;
+    switch (fmt) {
+    case MESH_FMT_OBJ: rc = mesh_load_obj(data, len, lim, mapped, out, err, errlen); break;
+    case MESH_FMT_PLY: rc = mesh_load_ply(data, len, lim, mapped, out, err, errlen); break;
+    case MESH_FMT_STL: rc = mesh_load_stl(data, len, lim, out, err, errlen); break;
+    case MESH_FMT_OFF: rc = mesh_load_off(data, len, lim, out, err, errlen); break;
+    default: return bvh_seterr(err, errlen, BVH_EINVAL, "unknown mesh format %d", (int)fmt);
+    }
+    if (rc)
+        memset(out, 0, sizeof *out);
+    return rc;
+}
+
+int mesh_load_memory(const void *data, size_t len, mesh_format fmt, const mesh_limits *lim,
+                     mesh_t *out, char *err, size_t errlen)
+{
+    return mesh_load_buf(data, len, fmt, lim, 0, out, err, errlen);
+}
+
+int mesh_load_file(const char *path, mesh_format fmt, const mesh_limits *lim, mesh_t *out,
+                   char *err, size_t errlen)
+{
+    if (!out)
+        return bvh_seterr(err, errlen, BVH_EINVAL, "mesh_load_file: no output");
+    memset(out, 0, sizeof *out);
+    if (!path)
+        return bvh_seterr(err, errlen, BVH_EINVAL, "mesh_load_file: no path");
+    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    if (fd < 0)
+        return bvh_seterr(err, errlen, BVH_EIO, "%s: %s", path, strerror(errno));
+    struct stat st;
+    if (fstat(fd, &st) != 0) {
+        int e = errno;
+        close(fd);
+        return bvh_seterr(err, errlen, BVH_EIO, "%s: %s", path, strerror(e));
+    }
+    if (S_ISDIR(st.st_mode)) {
+        close(fd);
+        return bvh_seterr(err, errlen, BVH_EIO, "%s: is a directory", path);
+    }
+    if (S_ISREG(st.st_mode)) {
+        if (st.st_size == 0) {
+            close(fd);
+            return bvh_seterr(err, errlen, BVH_EINVAL, "%s: byte 0: empty file (no mesh)", path);
+        }
+        if ((uint64_t)st.st_size > (uint64_t)SIZE_MAX) {
+            close(fd);
+            return bvh_seterr(err, errlen, BVH_ELIMIT, "%s: file too large", path);
+        }
+        size_t len = (size_t)st.st_size;
+        void *map = mmap(NULL, len, PROT_READ, MAP_PRIVATE, fd, 0);
+        if (map != MAP_FAILED) {
+            close(fd);
+            (void)madvise(map, len, MADV_SEQUENTIAL);
+            (void)madvise(map, len, MADV_WILLNEED);
+            int rc = mesh_load_buf(map, len, fmt, lim, 1, out, err, errlen);
+            munmap(map, len);
+            return rc;
+        }
+        /* fall back to reading */
+    }
+    /* Pipes, character devices, or mmap failure: read it all. */
+    size_t cap = S_ISREG(st.st_mode) ? (size_t)st.st_size + 1 : 1 << 16, len = 0;
+    char *buf = malloc(cap);
+    if (!buf) {
+        close(fd);
+        return bvh_seterr(err, errlen, BVH_ENOMEM, "%s: out of memory", path);
+    }
+    for (;;) {
+        if (len == cap) {
+            size_t ncap = cap + cap / 2;
+            char *nb = ncap > cap ? realloc(buf, ncap) : NULL;
+            if (!nb) {
+                free(buf);
+                close(fd);
+                return bvh_seterr(err, errlen, BVH_ENOMEM, "%s: out of memory", path);
+            }
+            buf = nb;
+            cap = ncap;
+        }
+        ssize_t r = read(fd, buf + len, cap - len);
+        if (r < 0 && errno == EINTR)
+            continue;
+        if (r < 0) {
+            int e = errno;
+            free(buf);
+            close(fd);
+            return bvh_seterr(err, errlen, BVH_EIO, "%s: %s", path, strerror(e));
+        }
+        if (r == 0)
+            break;
+        len += (size_t)r;
+    }
+    close(fd);
+    int rc = mesh_load_buf(buf, len, fmt, lim, 0, out, err, errlen);
+    free(buf);
+    return rc;
+}

@@ -1,0 +1,124 @@
+/* optimize.h - in-place BVH optimizers: insertion-based reinsertion (Bittner,
+ * Hapala, Havran 2013) and the tree-rotation baseline (Kensler 2008: greedy hill
+ * climbing and simulated annealing), with stop conditions, cost history and
+ * progress reporting.
+ *
+ * Costs are the SAH cost of bvh_cost() under params.cost. Every optimizer keeps
+ * the best tree it has seen and returns that one. Runs are deterministic for a
+ * given tree, mesh, parameters and seed (bit for bit: same tree, same history
+ * costs), except where a time limit or cancellation decides where they end. */
+#ifndef BVH_OPTIMIZE_H
+#define BVH_OPTIMIZE_H
+
+#include <stdatomic.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "bvh.h"
+#include "mesh.h"
+
+typedef enum { OPT_NONE, OPT_INSERTION, OPT_ROTATION, OPT_ANNEALING } opt_method;
+
+/* Which inner nodes a batch of the insertion optimizer removes and reinserts.
+ * With L, R the children of N (child areas clamped from below, see area_floor):
+ *   area: SA(N)   sum: SA(N) / (SA(L)+SA(R))/2   min: SA(N) / min(SA(L), SA(R))
+ *   comb: sum * min * area (default)             random: uniform picks. */
+typedef enum { OPT_SEL_COMB, OPT_SEL_AREA, OPT_SEL_SUM, OPT_SEL_MIN, OPT_SEL_RANDOM } opt_selection;
+
+/* One cost-history entry: after `iteration` batches (insertion) or sweeps
+ * (rotation, annealing), the current tree cost, seconds since the run started
+ * and the number of nodes moved in that batch / sweep. */
+typedef struct opt_progress {
+    uint64_t iteration;
+    double cost;
+    double seconds;
+    uint64_t moved;
+} opt_progress;
+
+typedef struct opt_params {
+    opt_method method;       /* default OPT_INSERTION */
+    opt_selection selection; /* default OPT_SEL_COMB */
+    double batch;            /* fraction of inner nodes per batch, (0, 1]; default 0.01 */
+
+    /* Stop conditions; the run ends when any enabled one holds. */
+    uint64_t max_iterations; /* batches / sweeps; 0 = no limit */
+    double time_limit_s;     /* 0 = no limit; honoured inside a batch / sweep */
+    double target_cost;      /* stop once the best cost <= this; 0 = off */
+    uint32_t window;         /* convergence: the best cost improved by less than */
+    double epsilon;          /* epsilon (relative) over the last `window` iterations; 0 = off */
+
+    uint64_t seed;           /* random selection, stall remedy and annealing draw from it */
+    uint32_t threads;        /* accepted for the API; the optimizers run on one thread */
+    bvh_cost_model cost;
+
+    const atomic_int *cancel; /* may be NULL; non-zero cancels, checked inside a batch */
+    void (*progress)(void *ctx, const opt_progress *p); /* after each batch / sweep; may be NULL */
+    void *progress_ctx;
+    uint32_t check_every;    /* debug: full recount + bvh_validate every K batches, 0 = off */
+
+    /* Insertion: stall remedy and guards (see optimize.c for the measured defaults). */
+    double random_mix;       /* fraction of each measure-selected batch picked at random */
+    double stall_mix;        /* random fraction once `stall_batches` passed without a new best */
+    uint32_t stall_batches;  /* 0 = never raise the random fraction */
+    uint32_t tabu;           /* slots reused by the last `tabu` batches are not measure-selected */
+    double area_floor;       /* child areas below area_floor * SA(root) count as that (> 0) */
+    uint64_t search_limit;   /* max queue pops per insertion search; 0 = unbounded (exact) */
+    int reject_worse;        /* undo a remove-and-reinsert step that raises the cost */
+    double ins_temp;         /* >0: keep a worse step with probability exp(-d / (ins_temp * avg)) */
+    double ins_alpha;        /* per-batch factor on ins_temp */
+    uint32_t treelet;        /* rotation method: >= 3 restructures treelets of that many leaves */
+    uint32_t ins_treelet;    /* insertion: treelet size for the clean-up after each step (0 off) */
+    uint32_t ins_treelet_up; /* how many ancestors of each reused node get the clean-up */
+    uint32_t sweep_every;    /* insertion: a treelet sweep after every K-th batch (0 off) */
+    uint32_t moves;          /* bit 1: remove X, reinsert its children; bit 2: reinsert X whole */
+
+    /* Annealing (Kensler 2008): temperature T_k = t0 * avg * alpha^k on sweep k,
+     * avg = cost / inner nodes (a typical node's share of the cost); rotations
+     * that raise the cost by d are taken with probability exp(-d / T_k). */
+    double anneal_t0;        /* default 0.1 */
+    double anneal_alpha;     /* per-sweep cooling factor in (0, 1); default 0.95 */
+} opt_params;
+
+/* Defaults a user gets without tuning: insertion, comb selection with the stall
+ * remedy, batch 0.01, C_T = C_I = 1, one thread, and a finite termination
+ * (convergence window and an iteration cap; no time limit). */
+void opt_params_default(opt_params *p);
+
+typedef struct opt_result {
+    opt_progress *history;   /* history[0] is the input tree (iteration 0), then one
+                                entry per batch / sweep; nhistory = iterations + 1 */
+    size_t nhistory;
+    double initial_cost;     /* full recount of the input tree */
+    double cost;             /* full recount of the returned tree (the best seen) */
+    double seconds;          /* wall time of the run */
+    uint64_t iterations;     /* batches / sweeps run (a cut-short last one counts) */
+    uint64_t moved;          /* nodes moved in total (removals or rotations applied) */
+    const char *stop_reason; /* "max_iterations" | "time_limit" | "target_cost" |
+                                "converged" | "cancelled" | "none" (OPT_NONE) */
+    uint64_t best_iteration; /* the iteration whose tree is returned */
+    double max_drift;        /* largest relative |incremental - recount| observed */
+    uint64_t random_picks;   /* nodes of all batches chosen at random (stall remedy) */
+    size_t extra_bytes;      /* peak scratch memory of the optimizer beyond the tree */
+} opt_result;
+
+/* Optimizes tree in place and returns the best tree seen: on return
+ * bvh_cost(tree, p->cost) == r->cost exactly and no history entry is lower.
+ * Insertion needs one triangle per leaf (BVH_EINVAL otherwise); rotations work
+ * on any leaf size. p may be NULL (defaults). On error the tree is still valid
+ * (the best one seen when possible) and *r is filled as far as the run got;
+ * free r with opt_result_free in every case. */
+int opt_run(bvh_t *tree, const mesh_t *m, const opt_params *p, opt_result *r, char *err,
+            size_t errlen);
+void opt_result_free(opt_result *r);
+
+/* Checks ranges (names the parameter in the message). opt_run calls it. */
+int opt_params_check(const opt_params *p, char *err, size_t errlen);
+
+/* "none", "insertion", "rotation", "annealing"; "comb", "area", "sum", "min",
+ * "random". parse returns 0, or -1 for an unknown name (out untouched). */
+const char *opt_method_name(opt_method m);
+int opt_method_parse(const char *name, opt_method *out);
+const char *opt_selection_name(opt_selection s);
+int opt_selection_parse(const char *name, opt_selection *out);
+
+#endif

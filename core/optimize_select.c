@@ -1,0 +1,321 @@
+/* optimize_select.c - choosing a batch of inner nodes for the insertion
+ * optimizer: the inefficiency measures, an O(n) streaming top-k (quickselect
+ * over a buffer of 2k entries, so O(k) memory), uniform random picks, and the
+ * small hash set used to keep picks distinct and to skip tabu slots.
+ *
+ * Zero-area guard: child areas are clamped from below at area_floor * SA(root)
+ * before they divide. A degenerate triangle's leaf box has zero area and would
+ * give M_min = M_sum = inf; with a floor that is a fixed tiny constant such
+ * leaves still get ratios of 1e10 and more and fill every batch (the Q3 maps
+ * have hundreds of them). Relative to the scene the floor keeps their measure
+ * in the range of a merely poor node: with the default 1e-7 a node of area
+ * 1e-5 SA(root) over a zero-area child scores like a node 100x larger than its
+ * smaller child. The root and its children are never candidates. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "optimize_internal.h"
+
+/* ---- hash set ---- */
+
+int opt_set_init(opt_set *s, size_t want)
+{
+    size_t cap = 16;
+    while (cap < 2 * want + 2)
+        cap *= 2;
+    if (cap > s->cap) {
+        uint32_t *k = realloc(s->keys, cap * sizeof *k);
+        if (!k)
+            return -1;
+        s->keys = k;
+        unsigned char *f = realloc(s->flag, cap);
+        if (!f)
+            return -1;
+        s->flag = f;
+        s->cap = cap;
+    }
+    opt_set_clear(s);
+    return 0;
+}
+
+void opt_set_free(opt_set *s)
+{
+    free(s->keys);
+    free(s->flag);
+    memset(s, 0, sizeof *s);
+}
+
+void opt_set_clear(opt_set *s)
+{
+    if (s->keys)
+        memset(s->keys, 0xFF, s->cap * sizeof *s->keys); /* BVH_NONE everywhere */
+    s->n = 0;
+}
+
+static inline size_t set_hash(uint32_t key, size_t cap)
+{
+    return (size_t)(((uint64_t)key * 0x9E3779B97F4A7C15ull) >> 32) & (cap - 1);
+}
+
+size_t opt_set_put(opt_set *s, uint32_t key, int *added)
+{
+    *added = 0;
+    if (!s->cap || 2 * (s->n + 1) > s->cap)
+        return SIZE_MAX;
+    size_t h = set_hash(key, s->cap);
+    while (s->keys[h] != BVH_NONE) {
+        if (s->keys[h] == key)
+            return h;
+        h = (h + 1) & (s->cap - 1);
+    }
+    s->keys[h] = key;
+    s->flag[h] = 0;
+    s->n++;
+    *added = 1;
+    return h;
+}
+
+size_t opt_set_find(const opt_set *s, uint32_t key)
+{
+    if (!s->cap)
+        return SIZE_MAX;
+    size_t h = set_hash(key, s->cap);
+    while (s->keys[h] != BVH_NONE) {
+        if (s->keys[h] == key)
+            return h;
+        h = (h + 1) & (s->cap - 1);
+    }
+    return SIZE_MAX;
+}
+
+/* ---- candidates and measures ---- */
+
+static inline int is_candidate(const bvh_t *t, uint32_t i)
+{
+    const bvh_node *n = &t->nodes[i];
+    return !bvh_is_leaf(n) && n->parent != BVH_NONE && n->parent != t->root;
+}
+
+uint32_t opt_candidates(const bvh_t *t)
+{
+    const bvh_node *r = &t->nodes[t->root];
+    if (bvh_is_leaf(r))
+        return 0;
+    uint32_t inner = t->nnodes - bvh_leaves(t);
+    uint32_t n = inner - 1;
+    n -= !bvh_is_leaf(&t->nodes[r->left]);
+    n -= !bvh_is_leaf(&t->nodes[r->right]);
+    return n;
+}
+
+static inline double measure(const bvh_t *t, uint32_t i, opt_selection sel, double floor_area)
+{
+    const bvh_node *n = &t->nodes[i];
+    double a = opt_area(n);
+    if (sel == OPT_SEL_AREA)
+        return a;
+    double al = opt_area(&t->nodes[n->left]), ar = opt_area(&t->nodes[n->right]);
+    al = al > floor_area ? al : floor_area;
+    ar = ar > floor_area ? ar : floor_area;
+    double msum = a / (0.5 * (al + ar));
+    double mmin = a / (al < ar ? al : ar);
+    switch (sel) {
+    case OPT_SEL_SUM:
+        return msum;
+    case OPT_SEL_MIN:
+        return mmin;
+    default:
+        return msum * mmin * a;
+    }
+}
+
+/* ---- deterministic top-k ---- */
+
+typedef struct keyed {
+    double key;
+    uint32_t node;
+} keyed;
+
+/* Total order: larger key first, then smaller index. */
+static inline int better(const keyed *a, const keyed *b)
+{
+    return a->key > b->key || (a->key == b->key && a->node < b->node);
+}
+
+static int cmp_keyed(const void *pa, const void *pb)
+{
+    const keyed *a = pa, *b = pb;
+    return better(a, b) ? -1 : better(b, a) ? 1 : 0;
+}
+
+static inline void kswap(keyed *a, keyed *b)
+{
+    keyed t = *a;
+    *a = *b;
+    *b = t;
+}
+
+/* Reorders v[0..n) so that v[0..k) are the k best (in no order); k < n.
+ * Quickselect with a median-of-three pivot; falls back to sorting a range
+ * when it recurses too deep (never quadratic). */
+static void select_top(keyed *v, size_t n, size_t k)
+{
+    size_t lo = 0, hi = n; /* the k-th boundary lies in [lo, hi) */
+    int budget = 64;
+    while (hi - lo > 16) {
+        if (--budget < 0) {
+            qsort(v + lo, hi - lo, sizeof *v, cmp_keyed);
+            return;
+        }
+        size_t mid = lo + (hi - lo) / 2;
+        if (better(&v[mid], &v[lo]))
+            kswap(&v[mid], &v[lo]);
+        if (better(&v[hi - 1], &v[lo]))
+            kswap(&v[hi - 1], &v[lo]);
+        if (better(&v[hi - 1], &v[mid]))
+            kswap(&v[hi - 1], &v[mid]);
+        /* v[lo] >= v[mid] >= v[hi-1]; partition around v[mid] */
+        keyed piv = v[mid];
+        kswap(&v[mid], &v[hi - 1]);
+        size_t s = lo;
+        for (size_t i = lo; i < hi - 1; i++)
+            if (better(&v[i], &piv))
+                kswap(&v[i], &v[s++]);
+        kswap(&v[s], &v[hi - 1]);
+        /* v[lo..s) better than pivot, v[s] pivot, v(s..hi) worse */
+        if (s == k || s + 1 == k)
+            return;
+        if (k < s)
+            hi = s;
+        else
+            lo = s + 1;
+    }
+    qsort(v + lo, hi - lo, sizeof *v, cmp_keyed);
+}
+
+static int ensure_sel(opt_ctx *c, size_t k)
+{
+    if (k <= c->capsel)
+        return 0;
+    size_t nc = k + k / 2 + 16;
+    uint32_t *l = realloc(c->sel_list, nc * sizeof *l);
+    if (!l)
+        return -1;
+    c->sel_list = l;
+    double *kk = realloc(c->sel_key, nc * sizeof *kk);
+    if (!kk)
+        return -1;
+    c->sel_key = kk;
+    opt_account(c, (ptrdiff_t)((nc - c->capsel) * (sizeof *l + sizeof *kk)));
+    c->capsel = nc;
+    return 0;
+}
+
+size_t opt_select_batch(opt_ctx *c, size_t k, double random_frac)
+{
+    const bvh_t *t = c->t;
+    uint32_t ncand = opt_candidates(t);
+    if (k > ncand)
+        k = ncand;
+    if (k == 0)
+        return 0;
+    opt_selection sel = c->p->selection;
+    size_t kr = sel == OPT_SEL_RANDOM ? k : (size_t)llround(random_frac * (double)k);
+    if (kr > k)
+        kr = k;
+    size_t km = k - kr;
+    size_t oldcap = c->sel.cap;
+    if (ensure_sel(c, k) || opt_set_init(&c->sel, k))
+        return SIZE_MAX;
+    opt_account(c, (ptrdiff_t)((c->sel.cap - oldcap) * (sizeof(uint32_t) + 1)));
+
+    /* random picks, stored at the tail of sel_list */
+    size_t nr = 0;
+    if (kr > 0) {
+        uint32_t *out = c->sel_list + km;
+        int added;
+        if (kr * 4 <= ncand) {
+            /* rejection sampling over node slots (about half are candidates) */
+            while (nr < kr) {
+                uint32_t i = (uint32_t)(opt_rand(c) % t->nnodes);
+                if (!is_candidate(t, i))
+                    continue;
+                opt_set_put(&c->sel, i, &added);
+                if (added)
+                    out[nr++] = i;
+            }
+        } else {
+            /* selection sampling (Knuth's algorithm S): exactly kr, in slot order */
+            size_t left = ncand;
+            for (uint32_t i = 0; i < t->nnodes && nr < kr; i++) {
+                if (!is_candidate(t, i))
+                    continue;
+                if ((double)left * opt_randf(c) < (double)(kr - nr)) {
+                    opt_set_put(&c->sel, i, &added);
+                    out[nr++] = i;
+                }
+                left--;
+            }
+        }
+        c->random_picks += nr;
+    }
+
+    /* measure picks: streaming top-km over a buffer of 2 km */
+    size_t nm = 0;
+    if (km > 0) {
+        size_t capb = 2 * km;
+        keyed *buf = malloc(capb * sizeof *buf);
+        if (!buf)
+            return SIZE_MAX;
+        opt_account(c, (ptrdiff_t)(capb * sizeof *buf));
+        const bvh_node *root = &t->nodes[t->root];
+        double floor_area = c->p->area_floor * opt_area(root);
+        if (!(floor_area > 0))
+            floor_area = 1e-300;
+        size_t nb = 0;
+        int have_thr = 0;
+        keyed thr = {0, 0};
+        const opt_set *tabu = c->tabu.n ? &c->tabu : NULL;
+        for (uint32_t i = 0; i < t->nnodes; i++) {
+            if (!is_candidate(t, i))
+                continue;
+            keyed e = {measure(t, i, sel, floor_area), i};
+            if (have_thr && !better(&e, &thr))
+                continue;
+            if (tabu && opt_set_find(tabu, i) != SIZE_MAX)
+                continue;
+            if (nr && opt_set_find(&c->sel, i) != SIZE_MAX)
+                continue;
+            buf[nb++] = e;
+            if (nb == capb) {
+                select_top(buf, nb, km);
+                nb = km;
+                /* worst of the kept */
+                thr = buf[0];
+                for (size_t j = 1; j < km; j++)
+                    if (better(&thr, &buf[j]))
+                        thr = buf[j];
+                have_thr = 1;
+            }
+        }
+        if (nb > km)
+            select_top(buf, nb, km);
+        nm = nb < km ? nb : km;
+        qsort(buf, nm, sizeof *buf, cmp_keyed);
+        /* the random picks sit at sel_list + km: move them next to the measure picks */
+        if (nm < km && nr)
+            memmove(c->sel_list + nm, c->sel_list + km, nr * sizeof *c->sel_list);
+        int added;
+        for (size_t j = 0; j < nm; j++) {
+            c->sel_list[j] = buf[j].node;
+            c->sel_key[j] = buf[j].key;
+            opt_set_put(&c->sel, buf[j].node, &added);
+        }
+        free(buf);
+        opt_account(c, -(ptrdiff_t)(capb * sizeof *buf));
+    }
+    for (size_t j = 0; j < nr; j++)
+        c->sel_key[nm + j] = 0;
+    return nm + nr;
+}

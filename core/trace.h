@@ -1,0 +1,155 @@
+/* trace.h - the CPU ray caster: a compact traversal copy of a BVH and
+ * closest-hit / any-hit ray queries over it.
+ *
+ * Robustness (DESIGN.md section 4):
+ *  - ray/triangle: watertight (Woop, Benthin, Wald 2013) including the
+ *    double-precision recomputation when an edge function is exactly 0, so
+ *    rays through shared edges and vertices of a closed mesh never slip through;
+ *  - ray/box: Ize 2013 (far distance scaled by 1 + 2*gamma(3), NaN-ignoring
+ *    min/max), correct for axis-parallel rays and zero-thickness boxes;
+ *  - degenerate triangles (mesh_tri_degenerate: zero area as stored in
+ *    float) are left out of the layout and so never hit;
+ *  - a ray with NaN or Inf in its origin or direction, an all-zero direction,
+ *    or tmax NaN or < 0 is a miss. Hits have 0 <= t <= tmax (t in units of d,
+ *    which need not be normalized; any magnitude works: d is rescaled by an
+ *    exact power of two internally when it is extreme);
+ *  - the result is deterministic and independent of traversal order: the hit
+ *    is the smallest (t, mesh triangle index) among the triangles the
+ *    watertight test accepts, so every tracer here (binary, stackless, 4-wide,
+ *    SIMD or portable) returns the same triangle and bit-identical t, u, v;
+ *  - any depth: the binary traversal uses a fixed stack of TRACE_STACK
+ *    entries when the tree is shallow enough for it (a traversal stack never
+ *    holds more than depth-1 entries) and otherwise a stackless traversal that
+ *    walks parent links (O(1) memory, correct at any depth); the 4-wide path
+ *    falls back to the binary one when its own stack could overflow.
+ *
+ * Rays and the layout are in the MESH frame (mesh.h: original = stored +
+ * m->offset). trace_world_rays converts rays given in the input's frame. */
+#ifndef BVH_TRACE_H
+#define BVH_TRACE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "bvh.h"
+#include "mesh.h"
+
+/* Fixed traversal stack entries (binary path; the 4-wide path uses 3x). */
+#define TRACE_STACK 128
+
+typedef struct trace_ray {
+    float o[3], d[3], tmax; /* mesh frame; hits at t in [0, tmax] */
+} trace_ray;
+
+typedef struct trace_hit {
+    uint32_t tri; /* mesh triangle index, UINT32_MAX for a miss */
+    float t;      /* +inf for a miss */
+    float u, v;   /* barycentrics: point = (1-u-v) v0 + u v1 + v v2 */
+} trace_hit;
+
+/* Work counters, accumulated (callers zero them). */
+typedef struct trace_counters {
+    uint64_t rays;  /* queries */
+    uint64_t nodes; /* inner nodes visited (binary: inner nodes whose two child
+                       boxes were tested; 4-wide: wide nodes visited) */
+    uint64_t tris;  /* ray/triangle tests */
+} trace_counters;
+
+/* Binary node: an inner node holding both children's boxes (one cache line).
+ * ref[k] with TRACE_LEAF set is a leaf: (ref & ~TRACE_LEAF) is the first
+ * stored triangle and cnt[k] the number of triangles (0 possible when all its
+ * triangles were degenerate); otherwise ref[k] is an inner node index. */
+#define TRACE_LEAF 0x80000000u
+
+typedef struct trace_node2 {
+    float box[2][6]; /* per child: lo xyz, hi xyz */
+    uint32_t ref[2];
+    uint32_t cnt[2];
+} trace_node2; /* 64 bytes */
+
+/* 4-wide node collapsed from the binary tree, boxes as structure of arrays.
+ * Unused slots have an empty box (lo = +inf, hi = -inf) and are never hit. */
+typedef struct trace_node4 {
+    float lo[3][4], hi[3][4];
+    uint32_t ref[4];
+    uint32_t cnt[4];
+} trace_node4; /* 128 bytes */
+
+typedef struct trace_bvh {
+    trace_node2 *n2;     /* inner nodes, depth-first order */
+    uint32_t *parent2;   /* parent inner node of each inner node (BVH_NONE at the root) */
+    uint32_t n2count;
+    trace_node4 *n4;     /* 4-wide inner nodes */
+    uint32_t n4count;
+    float *tv;           /* 9 floats per stored triangle: v0, v1, v2 (leaf order) */
+    uint32_t *tid;       /* mesh triangle index per stored triangle */
+    uint32_t ntris;      /* stored (non-degenerate) triangles */
+    uint32_t degenerate; /* triangles left out */
+    float root_box[6];   /* lo xyz, hi xyz of the whole tree */
+    uint32_t root_ref, root_cnt;   /* binary root (inner index or TRACE_LEAF | first) */
+    uint32_t root4_ref, root4_cnt; /* 4-wide root */
+    uint32_t depth2;     /* levels of the binary tree (root alone = 1) */
+    uint32_t depth4;     /* levels of the 4-wide tree */
+} trace_bvh;
+
+/* Builds the traversal layout of tree t over mesh m: copies triangle vertices
+ * in leaf order (dropping degenerate triangles), builds the binary and the
+ * 4-wide node arrays. Checks the tree's structure (indices in range, no cycles,
+ * triangle ids < m->ntris); boxes are those of the tree, grown where needed to
+ * contain their contents. Returns 0, or an error with *out zeroed. */
+int trace_bvh_build(trace_bvh *out, const bvh_t *t, const mesh_t *m, char *err, size_t errlen);
+void trace_bvh_free(trace_bvh *tb);
+size_t trace_bvh_bytes(const trace_bvh *tb);
+
+/* Robust binary traversal, ordered by child entry distance. Return 1 on a
+ * hit (h filled), 0 on a miss (h->tri = UINT32_MAX, h->t = +inf). c may be
+ * NULL. trace_occluded stops at the first hit; h may be NULL there. */
+int trace_closest(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
+int trace_occluded(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
+
+/* The stackless parent-link traversal the binary path uses for deep trees
+ * (exposed so tests can run it on any tree). Same results. */
+int trace_closest_stackless(const trace_bvh *tb, const trace_ray *r, trace_hit *h,
+                            trace_counters *c);
+int trace_occluded_stackless(const trace_bvh *tb, const trace_ray *r, trace_hit *h,
+                             trace_counters *c);
+
+/* Fast path: 4-wide traversal (SSE2 intrinsics when the compiler targets
+ * SSE2, a portable scalar fallback otherwise). Same results as trace_closest
+ * (bit-identical t, u, v and the same triangle). */
+int trace_closest4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
+int trace_occluded4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
+
+/* "bvh4-sse2" or "bvh4-portable": which implementation trace_*4 use. */
+const char *trace_wide_kind(void);
+
+/* Casts n rays given in the INPUT's frame: records of 7 floats ox oy oz dx dy
+ * dz tmax. Origins are moved into the mesh frame in double (o - m->offset),
+ * then rounded to float. Writes per ray the mesh triangle index (any_hit: 0)
+ * or -1, and t in units of the given direction (+inf for a miss; with any_hit
+ * the t of the hit found, not necessarily the closest). Uses the fast path. */
+int trace_world_rays(const trace_bvh *tb, const mesh_t *m, const float *rays7, size_t n,
+                     int any_hit, int32_t *out_tri, float *out_t, char *err, size_t errlen);
+
+/* --- reference (trace_ref.c): brute force over every triangle in double --- */
+
+typedef struct trace_ref_hit {
+    uint32_t tri; /* UINT32_MAX for a miss */
+    double t;
+    double b[3];  /* barycentrics of v0, v1, v2 */
+} trace_ref_hit;
+
+/* Ray o + t d against triangle tri of m in double: returns 1 when the ray's
+ * line crosses the triangle's plane (t and signed barycentrics b filled, the
+ * point inside when all b >= 0), 0 when the triangle is degenerate or the ray
+ * is parallel to its plane. Does not look at any t interval. */
+int trace_ref_tri(const mesh_t *m, uint32_t tri, const double o[3], const double d[3],
+                  double *t, double b[3]);
+
+/* Closest hit over all non-degenerate triangles with 0 <= t <= tmax and all
+ * barycentrics >= 0 (ties broken by the smaller triangle index). Returns 1 on
+ * a hit. The ray is in the mesh frame, in double. */
+int trace_ref_closest(const mesh_t *m, const double o[3], const double d[3], double tmax,
+                      trace_ref_hit *h);
+
+#endif

@@ -1,0 +1,246 @@
+/* db.c - per-thread SQLite connections, the statement cache, migrations
+ * (see db.h). */
+#include "db.h"
+
+#include <pthread.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "schema_sql.h"
+#include "util.h"
+
+#define STMT_CACHE 64 /* power of two, larger than the number of distinct statements */
+
+struct db_conn {
+    sqlite3 *db;
+    struct {
+        const char *sql;
+        sqlite3_stmt *st;
+    } cache[STMT_CACHE];
+    db_conn *prev, *next;
+};
+
+const int db_schema_version = 1;
+
+/* Registry of open connections, so db_shutdown can close those of threads
+ * that are still alive (main). */
+static pthread_mutex_t reg_mu = PTHREAD_MUTEX_INITIALIZER;
+static db_conn *reg_head;
+static pthread_key_t tls_key;
+static pthread_once_t tls_once = PTHREAD_ONCE_INIT;
+static char g_path[SRV_PATH_MAX];
+
+static void conn_close(db_conn *c)
+{
+    for (int i = 0; i < STMT_CACHE; i++)
+        if (c->cache[i].st)
+            sqlite3_finalize(c->cache[i].st);
+    if (sqlite3_close(c->db) != SQLITE_OK)
+        util_log("db: close: %s", sqlite3_errmsg(c->db));
+    free(c);
+}
+
+static void reg_remove_and_close(db_conn *c)
+{
+    pthread_mutex_lock(&reg_mu);
+    if (c->prev)
+        c->prev->next = c->next;
+    else
+        reg_head = c->next;
+    if (c->next)
+        c->next->prev = c->prev;
+    pthread_mutex_unlock(&reg_mu);
+    conn_close(c);
+}
+
+static void tls_destroy(void *p)
+{
+    if (p)
+        reg_remove_and_close(p);
+}
+
+static void tls_init(void) { pthread_key_create(&tls_key, tls_destroy); }
+
+static int exec(sqlite3 *db, const char *sql, char *err, size_t errlen)
+{
+    char *msg = NULL;
+    if (sqlite3_exec(db, sql, NULL, NULL, &msg) != SQLITE_OK) {
+        snprintf(err, errlen, "%s", msg ? msg : sqlite3_errmsg(db));
+        sqlite3_free(msg);
+        return -1;
+    }
+    return 0;
+}
+
+static db_conn *conn_open(char *err, size_t errlen)
+{
+    db_conn *c = calloc(1, sizeof *c);
+    if (!c) {
+        snprintf(err, errlen, "out of memory");
+        return NULL;
+    }
+    int rc = sqlite3_open_v2(g_path, &c->db,
+                             SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX,
+                             NULL);
+    if (rc != SQLITE_OK) {
+        snprintf(err, errlen, "%.300s: %s", g_path, c->db ? sqlite3_errmsg(c->db) : "cannot open");
+        sqlite3_close(c->db);
+        free(c);
+        return NULL;
+    }
+    sqlite3_busy_timeout(c->db, 5000);
+    if (exec(c->db,
+             "PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL; PRAGMA foreign_keys=ON;",
+             err, errlen)) {
+        sqlite3_close(c->db);
+        free(c);
+        return NULL;
+    }
+    return c;
+}
+
+static void reg_add(db_conn *c)
+{
+    pthread_mutex_lock(&reg_mu);
+    c->next = reg_head;
+    if (reg_head)
+        reg_head->prev = c;
+    reg_head = c;
+    pthread_mutex_unlock(&reg_mu);
+}
+
+db_conn *db_get(srv_t *s)
+{
+    (void)s;
+    pthread_once(&tls_once, tls_init);
+    db_conn *c = pthread_getspecific(tls_key);
+    if (c)
+        return c;
+    char err[512];
+    c = conn_open(err, sizeof err);
+    if (!c) {
+        util_log("db: %s", err);
+        return NULL;
+    }
+    reg_add(c);
+    pthread_setspecific(tls_key, c);
+    return c;
+}
+
+static int user_version(sqlite3 *db)
+{
+    sqlite3_stmt *st;
+    int v = -1;
+    if (sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &st, NULL) == SQLITE_OK) {
+        if (sqlite3_step(st) == SQLITE_ROW)
+            v = sqlite3_column_int(st, 0);
+        sqlite3_finalize(st);
+    }
+    return v;
+}
+
+int db_init(srv_t *s, char *err, size_t errlen)
+{
+    snprintf(g_path, sizeof g_path, "%s", s->db_path);
+    db_conn *c = db_get(s);
+    if (!c) {
+        snprintf(err, errlen, "cannot open the database %s", s->db_path);
+        return -1;
+    }
+    if (exec(c->db, "BEGIN IMMEDIATE", err, errlen))
+        return -1;
+    int v = user_version(c->db);
+    if (v < 0 || v > srv_nmigrations) {
+        snprintf(err, errlen, "%s: schema version %d is not one this build knows (1..%d)",
+                 s->db_path, v, srv_nmigrations);
+        exec(c->db, "ROLLBACK", err + strlen(err), 0);
+        return -1;
+    }
+    for (int k = v; k < srv_nmigrations; k++) {
+        char ver[64];
+        snprintf(ver, sizeof ver, "PRAGMA user_version = %d", k + 1);
+        if (exec(c->db, srv_migrations[k], err, errlen) || exec(c->db, ver, err, errlen)) {
+            char e2[8];
+            exec(c->db, "ROLLBACK", e2, sizeof e2);
+            return -1;
+        }
+        util_log("db: migrated %s to schema version %d", s->db_path, k + 1);
+    }
+    if (exec(c->db, "COMMIT", err, errlen))
+        return -1;
+    return 0;
+}
+
+sqlite3_stmt *db_prep(db_conn *c, const char *sql)
+{
+    uintptr_t h = (uintptr_t)sql;
+    h ^= h >> 7;
+    unsigned i = (unsigned)(h * 2654435761u) & (STMT_CACHE - 1);
+    for (unsigned probe = 0; probe < STMT_CACHE; probe++, i = (i + 1) & (STMT_CACHE - 1)) {
+        if (c->cache[i].sql == sql) {
+            sqlite3_stmt *st = c->cache[i].st;
+            sqlite3_reset(st);
+            sqlite3_clear_bindings(st);
+            return st;
+        }
+        if (!c->cache[i].sql) {
+            sqlite3_stmt *st;
+            if (sqlite3_prepare_v3(c->db, sql, -1, SQLITE_PREPARE_PERSISTENT, &st, NULL) !=
+                SQLITE_OK) {
+                util_log("db: prepare: %s: %.80s", sqlite3_errmsg(c->db), sql);
+                return NULL;
+            }
+            c->cache[i].sql = sql;
+            c->cache[i].st = st;
+            return st;
+        }
+    }
+    util_log("db: statement cache full");
+    return NULL;
+}
+
+static const char SQL_BEGIN[] = "BEGIN IMMEDIATE";
+static const char SQL_COMMIT[] = "COMMIT";
+static const char SQL_ROLLBACK[] = "ROLLBACK";
+
+static int step_done(db_conn *c, const char *sql)
+{
+    sqlite3_stmt *st = db_prep(c, sql);
+    if (!st)
+        return -1;
+    int rc = sqlite3_step(st);
+    sqlite3_reset(st);
+    if (rc != SQLITE_DONE) {
+        util_log("db: %s: %s", sql, sqlite3_errmsg(c->db));
+        return -1;
+    }
+    return 0;
+}
+
+int db_begin(db_conn *c) { return step_done(c, SQL_BEGIN); }
+int db_commit(db_conn *c) { return step_done(c, SQL_COMMIT); }
+void db_rollback(db_conn *c)
+{
+    if (!sqlite3_get_autocommit(c->db))
+        step_done(c, SQL_ROLLBACK);
+}
+
+sqlite3 *db_handle(db_conn *c) { return c->db; }
+
+void db_shutdown(void)
+{
+    pthread_once(&tls_once, tls_init);
+    db_conn *mine = pthread_getspecific(tls_key);
+    if (mine)
+        pthread_setspecific(tls_key, NULL);
+    for (;;) {
+        pthread_mutex_lock(&reg_mu);
+        db_conn *c = reg_head;
+        pthread_mutex_unlock(&reg_mu);
+        if (!c)
+            break;
+        reg_remove_and_close(c);
+    }
+}

@@ -1,0 +1,602 @@
+/* http.c - the libmicrohttpd daemon: routing, auth, request bodies (JSON,
+ * raw mesh, multipart via MHD's post processor), responses, log and metrics.
+ *
+ * Threading model: MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL with a
+ * pool of --http-threads threads (MHD_OPTION_THREAD_POOL_SIZE), each running
+ * its own epoll loop over its share of the connections. Chosen over
+ * thread-per-connection because status pollers keep many idle keep-alive
+ * connections open (epoll costs nothing per idle connection, a thread costs a
+ * stack each), and over a single polling thread because some requests take
+ * milliseconds of CPU (parsing an uploaded mesh, streaming a large BVH) and
+ * must not delay the status queries on other connections: with a pool they
+ * run on another thread. Optimization never runs here: handlers only touch
+ * the database and files; workers (worker.c) do the jobs. */
+#include "http.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <unistd.h>
+
+#include "meshfmt.h"
+#include "metrics.h"
+#include "util.h"
+
+#define PP_BUFFER 65536
+
+/* ---------- responses ---------- */
+
+struct MHD_Response *http_json_response(cJSON *body)
+{
+    char *txt = body ? cJSON_PrintUnformatted(body) : NULL;
+    cJSON_Delete(body);
+    if (!txt)
+        return NULL;
+    size_t n = strlen(txt);
+    char *t2 = realloc(txt, n + 2);
+    if (!t2) {
+        free(txt);
+        return NULL;
+    }
+    t2[n] = '\n';
+    t2[n + 1] = 0;
+    struct MHD_Response *resp =
+        MHD_create_response_from_buffer(n + 1, t2, MHD_RESPMEM_MUST_FREE);
+    if (!resp) {
+        free(t2);
+        return NULL;
+    }
+    MHD_add_response_header(resp, "Content-Type", "application/json");
+    return resp;
+}
+
+static const char OOM_BODY[] =
+    "{\"error\":{\"code\":\"internal\",\"message\":\"out of memory\"}}\n";
+
+void http_send(req_t *r, unsigned status, struct MHD_Response *resp)
+{
+    if (!resp) {
+        status = 500;
+        resp = MHD_create_response_from_buffer(sizeof OOM_BODY - 1, (void *)OOM_BODY,
+                                               MHD_RESPMEM_PERSISTENT);
+        if (!resp)
+            return;
+        MHD_add_response_header(resp, "Content-Type", "application/json");
+    }
+    if (MHD_queue_response(r->conn, status, resp) == MHD_YES)
+        r->status = status;
+    MHD_destroy_response(resp);
+}
+
+void http_send_json(req_t *r, unsigned status, cJSON *body)
+{
+    http_send(r, status, http_json_response(body));
+}
+
+cJSON *http_error_body(const char *code, const char *field, const char *msg)
+{
+    cJSON *root = cJSON_CreateObject(), *e = cJSON_CreateObject();
+    if (!root || !e) {
+        cJSON_Delete(root);
+        cJSON_Delete(e);
+        return NULL;
+    }
+    cJSON_AddItemToObject(root, "error", e);
+    cJSON_AddStringToObject(e, "code", code);
+    cJSON_AddStringToObject(e, "message", msg);
+    if (field)
+        cJSON_AddStringToObject(e, "field", field);
+    return root;
+}
+
+void http_error_extra(req_t *r, unsigned status, const char *code, const char *field,
+                      cJSON *extra, const char *msg)
+{
+    cJSON *b = http_error_body(code, field, msg);
+    if (b && extra) {
+        cJSON *e = cJSON_GetObjectItemCaseSensitive(b, "error");
+        cJSON *it = extra->child;
+        while (it) {
+            cJSON *next = it->next;
+            cJSON_DetachItemViaPointer(extra, it);
+            cJSON_AddItemToObject(e, it->string, it);
+            it = next;
+        }
+    }
+    cJSON_Delete(extra);
+    http_send_json(r, status, b);
+}
+
+void http_error(req_t *r, unsigned status, const char *code, const char *field, const char *fmt,
+                ...)
+{
+    char msg[512];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    http_error_extra(r, status, code, field, NULL, msg);
+}
+
+void http_error_retry(req_t *r, unsigned status, const char *code, unsigned retry_after_s,
+                      const char *msg)
+{
+    struct MHD_Response *resp = http_json_response(http_error_body(code, NULL, msg));
+    if (resp) {
+        char v[16];
+        snprintf(v, sizeof v, "%u", retry_after_s);
+        MHD_add_response_header(resp, "Retry-After", v);
+    }
+    http_send(r, status, resp);
+}
+
+/* ---------- request accessors ---------- */
+
+const char *http_query(req_t *r, const char *key)
+{
+    return MHD_lookup_connection_value(r->conn, MHD_GET_ARGUMENT_KIND, key);
+}
+
+const char *http_header(req_t *r, const char *name)
+{
+    return MHD_lookup_connection_value(r->conn, MHD_HEADER_KIND, name);
+}
+
+/* ---------- routing ---------- */
+
+/* 1 if path matches pattern; the {id} segment is copied into id. */
+static int match(const char *pattern, const char *path, char *id, size_t idlen)
+{
+    const char *p = pattern, *s = path;
+    while (*p && *s) {
+        if (*p == '{') {
+            const char *close = strchr(p, '}');
+            size_t n = strcspn(s, "/");
+            if (!close || n == 0)
+                return 0;
+            if (n < idlen) {
+                memcpy(id, s, n);
+                id[n] = 0;
+            } else {
+                id[0] = 0; /* too long to be an id: the handler answers 404 */
+            }
+            p = close + 1;
+            s += n;
+            continue;
+        }
+        if (*p != *s)
+            return 0;
+        p++, s++;
+    }
+    return *p == 0 && *s == 0;
+}
+
+static void set_error(req_t *r, unsigned status, const char *code, const char *field,
+                      const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 5, 6)))
+#endif
+    ;
+
+static void set_error(req_t *r, unsigned status, const char *code, const char *field,
+                      const char *fmt, ...)
+{
+    if (r->err_status)
+        return; /* keep the first */
+    r->err_status = status;
+    snprintf(r->err_code, sizeof r->err_code, "%s", code);
+    snprintf(r->err_field, sizeof r->err_field, "%s", field ? field : "");
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(r->err_msg, sizeof r->err_msg, fmt, ap);
+    va_end(ap);
+}
+
+static void send_set_error(req_t *r)
+{
+    struct MHD_Response *resp = http_json_response(
+        http_error_body(r->err_code, r->err_field[0] ? r->err_field : NULL, r->err_msg));
+    if (resp && r->err_status == 405)
+        MHD_add_response_header(resp, "Allow", r->allow);
+    if (resp && r->err_status == 401)
+        MHD_add_response_header(resp, "WWW-Authenticate", "Bearer realm=\"bvhoptd\"");
+    if (resp && r->err_status == 503)
+        MHD_add_response_header(resp, "Retry-After", "5");
+    http_send(r, r->err_status, resp);
+}
+
+typedef struct qcheck {
+    const char *allowed;
+    const char *bad;
+} qcheck;
+
+static enum MHD_Result query_iter(void *cls, enum MHD_ValueKind kind, const char *key,
+                                  const char *value)
+{
+    (void)kind, (void)value;
+    qcheck *q = cls;
+    size_t n = strlen(key);
+    for (const char *a = q->allowed; *a;) {
+        size_t m = strcspn(a, ",");
+        if (m == n && !strncmp(a, key, n))
+            return MHD_YES;
+        a += m;
+        if (*a == ',')
+            a++;
+    }
+    q->bad = key;
+    return MHD_NO;
+}
+
+/* ---------- bodies ---------- */
+
+static int json_append(req_t *r, const char *data, size_t len)
+{
+    if (len > r->json_max - r->json_len)
+        return -1;
+    if (r->json_len + len + 1 > r->json_cap) {
+        size_t cap = r->json_cap ? r->json_cap : 1024;
+        while (cap < r->json_len + len + 1)
+            cap *= 2;
+        char *n = realloc(r->json, cap);
+        if (!n)
+            return -2;
+        r->json = n;
+        r->json_cap = cap;
+    }
+    memcpy(r->json + r->json_len, data, len);
+    r->json_len += len;
+    r->json[r->json_len] = 0;
+    return 0;
+}
+
+static void upload_state_error(req_t *r, int st, const char *field)
+{
+    if (st == UP_OVER)
+        set_error(r, 413, "payload_too_large", field,
+                  "the mesh exceeds the upload cap of %llu bytes (--max-upload-bytes)",
+                  (unsigned long long)r->up.cap);
+    else if (st == UP_IOERR)
+        set_error(r, 500, "storage", NULL,
+                  "cannot write the upload to the data directory");
+}
+
+static enum MHD_Result post_iter(void *cls, enum MHD_ValueKind kind, const char *key,
+                                 const char *filename, const char *content_type,
+                                 const char *transfer_encoding, const char *data, uint64_t off,
+                                 size_t size)
+{
+    (void)kind, (void)transfer_encoding;
+    req_t *r = cls;
+    if (r->err_status)
+        return MHD_NO;
+    if (!strcmp(key, "mesh")) {
+        if (off == 0 && r->have_mesh && r->up.bytes > 0) {
+            set_error(r, 422, "invalid_multipart", "mesh",
+                      "more than one mesh part");
+            return MHD_NO;
+        }
+        if (!r->have_mesh) {
+            r->have_mesh = 1;
+            if (filename)
+                snprintf(r->up.filename, sizeof r->up.filename, "%s", filename);
+            if (content_type)
+                snprintf(r->up.ctype, sizeof r->up.ctype, "%s", content_type);
+        }
+        int st = upload_write(&r->up, r->s->tmp_dir, data, size);
+        if (st != UP_OK) {
+            upload_state_error(r, st, "mesh");
+            return MHD_NO;
+        }
+        return MHD_YES;
+    }
+    if (!strcmp(key, "params") && r->route->body == BODY_JSON) {
+        if (off == 0 && r->have_params && r->json_len > 0) {
+            set_error(r, 422, "invalid_multipart", "params",
+                      "more than one params part");
+            return MHD_NO;
+        }
+        r->have_params = 1;
+        int rc = json_append(r, data, size);
+        if (rc == -1)
+            set_error(r, 413, "payload_too_large", "params",
+                      "the params part exceeds %llu bytes (--max-json-bytes)",
+                      (unsigned long long)r->json_max);
+        else if (rc)
+            set_error(r, 500, "internal", NULL, "out of memory");
+        return rc ? MHD_NO : MHD_YES;
+    }
+    set_error(r, 422, "invalid_multipart", key,
+              "unknown multipart part '%.64s' (expected %s)", key,
+              r->route->body == BODY_JSON ? "mesh and params" : "mesh");
+    return MHD_NO;
+}
+
+/* Content-Length when present and well-formed, else UINT64_MAX. */
+static uint64_t content_length(req_t *r)
+{
+    const char *v = http_header(r, "Content-Length");
+    if (!v || !*v)
+        return UINT64_MAX;
+    char *end;
+    unsigned long long n = strtoull(v, &end, 10);
+    return *end ? UINT64_MAX : (uint64_t)n;
+}
+
+/* Sets up the body sink of a route with a body; records an error when the
+ * request can be refused before its body is read. */
+static void body_begin(req_t *r)
+{
+    const srv_limits *L = &r->s->lim;
+    char mt[128];
+    meshfmt_media_type(http_header(r, "Content-Type"), mt, sizeof mt);
+    uint64_t cl = content_length(r), cap;
+    upload_init(&r->up, L->max_upload_bytes);
+    r->json_max = L->max_json_bytes;
+    if (!strcmp(mt, "multipart/form-data")) {
+        r->in = IN_MULTIPART;
+        r->pp = MHD_create_post_processor(r->conn, PP_BUFFER, post_iter, r);
+        if (!r->pp) {
+            set_error(r, 400, "invalid_multipart", NULL,
+                      "multipart/form-data without a usable boundary");
+            return;
+        }
+        cap = L->max_upload_bytes + L->max_json_bytes + 65536;
+    } else if (r->route->body == BODY_JSON) {
+        if (mt[0] && strcmp(mt, "application/json") &&
+            strcmp(mt, "application/x-www-form-urlencoded") && strcmp(mt, "text/plain")) {
+            set_error(r, 415, "unsupported_media_type", NULL,
+                      "Content-Type %s: send application/json or multipart/form-data", mt);
+            return;
+        }
+        r->in = IN_JSON;
+        r->have_params = 1;
+        cap = L->max_json_bytes;
+    } else {
+        mesh_format f;
+        if (!meshfmt_from_ctype(mt, &f)) {
+            set_error(r, 415, "unsupported_format", NULL,
+                      "Content-Type %s is not a mesh format (model/obj, model/stl, "
+                      "application/ply, model/off, application/octet-stream)",
+                      mt);
+            return;
+        }
+        r->in = IN_RAW;
+        r->have_mesh = 1;
+        snprintf(r->up.ctype, sizeof r->up.ctype, "%s", mt);
+        cap = L->max_upload_bytes;
+    }
+    if (cl != UINT64_MAX && cl > cap)
+        set_error(r, 413, "payload_too_large", NULL,
+                  "request body of %llu bytes exceeds the cap of %llu bytes",
+                  (unsigned long long)cl, (unsigned long long)cap);
+}
+
+static void body_feed(req_t *r, const char *data, size_t len)
+{
+    if (r->err_status)
+        return;
+    if (r->in == IN_MULTIPART) {
+        if (MHD_post_process(r->pp, data, len) != MHD_YES && !r->err_status)
+            set_error(r, 400, "invalid_multipart", NULL,
+                      "malformed multipart/form-data body");
+    } else if (r->in == IN_JSON) {
+        int rc = json_append(r, data, len);
+        if (rc == -1)
+            set_error(r, 413, "payload_too_large", NULL,
+                      "JSON body exceeds %llu bytes (--max-json-bytes)",
+                      (unsigned long long)r->json_max);
+        else if (rc)
+            set_error(r, 500, "internal", NULL, "out of memory");
+    } else if (r->in == IN_RAW) {
+        int st = upload_write(&r->up, r->s->tmp_dir, data, len);
+        if (st != UP_OK)
+            upload_state_error(r, st, NULL);
+    }
+}
+
+static void body_end(req_t *r)
+{
+    if (r->pp) {
+        enum MHD_Result ok = MHD_destroy_post_processor(r->pp);
+        r->pp = NULL;
+        if (ok != MHD_YES && !r->err_status)
+            set_error(r, 400, "invalid_multipart", NULL,
+                      "incomplete multipart/form-data body");
+    }
+}
+
+/* ---------- the access handler ---------- */
+
+static int auth_ok(req_t *r)
+{
+    const char *tok = r->s->cfg.token;
+    if (!tok[0])
+        return 1;
+    const char *h = http_header(r, "Authorization");
+    if (!h || strncasecmp(h, "Bearer ", 7))
+        return 0;
+    h += 7;
+    while (*h == ' ')
+        h++;
+    return util_ct_equal(h, strlen(h), tok, strlen(tok));
+}
+
+/* 1 if the request announces a body (Content-Length > 0 or chunked). */
+static int has_body(req_t *r)
+{
+    uint64_t cl = content_length(r);
+    return (cl != UINT64_MAX && cl > 0) || http_header(r, "Transfer-Encoding") != NULL;
+}
+
+/* First call (headers only): route, auth, query check, body set-up. Errors
+ * are recorded; ahc answers them at once when a body would follow (so it is
+ * never read), else after the (empty) request is complete, which keeps the
+ * connection alive. */
+static void begin(req_t *r, const char *url, const char *method)
+{
+    snprintf(r->method, sizeof r->method, "%s", method);
+    snprintf(r->path, sizeof r->path, "%s", url);
+    if (strcmp(url, "/healthz") && !auth_ok(r)) {
+        set_error(r, 401, "unauthorized", NULL,
+                  "missing or wrong bearer token (Authorization: Bearer T)");
+        return;
+    }
+    const char *m = !strcmp(method, "HEAD") ? "GET" : method;
+    int path_matched = 0;
+    for (int i = 0; i < srv_nroutes; i++) {
+        char id[64];
+        if (!match(srv_routes[i].pattern, url, id, sizeof id))
+            continue;
+        path_matched = 1;
+        if (!strcmp(srv_routes[i].method, m)) {
+            r->route = &srv_routes[i];
+            r->route_index = i;
+            memcpy(r->id, id, sizeof id);
+            break;
+        }
+        if (!strstr(r->allow, srv_routes[i].method)) {
+            size_t n = strlen(r->allow);
+            snprintf(r->allow + n, sizeof r->allow - n, "%s%s", n ? ", " : "",
+                     srv_routes[i].method);
+        }
+    }
+    if (!r->route) {
+        if (path_matched)
+            set_error(r, 405, "method_not_allowed", NULL, "%s is not allowed on %.200s (Allow: %s)",
+                      method, url, r->allow);
+        else
+            set_error(r, 404, "not_found", NULL, "no such route: %.200s", url);
+        return;
+    }
+    qcheck q = {r->route->query, NULL};
+    MHD_get_connection_values(r->conn, MHD_GET_ARGUMENT_KIND, query_iter, &q);
+    if (q.bad) {
+        set_error(r, 400, "unknown_parameter", q.bad, "unknown query parameter '%.64s'%s%s",
+                  q.bad, r->route->query[0] ? "; accepted: " : "", r->route->query);
+        return;
+    }
+    if (r->s->stopping && r->route->body) {
+        set_error(r, 503, "shutting_down", NULL, "the daemon is shutting down");
+        return;
+    }
+    if (r->route->body)
+        body_begin(r);
+}
+
+static enum MHD_Result ahc(void *cls, struct MHD_Connection *c, const char *url,
+                           const char *method, const char *version, const char *upload_data,
+                           size_t *upload_data_size, void **req_cls)
+{
+    (void)version;
+    req_t *r = *req_cls;
+    if (!r) {
+        r = calloc(1, sizeof *r);
+        if (!r)
+            return MHD_NO;
+        r->s = cls;
+        r->conn = c;
+        r->route_index = -1;
+        r->t0 = util_mono();
+        r->up.fd = -1;
+        *req_cls = r;
+        begin(r, url, method);
+        if (r->err_status && has_body(r)) {
+            send_set_error(r); /* refused before the body is read */
+            if (!r->status)
+                return MHD_NO;
+        }
+        return MHD_YES;
+    }
+    if (r->status) { /* already answered: drop whatever else arrives */
+        *upload_data_size = 0;
+        return MHD_YES;
+    }
+    if (*upload_data_size) {
+        body_feed(r, upload_data, *upload_data_size);
+        *upload_data_size = 0;
+        if (r->err_status) {
+            /* Answer now and stop reading the body: MHD sends the response
+             * and closes the connection instead of draining the upload. */
+            send_set_error(r);
+            if (!r->status)
+                return MHD_NO;
+        }
+        return MHD_YES;
+    }
+    body_end(r);
+    if (r->err_status)
+        send_set_error(r);
+    else
+        r->route->handler(r);
+    if (!r->status)
+        http_error(r, 500, "internal", NULL, "no response produced");
+    return MHD_YES;
+}
+
+static void completed(void *cls, struct MHD_Connection *c, void **req_cls,
+                      enum MHD_RequestTerminationCode toe)
+{
+    (void)c;
+    srv_t *s = cls;
+    req_t *r = *req_cls;
+    if (!r)
+        return;
+    *req_cls = NULL;
+    double ms = 1e3 * (util_mono() - r->t0);
+    if (r->pp)
+        MHD_destroy_post_processor(r->pp);
+    upload_discard(&r->up);
+    metrics_request(r->route_index, r->status, ms * 1e-3);
+    if (!s->cfg.quiet)
+        util_log("%s %s %u %.1fms%s", r->method, r->path, r->status, ms,
+                 toe == MHD_REQUEST_TERMINATED_COMPLETED_OK ? "" : " (connection closed early)");
+    free(r->json);
+    free(r);
+}
+
+static void mhd_log(void *cls, const char *fmt, va_list ap)
+{
+    (void)cls;
+    char msg[512];
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    size_t n = strlen(msg);
+    while (n && (msg[n - 1] == '\n' || msg[n - 1] == '\r'))
+        msg[--n] = 0;
+    util_log("libmicrohttpd: %s", msg);
+}
+
+int http_start(srv_t *s, int listen_fd)
+{
+    unsigned base = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_ITC | MHD_USE_ERROR_LOG;
+    unsigned flavours[2] = {MHD_USE_EPOLL, MHD_USE_POLL};
+    for (int k = 0; k < 2 && !s->mhd; k++) {
+        s->mhd = MHD_start_daemon(
+            base | flavours[k], 0, NULL, NULL, ahc, s, MHD_OPTION_EXTERNAL_LOGGER, mhd_log, s,
+            MHD_OPTION_LISTEN_SOCKET, listen_fd,
+            MHD_OPTION_THREAD_POOL_SIZE, (unsigned)s->cfg.http_threads,
+            MHD_OPTION_CONNECTION_LIMIT, (unsigned)s->lim.max_connections,
+            MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)s->lim.conn_timeout_s,
+            MHD_OPTION_CONNECTION_MEMORY_LIMIT, (size_t)(128 * 1024),
+            MHD_OPTION_NOTIFY_COMPLETED, completed, s, MHD_OPTION_END);
+    }
+    return s->mhd ? 0 : -1;
+}
+
+void http_quiesce(srv_t *s)
+{
+    if (!s->mhd)
+        return;
+    MHD_socket fd = MHD_quiesce_daemon(s->mhd);
+    if (fd != MHD_INVALID_SOCKET)
+        close(fd);
+}
+
+void http_stop(srv_t *s)
+{
+    if (s->mhd)
+        MHD_stop_daemon(s->mhd);
+    s->mhd = NULL;
+}

@@ -1,0 +1,45 @@
+/* routes.h - the handlers of the route table (routes.c) and helpers they share. */
+#ifndef BVHOPTD_ROUTES_H
+#define BVHOPTD_ROUTES_H
+
+#include <stdint.h>
+
+#include "db.h"
+#include "http.h"
+
+/* routes_misc.c */
+void h_healthz(req_t *r);
+void h_metrics(req_t *r);
+
+/* routes_meshes.c */
+void h_mesh_upload(req_t *r);
+void h_mesh_list(req_t *r);
+void h_mesh_get(req_t *r);
+void h_mesh_delete(req_t *r);
+
+/* routes_jobs.c */
+void h_job_submit(req_t *r);
+void h_job_list(req_t *r);
+void h_job_get(req_t *r);
+void h_job_cancel(req_t *r);
+
+/* routes_results.c */
+void h_job_history(req_t *r);
+void h_job_bvh(req_t *r);
+void h_job_render(req_t *r);
+void h_job_image(req_t *r);
+void h_job_heatmap(req_t *r);
+
+/* This thread's database connection, or NULL after answering 503. */
+db_conn *route_db(req_t *r);
+
+/* ?limit= (default def, 1..max). 0, or -1 after answering 400. */
+int route_limit(req_t *r, int def, int max, int *out);
+
+/* An unsigned integer query parameter (absent -> def). 0, or -1 after 400. */
+int route_u64(req_t *r, const char *key, uint64_t def, uint64_t *out);
+
+/* Answers 500 for a database failure. */
+void route_db_error(req_t *r);
+
+#endif

@@ -1,0 +1,257 @@
+/* routes_jobs.c - POST/GET /v1/jobs, GET/DELETE /v1/jobs/{id}. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "job_params.h"
+#include "jobs_queue.h"
+#include "jobstore.h"
+#include "meshstore.h"
+#include "routes.h"
+#include "running.h"
+#include "util.h"
+#include "worker.h"
+
+/* How long DELETE waits for a running job to stop before answering 202. */
+#define CANCEL_WAIT_S 2.0
+
+static void send_jp_error(req_t *r, const jp_error *e)
+{
+    cJSON *extra = NULL;
+    if (e->position >= 0) {
+        extra = cJSON_CreateObject();
+        cJSON_AddNumberToObject(extra, "position", (double)e->position);
+        cJSON_AddNumberToObject(extra, "line", e->line);
+        cJSON_AddNumberToObject(extra, "column", e->col);
+    }
+    http_error_extra(r, e->status, e->code, e->field[0] ? e->field : NULL, extra, e->msg);
+}
+
+/* status 0: 200 when the job is final, 202 while it still runs. */
+static void send_job(req_t *r, db_conn *c, const char *id, unsigned status, int location)
+{
+    job_row j;
+    int rc = jobstore_get(c, id, &j);
+    if (rc != 1) {
+        route_db_error(r);
+        return;
+    }
+    if (status == 0)
+        status = jobstore_is_final(j.status) ? 200 : 202;
+    struct MHD_Response *resp = http_json_response(jobstore_json(r->s, &j));
+    if (resp && location) {
+        char loc[64];
+        snprintf(loc, sizeof loc, "/v1/jobs/%s", id);
+        MHD_add_response_header(resp, "Location", loc);
+    }
+    job_row_free(&j);
+    http_send(r, status, resp);
+}
+
+void h_job_submit(req_t *r)
+{
+    srv_t *s = r->s;
+    int multipart = r->in == IN_MULTIPART;
+    if (multipart && !r->have_mesh) {
+        http_error(r, 422, "missing_part", "mesh",
+                   "a multipart job submission needs a 'mesh' part (and optionally 'params')");
+        return;
+    }
+    const char *text = r->json ? r->json : "";
+    size_t len = r->json_len;
+    if (multipart && !r->have_params)
+        text = "{}", len = 2;
+    jp_result jp;
+    jp_error je;
+    if (jp_parse(text, len, &s->lim, !multipart, &jp, &je)) {
+        send_jp_error(r, &je);
+        return;
+    }
+    mesh_info mi;
+    store_err se;
+    if (multipart && meshstore_stage(s, &r->up, http_query(r, "format"), &mi, &se)) {
+        jp_free(&jp);
+        http_error(r, se.status, se.code, se.field[0] ? se.field : NULL, "%s", se.msg);
+        return;
+    }
+    db_conn *c = route_db(r);
+    if (!c) {
+        jp_free(&jp);
+        return;
+    }
+    if (db_begin(c)) {
+        jp_free(&jp);
+        http_error_retry(r, 503, "database_busy", 1, "the database is busy");
+        return;
+    }
+    int existed = 1;
+    char job_id[ID_BUF];
+    if (multipart) {
+        if (meshstore_commit(s, c, &r->up, &mi, &existed, &se)) {
+            db_rollback(c);
+            jp_free(&jp);
+            http_error(r, se.status, se.code, NULL, "%s", se.msg);
+            return;
+        }
+        cJSON_AddStringToObject(jp.effective, "mesh_id", mi.id);
+    } else {
+        int rc = meshstore_get(c, jp.mesh_id, &mi);
+        if (rc != 1) {
+            db_rollback(c);
+            jp_free(&jp);
+            if (rc < 0)
+                route_db_error(r);
+            else
+                http_error(r, 404, "mesh_not_found", "mesh_id", "no mesh with id '%s'",
+                           jp.mesh_id);
+            return;
+        }
+    }
+    int64_t queued = jobstore_count_status(c, "queued");
+    char *params = cJSON_PrintUnformatted(jp.effective);
+    char *limits_txt = NULL, *clamped = cJSON_PrintUnformatted(jp.clamped);
+    cJSON *lim = jp_limits_json(&s->lim);
+    limits_txt = lim ? cJSON_PrintUnformatted(lim) : NULL;
+    cJSON_Delete(lim);
+    int ok = 0, full = 0;
+    if (queued >= 0 && queued >= (int64_t)s->lim.max_queue)
+        full = 1;
+    else if (queued >= 0 && params && limits_txt && clamped && !util_new_id('j', job_id) &&
+             !jobstore_insert(c, job_id, mi.id, params, limits_txt, clamped, util_now_ms()) &&
+             !db_commit(c))
+        ok = 1;
+    free(params);
+    free(limits_txt);
+    free(clamped);
+    jp_free(&jp);
+    if (!ok) {
+        db_rollback(c);
+        if (!existed)
+            meshstore_unlink(s, &mi);
+        if (full)
+            http_error_retry(r, 429, "queue_full", 5,
+                             "the job queue is full (--max-queue); retry later");
+        else
+            route_db_error(r);
+        return;
+    }
+    if (!existed)
+        util_log("mesh %s stored: %s, %u triangles, %llu bytes", mi.id, mi.format, mi.triangles,
+                 (unsigned long long)mi.bytes);
+    util_log("job %s queued (mesh %s)", job_id, mi.id);
+    worker_notify(s);
+    send_job(r, c, job_id, 202, 1);
+}
+
+static const char *const STATUSES[] = {"queued",    "running",     "done", "failed",
+                                       "cancelled", "interrupted", NULL};
+
+void h_job_list(req_t *r)
+{
+    int limit;
+    if (route_limit(r, 50, 500, &limit))
+        return;
+    const char *status = http_query(r, "status"), *mesh = http_query(r, "mesh_id");
+    if (status) {
+        int k = 0;
+        while (STATUSES[k] && strcmp(STATUSES[k], status))
+            k++;
+        if (!STATUSES[k]) {
+            http_error(r, 400, "invalid_parameter", "status",
+                       "'status' must be one of queued, running, done, failed, cancelled, "
+                       "interrupted");
+            return;
+        }
+    }
+    if (mesh && !util_id_valid('m', mesh)) {
+        http_error(r, 400, "invalid_parameter", "mesh_id", "'mesh_id' is not a mesh id");
+        return;
+    }
+    db_conn *c = route_db(r);
+    if (!c)
+        return;
+    int64_t after = 0;
+    const char *a = http_query(r, "after");
+    if (a) {
+        after = util_id_valid('j', a) ? jobstore_seq(c, a) : 0;
+        if (after < 0) {
+            route_db_error(r);
+            return;
+        }
+        if (after == 0) {
+            http_error(r, 400, "invalid_parameter", "after", "'after' is not a known job id");
+            return;
+        }
+    }
+    cJSON *o = cJSON_CreateObject();
+    cJSON *arr = cJSON_AddArrayToObject(o, "jobs");
+    int more;
+    if (!arr || jobstore_list(r->s, c, status, mesh, after, limit, arr, &more)) {
+        cJSON_Delete(o);
+        route_db_error(r);
+        return;
+    }
+    cJSON *last = cJSON_GetArrayItem(arr, cJSON_GetArraySize(arr) - 1);
+    if (more && last)
+        cJSON_AddStringToObject(o, "next",
+                                cJSON_GetObjectItemCaseSensitive(last, "id")->valuestring);
+    else
+        cJSON_AddNullToObject(o, "next");
+    http_send_json(r, 200, o);
+}
+
+/* 1 if the {id} names a job (answers 404 / 500 otherwise). */
+static int job_exists(req_t *r, db_conn *c, job_row *j)
+{
+    int rc = util_id_valid('j', r->id) ? jobstore_get(c, r->id, j) : 0;
+    if (rc < 0)
+        route_db_error(r);
+    else if (rc == 0)
+        http_error(r, 404, "not_found", NULL, "no job with id '%.64s'", r->id);
+    return rc == 1;
+}
+
+void h_job_get(req_t *r)
+{
+    db_conn *c = route_db(r);
+    job_row j;
+    if (!c || !job_exists(r, c, &j))
+        return;
+    http_send_json(r, 200, jobstore_json(r->s, &j));
+    job_row_free(&j);
+}
+
+void h_job_cancel(req_t *r)
+{
+    db_conn *c = route_db(r);
+    job_row j;
+    if (!c || !job_exists(r, c, &j))
+        return;
+    char id[ID_BUF];
+    memcpy(id, j.id, ID_BUF);
+    int final = jobstore_is_final(j.status);
+    char st[16];
+    snprintf(st, sizeof st, "%s", j.status);
+    job_row_free(&j);
+    if (final) {
+        http_error(r, 409, "job_finished", NULL, "job %s already finished (%s)", id, st);
+        return;
+    }
+    int rc = queue_cancel(c, id);
+    if (rc < 0) {
+        route_db_error(r);
+        return;
+    }
+    if (rc == 1) {
+        util_log("job %s cancelled (was queued)", id);
+        send_job(r, c, id, 200, 0);
+        return;
+    }
+    if (rc == 2) {
+        running_cancel(r->s->running, id, CANCEL_USER);
+        worker_wait_final(r->s, id, CANCEL_WAIT_S);
+        send_job(r, c, id, 0, 0);
+        return;
+    }
+    send_job(r, c, id, 200, 0); /* it finished meanwhile */
+}

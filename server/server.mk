@@ -1,0 +1,28 @@
+# server/server.mk - the daemon bvhoptd (included by the top-level Makefile).
+# Needs libmicrohttpd, cJSON and SQLite (and libpng, already a project dep);
+# the server tests use curl and python3-jsonschema.
+
+SERVER_PCS    := libmicrohttpd libcjson sqlite3
+SERVER_SRC    := $(wildcard server/*.c)
+SERVER_OBJ    := $(SERVER_SRC:%.c=$(BUILD)/%.o)
+SERVER_CFLAGS  = $(shell pkg-config --cflags $(SERVER_PCS) 2>/dev/null)
+SERVER_LIBS    = $(shell pkg-config --libs $(SERVER_PCS) 2>/dev/null || echo -lmicrohttpd -lcjson -lsqlite3)
+
+DEBS += libmicrohttpd-dev libcjson-dev libsqlite3-dev curl python3 python3-jsonschema python3-yaml
+PCS  += $(SERVER_PCS)
+
+all: $(BUILD)/bvhoptd
+
+$(BUILD)/server/%.o: server/%.c
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(SERVER_CFLAGS) $(PNG_CFLAGS) -Icore -I$(BUILD)/server -MMD -MP -c $< -o $@
+
+# schema/schema.sql is the single source of the SQL schema: compiled in as a C string.
+$(BUILD)/server/schema_sql.inc: schema/schema.sql
+	@mkdir -p $(@D)
+	sed -e 's/\\/\\\\/g' -e 's/"/\\"/g' -e 's/^/"/' -e 's/$$/\\n"/' $< > $@
+
+$(BUILD)/server/schema_sql.o: $(BUILD)/server/schema_sql.inc
+
+$(BUILD)/bvhoptd: $(SERVER_OBJ) $(LIB)
+	$(CC) $(LDFLAGS) -o $@ $(SERVER_OBJ) $(LIB) $(SERVER_LIBS) $(PNG_LIBS) $(LDLIBS)

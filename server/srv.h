@@ -1,0 +1,64 @@
+/* srv.h - the daemon's shared state: configuration, limits, directories and
+ * the handles every module needs. One srv_t lives in main(); modules get a
+ * pointer to it (no other global state except the per-thread database
+ * connections of db.c and the metrics counters of metrics.c). */
+#ifndef BVHOPTD_SRV_H
+#define BVHOPTD_SRV_H
+
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#define SRV_PATH_MAX 4096
+
+/* Server caps: each is a command-line flag and each is reported in every job. */
+typedef struct srv_limits {
+    uint64_t max_upload_bytes; /* --max-upload-bytes: request body of a mesh upload */
+    uint64_t max_json_bytes;   /* --max-json-bytes: JSON request bodies (job parameters) */
+    uint64_t max_triangles;    /* --max-triangles: triangles of an uploaded mesh */
+    double max_time_limit_s;   /* --max-time-limit: a job's optimization time (also the default) */
+    uint64_t max_iterations;   /* --max-iterations: a job's iterations (also the default cap) */
+    uint32_t max_image_side;   /* --max-image-side: render width and height */
+    uint32_t max_threads;      /* --max-job-threads: threads one job may ask for */
+    uint32_t max_queue;        /* --max-queue: queued jobs before 429 */
+    uint32_t max_connections;  /* --max-connections: open HTTP connections */
+    uint32_t conn_timeout_s;   /* --conn-timeout: idle connection timeout */
+} srv_limits;
+
+typedef struct srv_config {
+    char listen_host[256];
+    char listen_port[16];
+    char data_dir[SRV_PATH_MAX - 256]; /* leaves room for the file names below it */
+    char port_file[SRV_PATH_MAX]; /* --port-file: write the bound port there (tests) */
+    char token[256];              /* --token or BVHOPT_TOKEN; empty = no auth */
+    uint32_t workers;             /* --workers: optimization threads */
+    uint32_t http_threads;        /* --http-threads: libmicrohttpd pool size */
+    int quiet;                    /* --quiet: no per-request log lines */
+} srv_config;
+
+struct running_set; /* worker.c */
+struct MHD_Daemon;
+
+typedef struct srv {
+    srv_config cfg;
+    srv_limits lim;
+    char db_path[SRV_PATH_MAX];
+    char mesh_dir[SRV_PATH_MAX];
+    char result_dir[SRV_PATH_MAX];
+    char tmp_dir[SRV_PATH_MAX];
+    unsigned bound_port;
+    struct MHD_Daemon *mhd;
+
+    /* Job queue signalling (the queue itself is the jobs table). */
+    pthread_mutex_t qmu;
+    pthread_cond_t qcond;  /* signalled on submit and on shutdown */
+    pthread_cond_t jdone;  /* broadcast when a running job reaches a final state */
+    atomic_int stopping;   /* set once at shutdown: workers interrupt and exit */
+    uint64_t qgen;         /* bumped (under qmu) on every submit */
+    pthread_t *worker_tids;
+    uint32_t nworkers_started;
+    struct running_set *running;
+} srv_t;
+
+#endif

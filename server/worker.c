@@ -1,0 +1,357 @@
+/* worker.c - the fixed pool of worker threads that run jobs from the queue.
+ *
+ * A worker claims the oldest queued job (jobs_queue.c), runs it with
+ * job_run (core/job.h, the same code as `bvhopt run`), streams its cost
+ * history to the database in batches from the progress callback, writes the
+ * result files, and commits the final state. Cancellation (DELETE, shutdown)
+ * goes through opt_params.cancel. */
+#include "worker.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "db.h"
+#include "err.h"
+#include "job.h"
+#include "job_params.h"
+#include "jobs_queue.h"
+#include "json_out.h"
+#include "meshstore.h"
+#include "metrics.h"
+#include "results.h"
+#include "running.h"
+#include "util.h"
+
+typedef struct worker_arg {
+    srv_t *s;
+    uint32_t k;
+} worker_arg;
+
+typedef struct progress_ctx {
+    srv_t *s;
+    uint32_t k;
+    db_conn *c;
+    int64_t seq;
+} progress_ctx;
+
+static void flush_rows(progress_ctx *pc)
+{
+    opt_progress *rows;
+    size_t n;
+    running_take_rows(pc->s->running, pc->k, &rows, &n);
+    if (!n)
+        return;
+    if (queue_write_history(pc->c, pc->seq, rows, n) == 0) {
+        running_mark_flushed(pc->s->running, pc->k, rows[n - 1].iteration);
+        free(rows);
+    } else {
+        running_return_rows(pc->s->running, pc->k, rows, n); /* retried at the next flush */
+    }
+}
+
+static void on_progress(void *ctx, const opt_progress *p)
+{
+    progress_ctx *pc = ctx;
+    metrics_iterations(1);
+    if (running_progress(pc->s->running, pc->k, p))
+        flush_rows(pc);
+}
+
+typedef struct membuf {
+    char *p;
+    size_t n, cap;
+} membuf;
+
+static int membuf_fn(void *ctx, const void *data, size_t len)
+{
+    membuf *b = ctx;
+    if (b->n + len + 1 > b->cap) {
+        size_t cap = b->cap ? b->cap : 4096;
+        while (cap < b->n + len + 1)
+            cap *= 2;
+        char *q = realloc(b->p, cap);
+        if (!q)
+            return -1;
+        b->p = q;
+        b->cap = cap;
+    }
+    memcpy(b->p + b->n, data, len);
+    b->n += len;
+    b->p[b->n] = 0;
+    return 0;
+}
+
+/* Limits that clamp nothing: stored parameters already had the caps applied. */
+static const srv_limits NO_CAPS = {0, 0, 0, 0, 0, 16384, 0, 0, 0, 0};
+
+static void run_job(srv_t *s, uint32_t k, db_conn *c, claimed_job *cj)
+{
+    running_set *rs = s->running;
+    running_begin(rs, k, cj->id, cj->seq);
+    if (cj->cancel_requested || queue_cancel_requested(c, cj->seq))
+        running_cancel_slot(rs, k, CANCEL_USER);
+    if (s->stopping)
+        running_cancel_slot(rs, k, CANCEL_SHUTDOWN);
+    util_log("job %s running (mesh %s)", cj->id, cj->mesh_id);
+
+    char err[512] = "";
+    const char *ecode = NULL;
+    int rc = -1, have_result = 0;
+    jp_result jp;
+    jp_error je;
+    mesh_t m;
+    memset(&m, 0, sizeof m);
+    job_result r;
+    memset(&r, 0, sizeof r);
+    int have_jp = 0;
+    double t0 = util_mono();
+
+    if (jp_parse(cj->params, strlen(cj->params), &NO_CAPS, 1, &jp, &je)) {
+        ecode = "invalid_params";
+        snprintf(err, sizeof err, "stored parameters: %s", je.msg);
+        goto finish;
+    }
+    have_jp = 1;
+    mesh_info mi;
+    char path[SRV_PATH_MAX];
+    mesh_format fmt;
+    if (meshstore_get(c, cj->mesh_id, &mi) != 1 ||
+        meshstore_path(s, mi.id, mi.format, path, sizeof path) ||
+        mesh_format_parse(mi.format, &fmt)) {
+        ecode = "mesh_missing";
+        snprintf(err, sizeof err, "mesh %s is not stored", cj->mesh_id);
+        goto finish;
+    }
+    if (mesh_load_file(path, fmt, NULL, &m, err, sizeof err)) {
+        ecode = "mesh_load";
+        goto finish;
+    }
+    progress_ctx pc = {s, k, c, cj->seq};
+    job_params p = jp.p;
+    p.opt.progress = on_progress;
+    p.opt.progress_ctx = &pc;
+    p.opt.cancel = &rs->slots[k].cancel;
+    rc = job_run(&m, &p, &r, err, sizeof err);
+    if (rc) {
+        ecode = rc == BVH_ECANCEL ? "cancelled" : "job_failed";
+        goto finish;
+    }
+    have_result = 1;
+
+finish:;
+    int reason = running_cancel_reason(rs, k);
+    int stopped_by_cancel =
+        rc == BVH_ECANCEL ||
+        (have_result && r.opt.stop_reason && !strcmp(r.opt.stop_reason, "cancelled"));
+    const char *status = have_result ? "done" : "failed";
+    if (reason != CANCEL_NONE && stopped_by_cancel) {
+        status = reason == CANCEL_SHUTDOWN ? "interrupted" : "cancelled";
+        ecode = status;
+        snprintf(err, sizeof err, "%s",
+                 reason == CANCEL_SHUTDOWN ? "the daemon stopped while the job was running"
+                                           : "cancelled by DELETE /v1/jobs/{id}");
+    }
+
+    job_final f;
+    memset(&f, 0, sizeof f);
+    f.status = status;
+    membuf res = {0};
+    opt_progress *rows = NULL, *tail = NULL;
+    size_t nrows = 0;
+    if (have_result) {
+        char ferr[256];
+        int ok = results_write_bvh(s, cj->id, &r.tree, m.offset, ferr, sizeof ferr) == 0;
+        f.bvh_file = ok;
+        if (ok && r.image.px) {
+            ok = results_write_png(s, cj->id, RES_PNG, &r.image, ferr, sizeof ferr) == 0;
+            f.image_file = ok;
+        }
+        if (ok && r.heatmap.px) {
+            ok = results_write_png(s, cj->id, RES_HEAT, &r.heatmap, ferr, sizeof ferr) == 0;
+            f.heatmap_file = ok;
+        }
+        if (ok && results_sync(s))
+            ok = 0, snprintf(ferr, sizeof ferr, "fsync of the results directory failed");
+        json_out j;
+        json_init(&j, membuf_fn, &res, 0);
+        job_write_json(&j, &m, &jp.p, &r, 0);
+        if (ok && json_finish(&j))
+            ok = 0, snprintf(ferr, sizeof ferr, "out of memory for the result summary");
+        if (!ok) {
+            results_unlink(s, cj->id);
+            f.bvh_file = f.image_file = f.heatmap_file = 0;
+            status = f.status = "failed";
+            ecode = "storage";
+            snprintf(err, sizeof err, "storing the result: %s", ferr);
+        } else {
+            f.result = res.p;
+        }
+        /* The complete history is in r.opt.history: write what the progress
+         * callback has not written yet (iteration 0 and the tail). */
+        running_take_rows(rs, k, &rows, &nrows);
+        free(rows);
+        rows = NULL;
+        uint64_t upto = running_flushed_upto(rs, k);
+        tail = malloc((r.opt.nhistory ? r.opt.nhistory : 1) * sizeof *tail);
+        nrows = 0;
+        if (tail)
+            for (size_t i = 0; i < r.opt.nhistory; i++)
+                if (r.opt.history[i].iteration == 0 || r.opt.history[i].iteration > upto)
+                    tail[nrows++] = r.opt.history[i];
+        f.rows = tail;
+        f.nrows = nrows;
+        if (r.opt.nhistory) {
+            f.has_progress = 1;
+            f.progress = r.opt.history[r.opt.nhistory - 1];
+        }
+    } else {
+        running_take_rows(rs, k, &rows, &nrows);
+        f.rows = rows;
+        f.nrows = nrows;
+        if (nrows) {
+            f.has_progress = 1;
+            f.progress = rows[nrows - 1];
+        }
+    }
+    if (strcmp(status, "done")) {
+        f.error_code = ecode ? ecode : "job_failed";
+        f.error_message = err[0] ? err : "the job failed";
+    }
+    double busy = util_mono() - t0;
+    if (queue_finish(c, cj->seq, &f)) {
+        results_unlink(s, cj->id);
+        util_log("job %s: cannot record the final state (left running; interrupted at the "
+                 "next start)",
+                 cj->id);
+    }
+    metrics_worker_busy(busy);
+    metrics_job_finished(f.status);
+    if (have_result)
+        util_log("job %s %s: cost %.6g -> %.6g (%.2f %% lower), %llu iterations, %s, %.3f s",
+                 cj->id, f.status, r.opt.initial_cost, r.final_cost,
+                 r.opt.initial_cost > 0
+                     ? 100.0 * (r.opt.initial_cost - r.final_cost) / r.opt.initial_cost
+                     : 0.0,
+                 (unsigned long long)r.opt.iterations,
+                 r.opt.stop_reason ? r.opt.stop_reason : "none", busy);
+    else
+        util_log("job %s %s: %s", cj->id, f.status, f.error_message ? f.error_message : "");
+
+    free(tail);
+    free(rows);
+    free(res.p);
+    if (have_result)
+        job_result_free(&r);
+    mesh_free(&m);
+    if (have_jp)
+        jp_free(&jp);
+
+    running_end(rs, k);
+    pthread_mutex_lock(&s->qmu);
+    pthread_cond_broadcast(&s->jdone);
+    pthread_mutex_unlock(&s->qmu);
+}
+
+static void *worker_main(void *arg)
+{
+    worker_arg wa = *(worker_arg *)arg;
+    free(arg);
+    srv_t *s = wa.s;
+    db_conn *c = db_get(s);
+    if (!c) {
+        util_log("worker %u: no database connection; exiting", wa.k);
+        return NULL;
+    }
+    while (!s->stopping) {
+        pthread_mutex_lock(&s->qmu);
+        uint64_t seen = s->qgen;
+        pthread_mutex_unlock(&s->qmu);
+
+        claimed_job cj;
+        int got = queue_claim(c, &cj);
+        if (got == 1) {
+            if (s->stopping) {
+                queue_unclaim(c, cj.seq);
+                free(cj.params);
+                break;
+            }
+            run_job(s, wa.k, c, &cj);
+            free(cj.params);
+            continue;
+        }
+        pthread_mutex_lock(&s->qmu);
+        if (!s->stopping && s->qgen == seen) {
+            struct timespec ts;
+            clock_gettime(CLOCK_REALTIME, &ts);
+            ts.tv_sec += got < 0 ? 1 : 2;
+            pthread_cond_timedwait(&s->qcond, &s->qmu, &ts);
+        }
+        pthread_mutex_unlock(&s->qmu);
+    }
+    return NULL;
+}
+
+int worker_start(srv_t *s)
+{
+    s->worker_tids = calloc(s->cfg.workers, sizeof *s->worker_tids);
+    if (!s->worker_tids)
+        return -1;
+    for (uint32_t k = 0; k < s->cfg.workers; k++) {
+        worker_arg *wa = malloc(sizeof *wa);
+        if (!wa)
+            return -1;
+        wa->s = s;
+        wa->k = k;
+        if (pthread_create(&s->worker_tids[k], NULL, worker_main, wa)) {
+            free(wa);
+            return -1;
+        }
+        s->nworkers_started++;
+    }
+    return 0;
+}
+
+void worker_notify(srv_t *s)
+{
+    pthread_mutex_lock(&s->qmu);
+    s->qgen++;
+    pthread_cond_signal(&s->qcond);
+    pthread_mutex_unlock(&s->qmu);
+}
+
+void worker_stop(srv_t *s)
+{
+    s->stopping = 1;
+    running_cancel_all(s->running, CANCEL_SHUTDOWN);
+    pthread_mutex_lock(&s->qmu);
+    pthread_cond_broadcast(&s->qcond);
+    pthread_mutex_unlock(&s->qmu);
+    for (uint32_t k = 0; k < s->nworkers_started; k++)
+        pthread_join(s->worker_tids[k], NULL);
+    s->nworkers_started = 0;
+    free(s->worker_tids);
+    s->worker_tids = NULL;
+}
+
+int worker_wait_final(srv_t *s, const char *id, double timeout_s)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    long long ns = (long long)ts.tv_nsec + (long long)(timeout_s * 1e9);
+    ts.tv_sec += (time_t)(ns / 1000000000LL);
+    ts.tv_nsec = (long)(ns % 1000000000LL);
+    pthread_mutex_lock(&s->qmu);
+    int rc = 0;
+    for (;;) {
+        if (!running_has(s->running, id)) {
+            rc = 1;
+            break;
+        }
+        if (pthread_cond_timedwait(&s->jdone, &s->qmu, &ts))
+            break;
+    }
+    pthread_mutex_unlock(&s->qmu);
+    return rc;
+}

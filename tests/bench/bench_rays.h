@@ -1,0 +1,47 @@
+/* bench_rays.h - the bench's ray sets and the timed loops that cast them
+ * through our tracer (trace.h).
+ *
+ * The rays are the renderer's (render.h): its default camera (camera.h,
+ * camera_default_view) gives one primary ray per pixel, and each primary hit
+ * found by the robust tracer gets the renderer's shadow ray
+ * (render_shadow_ray) towards its default light. Every tracer in the bench
+ * (ours and Embree) casts exactly these rays, stored as floats in the mesh
+ * frame. */
+#ifndef BENCH_RAYS_H
+#define BENCH_RAYS_H
+
+#include "bench_util.h"
+#include "mesh.h"
+#include "trace.h"
+
+/* Makes the primary rays of a w x h image and the shadow rays of their hits
+ * (traced with trace_closest on tb). Returns 0 or -1 (out of memory). */
+int bench_make_rays(const mesh_t *m, const trace_bvh *tb, int w, int h, bench_rays *out);
+
+/* Which of our traversals a loop uses. */
+typedef enum { BENCH_ROBUST = 0, BENCH_FAST = 1 } bench_path;
+
+typedef struct bench_trace_res {
+    double prim_sec, shadow_sec;   /* wall time of the primary / shadow loop */
+    trace_counters prim, shadow;   /* work counters of each loop */
+    size_t hits, occluded;
+    int loops;                     /* bench_trace_timed: passes averaged */
+} bench_trace_res;
+
+/* Casts every ray of rs through tb (closest hit for the primary rays, any hit
+ * for the shadow rays) on one thread and times each loop. With count the work
+ * counters are filled (time a run without them). tri/t may be NULL; otherwise
+ * they get per ray the triangle (-1 miss; shadow rays 0 / -1) and t. */
+void bench_trace_set(const trace_bvh *tb, const bench_rays *rs, bench_path path, int count,
+                     int32_t *tri, float *t, bench_trace_res *out);
+
+/* One timing sample: casts the whole set (no counters) again and again until
+ * at least min_sec have passed, and reports the mean seconds per pass, so a
+ * sample is long enough to rise above the noise of a shared machine. */
+void bench_trace_timed(const trace_bvh *tb, const bench_rays *rs, bench_path path, double min_sec,
+                       bench_trace_res *out);
+
+/* Shortest timing sample of the bench's tracing loops, seconds. */
+#define BENCH_MIN_SAMPLE 0.05
+
+#endif

@@ -1,0 +1,43 @@
+/* bench_tinyobj.cpp - tinyobjloader (Debian libtinyobjloader-dev, linked as
+ * Debian ships it) loading the same OBJ file our loader is timed on.
+ *
+ *   bench_tinyobj FILE
+ * One load per process, so the peak RSS (getrusage ru_maxrss) is this load's:
+ *   load loader=tinyobj scene=S bytes=B tris=T sec=X rss=R rss0=R0
+ * rss0 is the peak before loading (the process's own baseline). */
+#include <tiny_obj_loader.h>
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "bench_util.h"
+
+int main(int argc, char **argv)
+{
+    if (argc != 2) {
+        std::fprintf(stderr, "usage: bench_tinyobj FILE\n");
+        return 2;
+    }
+    const char *path = argv[1];
+    char name[256];
+    bench_scene_name(path, name, sizeof name);
+    size_t rss0 = bench_peak_rss();
+    tinyobj::attrib_t attrib;
+    std::vector<tinyobj::shape_t> shapes;
+    std::vector<tinyobj::material_t> materials;
+    std::string warn, err;
+    double t0 = bench_now();
+    bool ok = tinyobj::LoadObj(&attrib, &shapes, &materials, &warn, &err, path, NULL, true);
+    double sec = bench_now() - t0;
+    if (!ok) {
+        std::fprintf(stderr, "bench_tinyobj: %s: %s\n", path, err.c_str());
+        return 1;
+    }
+    size_t tris = 0;
+    for (size_t i = 0; i < shapes.size(); i++)
+        tris += shapes[i].mesh.num_face_vertices.size();
+    bench_rec("load", "loader=tinyobj scene=%s bytes=%zu tris=%zu sec=%.9g rss=%zu rss0=%zu", name,
+              bench_file_size(path), tris, sec, bench_peak_rss(), rss0);
+    return 0;
+}

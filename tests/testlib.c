@@ -1,0 +1,68 @@
+#include "testlib.h"
+
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+static int g_failed;
+static const char *g_skip;
+static char g_msg[1024];
+
+void test_fail(const char *file, int line, const char *fmt, ...)
+{
+    va_list ap;
+    int n = snprintf(g_msg, sizeof g_msg, "%s:%d: ", file, line);
+    va_start(ap, fmt);
+    if (n > 0 && (size_t)n < sizeof g_msg)
+        vsnprintf(g_msg + n, sizeof g_msg - (size_t)n, fmt, ap);
+    va_end(ap);
+    g_failed = 1;
+}
+
+void test_skip(const char *why) { g_skip = why; }
+
+int test_failed(void) { return g_failed; }
+
+int test_run_all(const test_case *cases, int argc, char **argv)
+{
+    int fails = 0;
+    for (const test_case *c = cases; c->name; c++) {
+        if (argc > 1 && !strstr(c->name, argv[1]))
+            continue;
+        g_failed = 0;
+        g_skip = NULL;
+        g_msg[0] = 0;
+        c->fn();
+        if (g_failed) {
+            printf("FAIL %s: %s\n", c->name, g_msg);
+            fails++;
+        } else if (g_skip) {
+            printf("SKIP %s: %s\n", c->name, g_skip);
+        } else {
+            printf("PASS %s\n", c->name);
+        }
+        fflush(stdout);
+    }
+    return fails ? 1 : 0;
+}
+
+const char *test_scene(const char *name)
+{
+    static char path[4096];
+    const char *dir = getenv("BVHOPT_SCENES");
+    if (!dir)
+        dir = "../shared/scenes";
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    return access(path, R_OK) == 0 ? path : NULL;
+}
+
+uint64_t test_rand(uint64_t *s)
+{
+    uint64_t z = (*s += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+}
+
+double test_randf(uint64_t *s) { return (double)(test_rand(s) >> 11) * (1.0 / 9007199254740992.0); }

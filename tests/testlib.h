@@ -1,0 +1,59 @@
+/* testlib.h - the project's minimal unit-test harness.
+ *
+ * Each tests/test_*.c defines a table of cases and ends with TEST_MAIN(table).
+ * The binary prints one line per case: "PASS name", "FAIL name: file:line: what"
+ * or "SKIP name: why"; tests/run.sh counts them. An optional argument runs only
+ * the cases whose name contains it. */
+#ifndef TESTLIB_H
+#define TESTLIB_H
+
+#include <stdint.h>
+#include <stdio.h>
+
+typedef struct test_case {
+    const char *name;
+    void (*fn)(void);
+} test_case;
+
+void test_fail(const char *file, int line, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+void test_skip(const char *why);
+int test_failed(void);
+int test_run_all(const test_case *cases, int argc, char **argv);
+
+/* Path of a scene in ../shared/scenes (or $BVHOPT_SCENES); NULL when absent. */
+const char *test_scene(const char *name);
+
+/* Deterministic generator (splitmix64) for randomized tests. */
+uint64_t test_rand(uint64_t *state);
+double test_randf(uint64_t *state); /* uniform in [0, 1) */
+
+#define CHECK(c)                                                                                   \
+    do {                                                                                           \
+        if (!(c)) {                                                                                \
+            test_fail(__FILE__, __LINE__, "%s", #c);                                               \
+            return;                                                                                \
+        }                                                                                          \
+    } while (0)
+
+#define CHECKF(c, ...)                                                                             \
+    do {                                                                                           \
+        if (!(c)) {                                                                                \
+            test_fail(__FILE__, __LINE__, __VA_ARGS__);                                            \
+            return;                                                                                \
+        }                                                                                          \
+    } while (0)
+
+#define SKIP(why)                                                                                  \
+    do {                                                                                           \
+        test_skip(why);                                                                            \
+        return;                                                                                    \
+    } while (0)
+
+#define TEST_MAIN(table)                                                                           \
+    int main(int argc, char **argv) { return test_run_all(table, argc, argv); }
+
+#endif

@@ -33,10 +33,10 @@ typedef struct sah_ctx {
     bvh_t *t;
     build_ref *refs;
     uint32_t nb;
-    sah_bin *bins;  /* 3 * nb */
-    uint32_t *cnt;  /* 3 * nb */
-    float *lcost;   /* nb */
-    uint32_t *lcnt; /* nb */
+    sah_bin *bins;  /* 3 axes * nb */
+    uint32_t *cnt;  /* as bins */
+    float *lcost;   /* 3 * nb: cost left of each plane */
+    uint32_t *lcnt; /* 3 * nb: count left of each plane */
 } sah_ctx;
 
 /* Bin of centroid value c on an axis with offset off and scale s (the same
@@ -48,29 +48,16 @@ static inline uint32_t bin_of(float c, float off, float s, float maxf)
     return (uint32_t)f;
 }
 
-/* ---- large ranges: binning ------------------------------------------------- */
-
-/* Bins refs[b, e) on every axis with centroid extent and returns the best
- * plane's unnormalized child cost SA_L n_L + SA_R n_R with its axis and first
- * right bin, or INFINITY when no plane has triangles on both sides. */
-static double bin_split(sah_ctx *x, const sah_task *t, float off[3], float scale[3], int *axis,
-                        uint32_t *split)
+/* Adds refs[b, e) to the bins (bins/cnt: 3 axes of nb bins each). */
+static void bin_refs(sah_ctx *x, const sah_task *t, const float off[3], const float scale[3])
 {
     const uint32_t nb = x->nb;
     const float maxf = (float)(nb - 1);
-    int valid[3];
-    for (int a = 0; a < 3; a++) {
-        float ext = t->chi[a] - t->clo[a];
-        float s = (float)nb / ext;
-        valid[a] = ext > 0 && isfinite(s);
-        off[a] = t->clo[a];
-        scale[a] = valid[a] ? s : 0.0f;
-    }
-    sah_bin *b0 = x->bins, *b1 = b0 + nb, *b2 = b1 + nb;
-    uint32_t *c0 = x->cnt, *c1 = c0 + nb, *c2 = c1 + nb;
+    sah_bin *bins = x->bins;
+    uint32_t *cnt = x->cnt;
     for (uint32_t i = 0; i < 3 * nb; i++) {
-        build_empty4(b0[i].lo, b0[i].hi);
-        c0[i] = 0;
+        build_empty4(bins[i].lo, bins[i].hi);
+        cnt[i] = 0;
     }
     const build_ref *refs = x->refs;
     const float o0 = off[0], o1 = off[1], o2 = off[2];
@@ -78,15 +65,44 @@ static double bin_split(sah_ctx *x, const sah_task *t, float off[3], float scale
     for (uint32_t i = t->b; i < t->e; i++) {
         const build_ref *r = &refs[i];
         uint32_t k0 = bin_of(r->lo[0] + r->hi[0], o0, s0, maxf);
-        uint32_t k1 = bin_of(r->lo[1] + r->hi[1], o1, s1, maxf);
-        uint32_t k2 = bin_of(r->lo[2] + r->hi[2], o2, s2, maxf);
-        build_grow4(b0[k0].lo, b0[k0].hi, r->lo, r->hi);
-        build_grow4(b1[k1].lo, b1[k1].hi, r->lo, r->hi);
-        build_grow4(b2[k2].lo, b2[k2].hi, r->lo, r->hi);
-        c0[k0]++;
-        c1[k1]++;
-        c2[k2]++;
+        uint32_t k1 = nb + bin_of(r->lo[1] + r->hi[1], o1, s1, maxf);
+        uint32_t k2 = 2 * nb + bin_of(r->lo[2] + r->hi[2], o2, s2, maxf);
+        build_grow4(bins[k0].lo, bins[k0].hi, r->lo, r->hi);
+        build_grow4(bins[k1].lo, bins[k1].hi, r->lo, r->hi);
+        build_grow4(bins[k2].lo, bins[k2].hi, r->lo, r->hi);
+        cnt[k0]++;
+        cnt[k1]++;
+        cnt[k2]++;
     }
+}
+
+/* One step of a sweep over the bins of one axis: grows the box by bin k and
+ * returns the normalized half-area times the count so far. */
+static inline float sweep_step(float lo[4], float hi[4], uint32_t *c, const sah_bin *bin,
+                               uint32_t n, float inv)
+{
+    build_grow4(lo, hi, bin->lo, bin->hi);
+    *c += n;
+    float dx = (hi[0] - lo[0]) * inv, dy = (hi[1] - lo[1]) * inv, dz = (hi[2] - lo[2]) * inv;
+    return *c ? (dx * dy + dy * dz + dz * dx) * (float)*c : 0.0f;
+}
+
+/* Bins refs[b, e) on all three axes and returns the best plane's
+ * unnormalized child cost SA_L n_L + SA_R n_R with its axis and first right
+ * bin, or INFINITY when no plane has triangles on both sides. The three
+ * axes are swept side by side (independent chains); an axis without
+ * centroid extent has every triangle in bin 0 and so offers no plane. */
+static double bin_split(sah_ctx *x, const sah_task *t, float off[3], float scale[3], int *axis,
+                        uint32_t *split)
+{
+    const uint32_t nb = x->nb;
+    for (int a = 0; a < 3; a++) {
+        float ext = t->chi[a] - t->clo[a];
+        float s = (float)nb / ext;
+        off[a] = t->clo[a];
+        scale[a] = ext > 0 && isfinite(s) ? s : 0.0f;
+    }
+    bin_refs(x, t, off, scale);
     /* Costs in float on extents normalized by the node's largest extent
      * (no overflow for any coordinate range; areas are at most 3 * n). */
     float ext = 0;
@@ -94,44 +110,55 @@ static double bin_split(sah_ctx *x, const sah_task *t, float off[3], float scale
         float d = t->hi[k] - t->lo[k];
         ext = d > ext ? d : ext;
     }
-    const float inv = ext > 0 && isfinite(1.0f / ext) ? 1.0f / ext : 1.0f;
+    const int norm = ext > 0 && isfinite(1.0f / ext);
+    const float inv = norm ? 1.0f / ext : 1.0f;
+    const sah_bin *b0 = x->bins, *b1 = b0 + nb, *b2 = b1 + nb;
+    const uint32_t *n0 = x->cnt, *n1 = n0 + nb, *n2 = n1 + nb;
+    float *lc0 = x->lcost, *lc1 = lc0 + nb, *lc2 = lc1 + nb;
+    uint32_t *ln0 = x->lcnt, *ln1 = ln0 + nb, *ln2 = ln1 + nb;
+    float lo0[4], hi0[4], lo1[4], hi1[4], lo2[4], hi2[4];
+    uint32_t c0 = 0, c1 = 0, c2 = 0;
+    build_empty4(lo0, hi0);
+    build_empty4(lo1, hi1);
+    build_empty4(lo2, hi2);
+    for (uint32_t i = 0; i + 1 < nb; i++) {
+        lc0[i] = sweep_step(lo0, hi0, &c0, &b0[i], n0[i], inv);
+        lc1[i] = sweep_step(lo1, hi1, &c1, &b1[i], n1[i], inv);
+        lc2[i] = sweep_step(lo2, hi2, &c2, &b2[i], n2[i], inv);
+        ln0[i] = c0;
+        ln1[i] = c1;
+        ln2[i] = c2;
+    }
+    build_empty4(lo0, hi0);
+    build_empty4(lo1, hi1);
+    build_empty4(lo2, hi2);
+    c0 = c1 = c2 = 0;
     float best = INFINITY;
-    for (int a = 0; a < 3; a++) {
-        if (!valid[a])
-            continue;
-        const sah_bin *ab = x->bins + (size_t)a * nb;
-        const uint32_t *ac = x->cnt + (size_t)a * nb;
-        float lo[4], hi[4];
-        build_empty4(lo, hi);
-        uint32_t cnt = 0;
-        for (uint32_t i = 0; i + 1 < nb; i++) {
-            build_grow4(lo, hi, ab[i].lo, ab[i].hi);
-            cnt += ac[i];
-            float dx = (hi[0] - lo[0]) * inv, dy = (hi[1] - lo[1]) * inv,
-                  dz = (hi[2] - lo[2]) * inv;
-            x->lcnt[i] = cnt;
-            x->lcost[i] = cnt ? (dx * dy + dy * dz + dz * dx) * (float)cnt : 0.0f;
-        }
-        build_empty4(lo, hi);
-        cnt = 0;
-        for (uint32_t i = nb - 1; i > 0; i--) {
-            build_grow4(lo, hi, ab[i].lo, ab[i].hi);
-            cnt += ac[i];
-            float dx = (hi[0] - lo[0]) * inv, dy = (hi[1] - lo[1]) * inv,
-                  dz = (hi[2] - lo[2]) * inv;
-            if (!cnt || !x->lcnt[i - 1])
-                continue;
-            float c = x->lcost[i - 1] + (dx * dy + dy * dz + dz * dx) * (float)cnt;
-            if (c < best) {
-                best = c;
-                *axis = a;
-                *split = i;
-            }
+    for (uint32_t i = nb - 1; i > 0; i--) {
+        float r0 = sweep_step(lo0, hi0, &c0, &b0[i], n0[i], inv);
+        float r1 = sweep_step(lo1, hi1, &c1, &b1[i], n1[i], inv);
+        float r2 = sweep_step(lo2, hi2, &c2, &b2[i], n2[i], inv);
+        float s0 = c0 && ln0[i - 1] ? r0 + lc0[i - 1] : INFINITY;
+        float s1 = c1 && ln1[i - 1] ? r1 + lc1[i - 1] : INFINITY;
+        float s2 = c2 && ln2[i - 1] ? r2 + lc2[i - 1] : INFINITY;
+        /* ties: lower axis, then (as the sweep goes down) the lower plane */
+        if (s0 <= best && s0 <= s1 && s0 <= s2 && s0 < INFINITY) {
+            best = s0;
+            *axis = 0;
+            *split = i;
+        } else if (s1 <= best && s1 <= s2 && s1 < INFINITY) {
+            best = s1;
+            *axis = 1;
+            *split = i;
+        } else if (s2 <= best && s2 < INFINITY) {
+            best = s2;
+            *axis = 2;
+            *split = i;
         }
     }
     if (best == INFINITY)
         return INFINITY;
-    double e = (double)ext > 0 ? (double)ext : 1.0;
+    double e = norm ? (double)ext : 1.0;
     return 2.0 * (double)best * e * e;
 }
 
@@ -207,8 +234,8 @@ int build_sah_binned(const mesh_t *m, const build_cfg *cfg, bvh_t *t, char *err,
     x.refs = build_big_alloc((size_t)n * sizeof *x.refs);
     x.bins = malloc((size_t)3 * x.nb * sizeof *x.bins);
     x.cnt = malloc((size_t)3 * x.nb * sizeof *x.cnt);
-    x.lcost = malloc((size_t)x.nb * sizeof *x.lcost);
-    x.lcnt = malloc((size_t)x.nb * sizeof *x.lcnt);
+    x.lcost = malloc((size_t)3 * x.nb * sizeof *x.lcost);
+    x.lcnt = malloc((size_t)3 * x.nb * sizeof *x.lcnt);
     build_stack st;
     build_stack_init(&st, sizeof(sah_task));
     int rc = BVH_OK;

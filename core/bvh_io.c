@@ -2,21 +2,16 @@
  * structural checks every reader applies to the tree it decoded.
  *
  * The readers live in bvh_io_read_json.c and bvh_io_bin.c; the three files
- * share the prototypes below (kept identical in each; there is no private
- * header for them). */
+ * share the prototypes of bvh_io_internal.h. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "aabb.h"
 #include "bvh_io.h"
+#include "bvh_io_internal.h"
 #include "err.h"
 
-int bvh_io_read_binary(const unsigned char *p, size_t len, bvh_t *out, double offset[3],
-                       char *err, size_t errlen);
-int bvh_io_read_json(const unsigned char *p, size_t len, bvh_t *out, double offset[3],
-                     char *err, size_t errlen);
-int bvh_io_check(bvh_t *t, char *err, size_t errlen);
 
 int bvh_write_file_fn(void *ctx, const void *data, size_t len)
 {

@@ -8,12 +8,8 @@
 #include <string.h>
 
 #include "bvh_io.h"
+#include "bvh_io_internal.h"
 #include "err.h"
-
-/* Shared with bvh_io.c (no private header: see bvh_io.c). */
-int bvh_io_read_binary(const unsigned char *p, size_t len, bvh_t *out, double offset[3],
-                       char *err, size_t errlen);
-int bvh_io_check(bvh_t *t, char *err, size_t errlen);
 
 #define BIN_HEADER 64u
 #define BIN_NODE 36u

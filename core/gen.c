@@ -2,8 +2,7 @@
  * generator shares (splitmix64, exact-size allocation, appending vertices and
  * triangles), the regular kinds (sphere, cube, grid, soup), OBJ output and
  * conversion to a mesh. The hard cases of DESIGN.md section 5 are in
- * gen_hard.c; the two files share the gen_* helpers declared below (there is
- * no private header for them). */
+ * gen_hard.c; the two files share the helpers of gen_internal.h. */
 #include "gen.h"
 
 #include <math.h>
@@ -12,25 +11,7 @@
 
 #include "err.h"
 
-/* ---- shared helpers (also used by gen_hard.c) ---- */
-
-uint64_t gen_rand(uint64_t *s);
-double gen_randf(uint64_t *s);
-int gen_alloc(gen_mesh *g, uint64_t nverts, uint64_t ntris, char *err, size_t errlen);
-uint32_t gen_vert(gen_mesh *g, double x, double y, double z);
-void gen_tri(gen_mesh *g, uint32_t a, uint32_t b, uint32_t c);
-uint32_t gen_closed_grid_size(uint64_t tris);
-uint64_t gen_closed_verts(uint32_t n);
-void gen_closed_box(gen_mesh *g, uint32_t n, int sphere, const double centre[3], double size,
-                    uint64_t *rng);
-
-/* The hard kinds (gen_hard.c). */
-int gen_far_offset(uint32_t tris, uint64_t seed, gen_mesh *g, char *err, size_t errlen);
-int gen_degenerate_mix(uint32_t tris, uint64_t seed, gen_mesh *g, char *err, size_t errlen);
-int gen_slivers(uint32_t tris, uint64_t seed, gen_mesh *g, char *err, size_t errlen);
-int gen_coplanar(uint32_t tris, uint64_t seed, gen_mesh *g, char *err, size_t errlen);
-int gen_duplicates(uint32_t tris, uint64_t seed, gen_mesh *g, char *err, size_t errlen);
-int gen_multiscale(uint32_t tris, uint64_t seed, gen_mesh *g, char *err, size_t errlen);
+#include "gen_internal.h"
 
 /* Largest triangle count a generator accepts (keeps every vertex count and
  * allocation far inside 32-bit indices). */

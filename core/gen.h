@@ -1,6 +1,6 @@
 /* gen.h - generated scenes, so tests, the demo and benchmarks need no outside data.
  *
- * Kinds: "sphere" (closed UV sphere), "cube" (closed subdivided cube), "grid"
+ * Kinds: "sphere" (closed cube-sphere), "cube" (closed subdivided cube), "grid"
  * (flat heightfield-like grid with gentle relief), "soup" (random triangles in a
  * cube), and the hard cases of DESIGN.md section 5: "far_offset" (small
  * triangles 1e7 from the origin), "degenerate_mix" (zero-area triangles of

@@ -9,22 +9,7 @@
 #include "err.h"
 #include "gen.h"
 
-/* From gen.c (no private header: see gen.c). */
-uint64_t gen_rand(uint64_t *s);
-double gen_randf(uint64_t *s);
-int gen_alloc(gen_mesh *g, uint64_t nverts, uint64_t ntris, char *err, size_t errlen);
-uint32_t gen_vert(gen_mesh *g, double x, double y, double z);
-void gen_tri(gen_mesh *g, uint32_t a, uint32_t b, uint32_t c);
-uint64_t gen_closed_verts(uint32_t n);
-void gen_closed_box(gen_mesh *g, uint32_t n, int sphere, const double centre[3], double size,
-                    uint64_t *rng);
-
-int gen_far_offset(uint32_t tris, uint64_t seed, gen_mesh *g, char *err, size_t errlen);
-int gen_degenerate_mix(uint32_t tris, uint64_t seed, gen_mesh *g, char *err, size_t errlen);
-int gen_slivers(uint32_t tris, uint64_t seed, gen_mesh *g, char *err, size_t errlen);
-int gen_coplanar(uint32_t tris, uint64_t seed, gen_mesh *g, char *err, size_t errlen);
-int gen_duplicates(uint32_t tris, uint64_t seed, gen_mesh *g, char *err, size_t errlen);
-int gen_multiscale(uint32_t tris, uint64_t seed, gen_mesh *g, char *err, size_t errlen);
+#include "gen_internal.h"
 
 /* round(x * share) for a share of the requested count. */
 static uint32_t part(uint32_t tris, double share) { return (uint32_t)floor(tris * share + 0.5); }

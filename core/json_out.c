@@ -30,7 +30,7 @@ static void put(json_out *j, const char *s, size_t n)
     j->used += n;
 }
 
-static void putc1(json_out *j, char c)
+static inline void putc1(json_out *j, char c)
 {
     if (j->used == sizeof j->buf)
         flush(j);
@@ -47,7 +47,7 @@ static void newline(json_out *j)
 }
 
 /* Emits the separator that goes before a value or a key at this level. */
-static void before_value(json_out *j)
+static inline void before_value(json_out *j)
 {
     if (j->after_key) {
         j->after_key = 0;
@@ -197,7 +197,7 @@ static uint64_t float_digits_int(uint64_t F, uint64_t h2lo, uint64_t h2hi, int e
  * 2-digit lanes of 16 bits, each into two 1-digit bytes; the constants are
  * exact quotients in those ranges: (x * 5243) >> 19 == x / 100 for
  * x < 10000, (x * 103) >> 10 == x / 10 for x < 100 (checked exhaustively). */
-static uint64_t digits8(uint32_t v)
+static inline uint64_t digits8(uint32_t v)
 {
     uint64_t x = (uint64_t)(v / 10000) | (uint64_t)(v % 10000) << 32;
     uint64_t hund = ((x * 5243) >> 19) & (0x7Full | 0x7Full << 32);
@@ -206,13 +206,16 @@ static uint64_t digits8(uint32_t v)
     return (tens | (y - 10 * tens) << 8) + 0x3030303030303030ull;
 }
 
-/* Stores v's bytes at p, least significant first (one mov on x86). */
-static void store_le64(char *p, uint64_t v)
+/* Stores v's bytes at p, least significant first (gcc and clang merge the
+ * byte stores into one). */
+static inline void store_le64(char *p, uint64_t v)
 {
-    unsigned char b[8];
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+    memcpy(p, &v, 8);
+#else
     for (int i = 0; i < 8; i++)
-        b[i] = (unsigned char)(v >> (8 * i));
-    memcpy(p, b, 8);
+        p[i] = (char)(unsigned char)(v >> (8 * i));
+#endif
 }
 
 /* Shortest decimal that reads back (strtof, round to nearest) as the same
@@ -336,13 +339,12 @@ static size_t format_float(float f, char *out)
     uint32_t v = (uint32_t)best;
     int nd = 1 + (v >= 10) + (v >= 100) + (v >= 1000) + (v >= 10000) + (v >= 100000) +
              (v >= 1000000) + (v >= 10000000) + (v >= 100000000);
-    uint64_t lo, hi;
+    uint64_t lo, hi, w = digits8(nd == 9 ? v % 100000000 : v);
     if (nd == 9) {
-        uint64_t w = digits8(v % 100000000);
         lo = (uint64_t)('0' + v / 100000000) | w << 8;
         hi = w >> 56;
     } else {
-        lo = digits8(v) >> (8 * (8 - nd)); /* drop the leading zeros */
+        lo = w >> (8 * (8 - nd)); /* drop the leading zeros */
         hi = 0;
     }
     int e = exp_last + nd - 1; /* exponent of the first digit */
@@ -366,7 +368,7 @@ static size_t format_float(float f, char *out)
             p += nd + 1;
         }
     } else if (e < 0 && e >= -5) { /* 0.000ddd */
-        store_le64(p, 0x303030303030 << 16 | (uint64_t)'.' << 8 | '0'); /* "0.000000" */
+        store_le64(p, 0x303030303030ull << 16 | (uint64_t)'.' << 8 | '0'); /* "0.000000" */
         p += 1 - e;
         store_le64(p, lo);
         store_le64(p + 8, hi);

@@ -125,27 +125,38 @@ typedef struct mesh_text {
     char *tail_copy;      /* the last lines, '\n'-terminated and padded */
     size_t tail_len;      /* bytes of tail_copy up to its final '\n' */
     uint64_t line;        /* number of the line last returned (1-based) */
+    int in_tail;          /* reading tail_copy */
+    int mapped;           /* data is our file mapping: drop pages behind */
+    const char *base, *dropped; /* the mapping; pages before dropped are gone */
+    size_t next_drop;     /* offset from base of the next drop */
 } mesh_text;
 
-/* Returns 0 or BVH_ENOMEM (copying the last lines). */
-int mesh_text_init(mesh_text *t, const char *data, size_t len);
+/* Returns 0 or BVH_ENOMEM (copying the last lines). With mapped, the pages
+ * before the line being read are dropped every few MiB (mesh_map_drop). */
+int mesh_text_init(mesh_text *t, const char *data, size_t len, int mapped);
 /* Next line (ends at the first '\n' at or after it), or NULL after the last. */
 const char *mesh_text_next(mesh_text *t);
 void mesh_text_free(mesh_text *t);
 
-/* Text helpers: whitespace within a line is ' ', '\t', '\r', '\v', '\f'. */
-static inline int mesh_isspace(char c)
+/* Text helpers: whitespace within a line is ' ', '\t', '\r', '\v', '\f'
+ * (tested with one shift of a bit mask, as these sit in hot loops). */
+MESH_INLINE int mesh_isspace(char c)
 {
-    return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f';
+    unsigned u = (unsigned char)c;
+    return u <= 32u && ((0x100003A00ull >> u) & 1u);
 }
-static inline const char *mesh_skip_space(const char *p)
+MESH_INLINE const char *mesh_skip_space(const char *p)
 {
     while (mesh_isspace(*p))
         p++;
     return p;
 }
 /* A byte that may end a number or word: whitespace or '\n'. */
-static inline int mesh_isdelim(char c) { return c == '\n' || mesh_isspace(c); }
+MESH_INLINE int mesh_isdelim(char c)
+{
+    unsigned u = (unsigned char)c;
+    return u <= 32u && ((0x100003E00ull >> u) & 1u);
+}
 
 /* Writes a short printable excerpt of the token at p (up to its end) into buf,
  * for messages ("'3.1+e2'"). */
@@ -165,10 +176,10 @@ int mesh_load_ply(const char *data, size_t len, const mesh_limits *lim, int mapp
  * reread by the kernel if touched again; failures are harmless. */
 void mesh_map_prefault(const char *p, const char *e);
 void mesh_map_drop(const char **done, const char *upto);
-int mesh_load_stl(const char *data, size_t len, const mesh_limits *lim, mesh_t *out, char *err,
-                  size_t errlen);
-int mesh_load_off(const char *data, size_t len, const mesh_limits *lim, mesh_t *out, char *err,
-                  size_t errlen);
+int mesh_load_stl(const char *data, size_t len, const mesh_limits *lim, int mapped, mesh_t *out,
+                  char *err, size_t errlen);
+int mesh_load_off(const char *data, size_t len, const mesh_limits *lim, int mapped, mesh_t *out,
+                  char *err, size_t errlen);
 
 /* Names what data is when no loader claims it ("a PNG image", "UTF-16 text"). */
 const char *mesh_detect_describe(const void *data, size_t len);

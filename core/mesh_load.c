@@ -14,9 +14,14 @@
 
 /* ---- text lines ------------------------------------------------------------ */
 
-int mesh_text_init(mesh_text *t, const char *data, size_t len)
+#define MESH_TEXT_DROP ((size_t)8 << 20)
+
+int mesh_text_init(mesh_text *t, const char *data, size_t len, int mapped)
 {
     memset(t, 0, sizeof *t);
+    t->mapped = mapped;
+    t->base = t->dropped = data;
+    t->next_drop = MESH_TEXT_DROP;
     /* The main region ends at the last '\n' that has MESH_TEXT_PAD bytes
      * after it; the rest is copied. */
     size_t body = len > MESH_TEXT_PAD ? len - MESH_TEXT_PAD : 0;
@@ -42,12 +47,19 @@ int mesh_text_init(mesh_text *t, const char *data, size_t len)
 const char *mesh_text_next(mesh_text *t)
 {
     if (t->p == t->end) {
-        if (!t->tail_copy || t->end == t->tail_copy + t->tail_len)
+        if (!t->tail_copy || t->in_tail)
             return NULL;
+        t->in_tail = 1;
         t->p = t->tail_copy;
         t->end = t->tail_copy + t->tail_len;
     }
     const char *s = t->p;
+    if (t->mapped && !t->in_tail && (size_t)(s - t->base) >= t->next_drop) {
+        size_t left = (size_t)(t->end - s);
+        mesh_map_drop(&t->dropped, s);
+        mesh_map_prefault(s, s + (left < MESH_TEXT_DROP ? left : MESH_TEXT_DROP));
+        t->next_drop = (size_t)(s - t->base) + MESH_TEXT_DROP;
+    }
     const char *nl = memchr(s, '\n', (size_t)(t->end - s));
     t->p = nl + 1; /* a '\n' always exists: end[-1] == '\n' */
     t->line++;
@@ -130,8 +142,8 @@ static int mesh_load_buf(const void *data, size_t len, mesh_format fmt, const me
     switch (fmt) {
     case MESH_FMT_OBJ: rc = mesh_load_obj(data, len, lim, mapped, out, err, errlen); break;
     case MESH_FMT_PLY: rc = mesh_load_ply(data, len, lim, mapped, out, err, errlen); break;
-    case MESH_FMT_STL: rc = mesh_load_stl(data, len, lim, out, err, errlen); break;
-    case MESH_FMT_OFF: rc = mesh_load_off(data, len, lim, out, err, errlen); break;
+    case MESH_FMT_STL: rc = mesh_load_stl(data, len, lim, mapped, out, err, errlen); break;
+    case MESH_FMT_OFF: rc = mesh_load_off(data, len, lim, mapped, out, err, errlen); break;
     default: return bvh_seterr(err, errlen, BVH_EINVAL, "unknown mesh format %d", (int)fmt);
     }
     if (rc)

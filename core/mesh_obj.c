@@ -24,7 +24,6 @@ typedef struct obj_ctx {
     size_t errlen;
 } obj_ctx;
 
-static int obj_isspace(char c) { return c == ' ' || c == '\t' || c == '\r'; }
 
 static int obj_fail_grow(obj_ctx *c, int rc, const char *what, uint64_t lim)
 {
@@ -53,7 +52,7 @@ static int obj_vertex_rest(obj_ctx *c, const char **pp)
 {
     const char *p = *pp;
     for (;;) {
-        while (obj_isspace(*p))
+        while (mesh_isspace(*p))
             p++;
         if (*p == '\n' || *p == '#')
             break;
@@ -139,7 +138,7 @@ static int obj_region(obj_ctx *c, const char *p, const char *end)
 
     while (p < end) {
         c->line++;
-        while (obj_isspace(*p))
+        while (mesh_isspace(*p))
             p++;
         char c0 = *p;
         if (c0 == 'v' && mesh_isdelim(p[1])) {
@@ -153,21 +152,21 @@ static int obj_region(obj_ctx *c, const char *p, const char *end)
             }
             double *d = V + 3 * nv;
             const char *q;
-            while (obj_isspace(*p))
+            while (mesh_isspace(*p))
                 p++;
             if (!(q = pn_double(p, d)) || !mesh_isdelim(*q)) {
                 OBJ_SYNC();
                 return obj_fail_coord(c, p, 0);
             }
             p = q;
-            while (obj_isspace(*p))
+            while (mesh_isspace(*p))
                 p++;
             if (!(q = pn_double(p, d + 1)) || !mesh_isdelim(*q)) {
                 OBJ_SYNC();
                 return obj_fail_coord(c, p, 1);
             }
             p = q;
-            while (obj_isspace(*p))
+            while (mesh_isspace(*p))
                 p++;
             if (!(q = pn_double(p, d + 2)) || !mesh_isdelim(*q)) {
                 OBJ_SYNC();
@@ -186,7 +185,7 @@ static int obj_region(obj_ctx *c, const char *p, const char *end)
             hi1 = y > hi1 ? y : hi1;
             lo2 = z < lo2 ? z : lo2;
             hi2 = z > hi2 ? z : hi2;
-            while (obj_isspace(*p))
+            while (mesh_isspace(*p))
                 p++;
             if (*p != '\n') {
                 if ((rc = obj_vertex_rest(c, &p)) != 0) {
@@ -201,7 +200,7 @@ static int obj_region(obj_ctx *c, const char *p, const char *end)
             p++;
             uint32_t n = 0, i0 = 0, iprev = 0;
             for (;;) {
-                while (obj_isspace(*p))
+                while (mesh_isspace(*p))
                     p++;
                 if (*p == '\n' || *p == '#')
                     break;
@@ -350,7 +349,7 @@ int mesh_load_obj(const char *data, size_t len, const mesh_limits *lim, int mapp
         len -= 3;
     }
     mesh_text txt;
-    if (mesh_text_init(&txt, data, len))
+    if (mesh_text_init(&txt, data, len, 0)) /* blocks drop pages themselves */
         return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory");
     /* Reserve for a typical text density (>= 24 bytes a vertex, >= 12 bytes a
      * triangle); the arrays grow past it if needed. */

@@ -174,15 +174,15 @@ static int off_body(off_ctx *c, size_t len)
     return 0;
 }
 
-int mesh_load_off(const char *data, size_t len, const mesh_limits *lim, mesh_t *out, char *err,
-                  size_t errlen)
+int mesh_load_off(const char *data, size_t len, const mesh_limits *lim, int mapped, mesh_t *out,
+                  char *err, size_t errlen)
 {
     memset(out, 0, sizeof *out);
     off_ctx c;
     memset(&c, 0, sizeof c);
     c.err = err;
     c.errlen = errlen;
-    if (mesh_text_init(&c.t, data, len))
+    if (mesh_text_init(&c.t, data, len, mapped))
         return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory");
     mesh_acc_init(&c.acc, lim, 0, 0);
     int rc = off_body(&c, len);

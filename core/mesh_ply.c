@@ -477,7 +477,7 @@ static int ply_afail(ply_ctx *c, const mesh_text *t, const char *tok, const char
 static int ply_ascii(ply_ctx *c)
 {
     mesh_text t;
-    if (mesh_text_init(&t, (const char *)c->d + c->data_off, c->len - c->data_off))
+    if (mesh_text_init(&t, (const char *)c->d + c->data_off, c->len - c->data_off, c->mapped))
         return bvh_seterr(c->err, c->errlen, BVH_ENOMEM, "out of memory");
     t.line = c->header_lines;
     int rc = 0;

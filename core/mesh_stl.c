@@ -30,7 +30,7 @@ static float stl_lef32(const unsigned char *p)
 }
 
 static int stl_load_binary(const unsigned char *d, size_t len, const mesh_limits *lim,
-                           mesh_t *out, char *err, size_t errlen)
+                           int mapped, mesh_t *out, char *err, size_t errlen)
 {
     if (len < 84)
         return bvh_seterr(err, errlen, BVH_EINVAL,
@@ -75,8 +75,11 @@ static int stl_load_binary(const unsigned char *d, size_t len, const mesh_limits
                           (unsigned long long)n);
     mesh_set_frame(out, lo, hi);
     float *f = out->pos;
+    const char *dropped = (const char *)d;
     for (uint64_t i = 0; i < n; i++) {
         const unsigned char *r = d + 84 + 50 * i + 12;
+        if (mapped && (i & 0x1ffff) == 0x1ffff) /* every 6.5 MB: drop what is converted */
+            mesh_map_drop(&dropped, (const char *)r);
         for (int j = 0; j < 9; j++)
             *f++ = (float)((double)stl_lef32(r + 4 * j) - out->offset[j % 3]);
     }
@@ -244,14 +247,14 @@ static int stl_ascii_body(stl_ctx *c)
     }
 }
 
-static int stl_load_ascii(const char *data, size_t len, const mesh_limits *lim, mesh_t *out,
-                          char *err, size_t errlen)
+static int stl_load_ascii(const char *data, size_t len, const mesh_limits *lim, int mapped,
+                          mesh_t *out, char *err, size_t errlen)
 {
     stl_ctx c;
     memset(&c, 0, sizeof c);
     c.err = err;
     c.errlen = errlen;
-    if (mesh_text_init(&c.t, data, len))
+    if (mesh_text_init(&c.t, data, len, mapped))
         return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory");
     /* an ASCII facet takes at least ~100 bytes */
     mesh_acc_init(&c.acc, lim, len / 100 * 3 + 16, len / 100 + 16);
@@ -282,13 +285,13 @@ static int stl_looks_ascii(const unsigned char *d, size_t len)
     return 1;
 }
 
-int mesh_load_stl(const char *data, size_t len, const mesh_limits *lim, mesh_t *out, char *err,
-                  size_t errlen)
+int mesh_load_stl(const char *data, size_t len, const mesh_limits *lim, int mapped, mesh_t *out,
+                  char *err, size_t errlen)
 {
     const unsigned char *d = (const unsigned char *)data;
     memset(out, 0, sizeof *out);
     int binary = len >= 84 && (uint64_t)len == 84 + 50 * (uint64_t)stl_le32(d + 80);
     if (!binary && stl_looks_ascii(d, len))
-        return stl_load_ascii(data, len, lim, out, err, errlen);
-    return stl_load_binary(d, len, lim, out, err, errlen);
+        return stl_load_ascii(data, len, lim, mapped, out, err, errlen);
+    return stl_load_binary(d, len, lim, mapped, out, err, errlen);
 }

@@ -34,9 +34,11 @@
 #define DEF_STALL_BATCHES 5
 #define DEF_TABU 2
 #define DEF_AREA_FLOOR 1e-7
-#define DEF_WINDOW 200
+#define DEF_SWEEP_EVERY 50
+#define DEF_TREELET 7
+#define DEF_WINDOW 500
 #define DEF_EPSILON 1e-4
-#define DEF_MAX_ITERS 100000
+#define DEF_MAX_ITERS 0
 
 void opt_params_default(opt_params *p)
 {
@@ -62,6 +64,9 @@ void opt_params_default(opt_params *p)
     p->tabu = DEF_TABU;
     p->area_floor = DEF_AREA_FLOOR;
     p->search_limit = 0;
+    p->reject_worse = 0;
+    p->sweep_every = DEF_SWEEP_EVERY;
+    p->treelet = DEF_TREELET;
     p->anneal_t0 = 0.1;
     p->anneal_alpha = 0.95;
 }
@@ -124,6 +129,8 @@ int opt_params_check(const opt_params *p, char *err, size_t errlen)
         return bvh_seterr(err, errlen, BVH_EINVAL, "random_mix and stall_mix must be in [0, 1]");
     if (!(isfinite(p->area_floor) && p->area_floor > 0 && p->area_floor < 1))
         return bvh_seterr(err, errlen, BVH_EINVAL, "area_floor must be in (0, 1)");
+    if (p->sweep_every && (p->treelet < 3 || p->treelet > 10))
+        return bvh_seterr(err, errlen, BVH_EINVAL, "treelet must be in [3, 10] leaves");
     if (p->tabu > 63)
         return bvh_seterr(err, errlen, BVH_EINVAL, "tabu must be at most 63 batches");
     if (p->method == OPT_ANNEALING &&
@@ -285,6 +292,104 @@ static void ctx_free(opt_ctx *c)
     opt_insert_free(c);
 }
 
+/* Everything the loop needs besides the context. */
+typedef struct run_state {
+    double best_cost;
+    uint64_t best_it;
+    double *bests;       /* best cost after each history entry (convergence test) */
+    size_t caph;
+    double temperature;  /* annealing */
+    double t_floor;      /* below it annealing finishes with greedy sweeps */
+    int greedy_tail;
+} run_state;
+
+/* Stop conditions checked between iterations; NULL when none holds. */
+static const char *stop_between(const opt_ctx *c, const run_state *s, uint64_t it)
+{
+    const opt_params *p = c->p;
+    if (p->max_iterations && it >= p->max_iterations)
+        return "max_iterations";
+    if (p->target_cost > 0 && s->best_cost <= p->target_cost)
+        return "target_cost";
+    if (p->epsilon > 0 && it >= p->window) {
+        double old = s->bests[it - p->window];
+        if (old - s->best_cost <= p->epsilon * old)
+            return "converged";
+    }
+    if (p->cancel && atomic_load(p->cancel))
+        return "cancelled";
+    if (p->time_limit_s > 0 && opt_now() - c->t0 >= p->time_limit_s)
+        return "time_limit";
+    return NULL;
+}
+
+/* After an iteration: the cost to record, and a new best when it is one. The
+ * best is decided on a full recount so that it is exact. */
+static double account_iteration(opt_ctx *c, run_state *s, opt_result *r, uint64_t it)
+{
+    double cost = opt_inc_cost(c);
+    c->since_best++;
+    if (!(cost < s->best_cost))
+        return cost;
+    cost = bvh_cost(c->t, c->p->cost);
+    double d = fabs(opt_inc_cost(c) - cost) / (cost > 0 ? cost : 1);
+    if (d > r->max_drift)
+        r->max_drift = d;
+    if (cost < s->best_cost) {
+        s->best_cost = cost;
+        s->best_it = it;
+        c->best_have = 0; /* the current tree is the best: log from here */
+        c->nlog = 0;
+        c->log_keep = 1;
+        c->since_best = 0;
+    }
+    return cost;
+}
+
+static int debug_check(opt_ctx *c, opt_result *r, uint64_t it, char *err, size_t errlen)
+{
+    double full = bvh_cost(c->t, c->p->cost);
+    double d = fabs(opt_inc_cost(c) - full) / (full > 0 ? full : 1);
+    if (d > r->max_drift)
+        r->max_drift = d;
+    char verr[256];
+    if (bvh_validate(c->t, c->m, verr, sizeof verr))
+        return bvh_seterr(err, errlen, BVH_EINVAL, "optimizer check after iteration %llu: %s",
+                          (unsigned long long)it, verr);
+    return BVH_OK;
+}
+
+/* One iteration of the chosen method; returns nodes moved. Sets *done to a
+ * stop reason when the method itself has nothing left to do. */
+static uint64_t iterate(opt_ctx *c, run_state *s, uint64_t it, const char **done)
+{
+    const opt_params *p = c->p;
+    uint64_t moved;
+    if (p->method == OPT_INSERTION) {
+        if (opt_candidates(c->t) == 0) {
+            *done = "converged"; /* too small: nothing may be moved */
+            return 0;
+        }
+        moved = opt_insert_batch(c, it);
+        if (p->sweep_every && it % p->sweep_every == 0 && !c->stop && !c->oom)
+            moved += opt_treelet_sweep(c, (int)p->treelet);
+        return moved;
+    }
+    int anneal = p->method == OPT_ANNEALING && !s->greedy_tail;
+    moved = opt_rotate_sweep(c, anneal ? s->temperature : 0);
+    if (c->stop)
+        return moved;
+    if (p->method == OPT_ROTATION || s->greedy_tail) {
+        if (moved == 0)
+            *done = "converged"; /* a local minimum: no rotation lowers the cost */
+    } else {
+        s->temperature *= p->anneal_alpha;
+        if (s->temperature < s->t_floor)
+            s->greedy_tail = 1; /* frozen: finish with greedy sweeps */
+    }
+    return moved;
+}
+
 int opt_run(bvh_t *t, const mesh_t *m, const opt_params *pin, opt_result *r, char *err,
             size_t errlen)
 {
@@ -309,90 +414,46 @@ int opt_run(bvh_t *t, const mesh_t *m, const opt_params *pin, opt_result *r, cha
                                   "(leaf %u has %u)", i, t->nodes[i].count);
     }
 
-    double t0 = opt_now();
+    run_state s;
+    memset(&s, 0, sizeof s);
+    opt_ctx c;
+    memset(&c, 0, sizeof c);
+    c.t0 = opt_now();
     r->initial_cost = bvh_cost(t, p.cost);
     r->cost = r->initial_cost;
-    size_t caph = 0;
-    double *bests = NULL;
-    rc = push_history(r, &caph, &bests, (opt_progress){0, r->initial_cost, 0.0, 0},
+    s.best_cost = r->initial_cost;
+    rc = push_history(r, &s.caph, &s.bests, (opt_progress){0, r->initial_cost, 0.0, 0},
                       r->initial_cost);
     if (rc) {
-        free(bests);
+        free(s.bests);
         return bvh_seterr(err, errlen, rc, "out of memory for the cost history");
     }
     if (p.method == OPT_NONE) {
-        free(bests);
-        r->seconds = opt_now() - t0;
+        free(s.bests);
+        r->seconds = opt_now() - c.t0;
         return BVH_OK;
     }
 
-    opt_ctx c;
-    memset(&c, 0, sizeof c);
     c.t = t;
     c.m = m;
     c.p = &p;
     c.rng = p.seed ^ 0x6F70745F72756E31ull; /* "opt_run1" */
-    c.t0 = t0;
     bvh_cost_sums(t, &c.inner, &c.leaf);
     c.log_keep = 1;
-
-    c.cap_log = (size_t)t->nnodes / 4 + 65536;
-    double best_cost = r->initial_cost;
-    uint64_t best_it = 0;
-
-    double avg_share = 0; /* annealing temperature scale */
-    {
-        uint32_t ninner = t->nnodes - bvh_leaves(t);
-        avg_share = ninner ? r->initial_cost / ninner : 0;
-    }
-    c.avg_share = avg_share;
-    c.ins_temp = p.ins_temp;
-    double temperature = p.anneal_t0 * avg_share;
-    int greedy_tail = 0;
+    c.cap_log = (size_t)t->nnodes / 8 + 4096;
+    uint32_t ninner = t->nnodes - bvh_leaves(t);
+    c.avg_share = ninner ? r->initial_cost / ninner : 0;
+    s.temperature = p.anneal_t0 * c.avg_share;
+    s.t_floor = 1e-4 * s.temperature;
 
     const char *reason = NULL;
     uint64_t it = 0;
-    for (;;) {
-        /* stop conditions checked between iterations */
-        if (p.max_iterations && it >= p.max_iterations) {
-            reason = "max_iterations";
+    while (!(reason = stop_between(&c, &s, it))) {
+        const char *done = NULL;
+        uint64_t moved = iterate(&c, &s, it + 1, &done);
+        if (done && moved == 0 && p.method == OPT_INSERTION) {
+            reason = done; /* nothing was run: not an iteration */
             break;
-        }
-        if (p.target_cost > 0 && best_cost <= p.target_cost) {
-            reason = "target_cost";
-            break;
-        }
-        if (p.epsilon > 0 && it >= p.window) {
-            double old = bests[it - p.window];
-            if (old - best_cost <= p.epsilon * old) {
-                reason = "converged";
-                break;
-            }
-        }
-        if (p.cancel && atomic_load(p.cancel)) {
-            reason = "cancelled";
-            break;
-        }
-        if (p.time_limit_s > 0 && opt_now() - t0 >= p.time_limit_s) {
-            reason = "time_limit";
-            break;
-        }
-
-        uint64_t moved = 0;
-        if (p.method == OPT_INSERTION) {
-            if (opt_candidates(t) == 0) {
-                reason = "converged"; /* nothing that may be moved */
-                break;
-            }
-            moved = opt_insert_batch(&c, it + 1);
-            if (p.sweep_every && (it + 1) % p.sweep_every == 0 && !c.stop && !c.oom)
-                moved += opt_treelet_sweep(&c, p.treelet >= 3 ? (int)p.treelet : 7);
-        } else {
-            double temp = p.method == OPT_ANNEALING && !greedy_tail ? temperature : 0;
-            if (p.method == OPT_ROTATION && p.treelet >= 3)
-                moved = opt_treelet_sweep(&c, (int)p.treelet);
-            else
-                moved = opt_rotate_sweep(&c, temp);
         }
         it++;
         if (c.oom) {
@@ -400,70 +461,27 @@ int opt_run(bvh_t *t, const mesh_t *m, const opt_params *pin, opt_result *r, cha
             break;
         }
         r->moved += moved;
-
-        double cost = opt_inc_cost(&c);
-        if (cost < best_cost) {
-            cost = bvh_cost(t, p.cost);
-            double inc = opt_inc_cost(&c);
-            double d = fabs(inc - cost) / (cost > 0 ? cost : 1);
-            if (d > r->max_drift)
-                r->max_drift = d;
-            if (cost < best_cost) {
-                best_cost = cost;
-                best_it = it;
-                c.best_have = 0;
-                c.nlog = 0;
-                c.log_keep = 1;
-                c.since_best = 0;
-            } else {
-                c.since_best++;
-            }
-        } else {
-            c.since_best++;
-        }
-        opt_progress e = {it, cost, opt_now() - t0, moved};
-        rc = push_history(r, &caph, &bests, e, best_cost);
+        opt_progress e = {it, account_iteration(&c, &s, r, it), opt_now() - c.t0, moved};
+        rc = push_history(r, &s.caph, &s.bests, e, s.best_cost);
         if (rc) {
             bvh_seterr(err, errlen, rc, "out of memory for the cost history");
             break;
         }
         if (p.progress)
             p.progress(p.progress_ctx, &e);
-
-        if (p.check_every && it % p.check_every == 0) {
-            double full = bvh_cost(t, p.cost);
-            double d = fabs(opt_inc_cost(&c) - full) / (full > 0 ? full : 1);
-            if (d > r->max_drift)
-                r->max_drift = d;
-            char verr[256];
-            if (bvh_validate(t, m, verr, sizeof verr)) {
-                rc = bvh_seterr(err, errlen, BVH_EINVAL, "optimizer check after iteration %llu: %s",
-                                (unsigned long long)it, verr);
-                break;
-            }
-        }
-
+        if (p.check_every && it % p.check_every == 0 && (rc = debug_check(&c, r, it, err, errlen)))
+            break;
         if (c.stop) {
             reason = c.stop == OPT_STOP_CANCEL ? "cancelled" : "time_limit";
             break;
         }
-        if (p.method == OPT_ROTATION && moved == 0) {
-            reason = "converged"; /* a local minimum: no rotation improves */
+        if (done) {
+            reason = done;
             break;
-        }
-        c.ins_temp *= p.ins_alpha > 0 ? p.ins_alpha : 1;
-        if (p.method == OPT_ANNEALING) {
-            temperature *= p.anneal_alpha;
-            if (!greedy_tail && temperature < 1e-4 * p.anneal_t0 * avg_share)
-                greedy_tail = 1; /* frozen: finish with greedy sweeps */
-            else if (greedy_tail && moved == 0) {
-                reason = "converged";
-                break;
-            }
         }
     }
 
-    /* current state: measure drift, then go back to the best tree */
+    /* drift of the last state, then back to the best tree */
     {
         double full = bvh_cost(t, p.cost);
         double d = fabs(opt_inc_cost(&c) - full) / (full > 0 ? full : 1);
@@ -478,12 +496,12 @@ int opt_run(bvh_t *t, const mesh_t *m, const opt_params *pin, opt_result *r, cha
     } /* else: an allocation failure lost the way back; the current tree is valid */
     r->cost = bvh_cost(t, p.cost);
     r->iterations = it;
-    r->best_iteration = best_it;
-    r->stop_reason = reason ? reason : (rc ? "none" : "none");
+    r->best_iteration = s.best_it;
+    r->stop_reason = reason ? reason : "none";
     r->random_picks = c.random_picks;
-    r->extra_bytes = c.peak_bytes + caph * (sizeof(opt_progress) + sizeof(double));
-    r->seconds = opt_now() - t0;
-    free(bests);
+    r->extra_bytes = c.peak_bytes + s.caph * (sizeof(opt_progress) + sizeof(double));
+    r->seconds = opt_now() - c.t0;
+    free(s.bests);
     ctx_free(&c);
     return rc;
 }

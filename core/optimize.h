@@ -63,14 +63,9 @@ typedef struct opt_params {
     uint32_t tabu;           /* slots reused by the last `tabu` batches are not measure-selected */
     double area_floor;       /* child areas below area_floor * SA(root) count as that (> 0) */
     uint64_t search_limit;   /* max queue pops per insertion search; 0 = unbounded (exact) */
-    int reject_worse;        /* undo a remove-and-reinsert step that raises the cost */
-    double ins_temp;         /* >0: keep a worse step with probability exp(-d / (ins_temp * avg)) */
-    double ins_alpha;        /* per-batch factor on ins_temp */
-    uint32_t treelet;        /* rotation method: >= 3 restructures treelets of that many leaves */
-    uint32_t ins_treelet;    /* insertion: treelet size for the clean-up after each step (0 off) */
-    uint32_t ins_treelet_up; /* how many ancestors of each reused node get the clean-up */
-    uint32_t sweep_every;    /* insertion: a treelet sweep after every K-th batch (0 off) */
-    uint32_t moves;          /* bit 1: remove X, reinsert its children; bit 2: reinsert X whole */
+    int reject_worse;        /* undo a remove-and-reinsert step that raises the cost (default 0) */
+    uint32_t sweep_every;    /* a treelet-restructuring sweep after every K-th batch; 0 = off */
+    uint32_t treelet;        /* leaves per treelet in those sweeps, 3..10 (default 7) */
 
     /* Annealing (Kensler 2008): temperature T_k = t0 * avg * alpha^k on sweep k,
      * avg = cost / inner nodes (a typical node's share of the cost); rotations

@@ -77,70 +77,6 @@ static uint32_t move_node(opt_ctx *c, uint32_t x)
     return P;
 }
 
-/* Removes X's parent only and reinserts X as a whole; returns the parent's slot. */
-static uint32_t move_subtree(opt_ctx *c, uint32_t x)
-{
-    bvh_node *nodes = c->t->nodes;
-    uint32_t P = nodes[x].parent, G = nodes[P].parent;
-    uint32_t S = nodes[P].left == x ? nodes[P].right : nodes[P].left;
-    opt_touch(c, G);
-    if (nodes[G].left == P)
-        nodes[G].left = S;
-    else
-        nodes[G].right = S;
-    opt_touch(c, S);
-    nodes[S].parent = G;
-    c->inner -= opt_area(&nodes[P]);
-    opt_refit_up(c, G);
-    insert_at(c, x, P);
-    return P;
-}
-
-/* Tries the enabled moves on x, keeps the cheapest (or none when rejecting
- * and all raise the cost). Returns the reused parent slot, BVH_NONE if the
- * tree was left as it was. */
-static uint32_t best_move(opt_ctx *c, uint32_t x)
-{
-    const opt_params *p = c->p;
-    uint32_t moves = p->moves ? p->moves : 1;
-    size_t mark = c->nlog;
-    double before = c->inner, cbefore = opt_inc_cost(c);
-    if (moves == 1 || moves == 2) {
-        uint32_t P = moves == 1 ? move_node(c, x) : move_subtree(c, x);
-        double d = opt_inc_cost(c) - cbefore;
-        int rej = p->reject_worse && d > 0;
-        if (c->ins_temp > 0 && d > 0)
-            rej = opt_randf(c) >= exp(-d / (c->ins_temp * c->avg_share));
-        if (rej && !c->oom) {
-            opt_undo_to(c, mark);
-            c->inner = before;
-            return BVH_NONE;
-        }
-        return P;
-    }
-    /* both: evaluate the pair move, undo, try the subtree move, keep the better */
-    move_node(c, x);
-    double ca = opt_inc_cost(c), ia = c->inner;
-    (void)ia;
-    opt_undo_to(c, mark);
-    c->inner = before;
-    uint32_t P = move_subtree(c, x);
-    double cb = opt_inc_cost(c);
-    if (cb <= ca) {
-        if (p->reject_worse && cb > cbefore && !c->oom) {
-            opt_undo_to(c, mark);
-            c->inner = before;
-            return BVH_NONE;
-        }
-        return P;
-    }
-    opt_undo_to(c, mark);
-    c->inner = before;
-    if (p->reject_worse && ca > cbefore)
-        return BVH_NONE;
-    return move_node(c, x);
-}
-
 static int valid_candidate(const bvh_t *t, uint32_t i)
 {
     const bvh_node *n = &t->nodes[i];
@@ -219,20 +155,14 @@ uint64_t opt_insert_batch(opt_ctx *c, uint64_t iteration)
             continue; /* slot reused earlier in this batch */
         if (!valid_candidate(t, x))
             continue;
-        uint32_t P = best_move(c, x);
-        if (P == BVH_NONE) {
+        size_t mark = c->nlog;
+        double before = c->inner, cbefore = p->reject_worse ? opt_inc_cost(c) : 0;
+        uint32_t P = move_node(c, x);
+        if (p->reject_worse && opt_inc_cost(c) > cbefore && !c->oom) {
+            opt_undo_to(c, mark); /* the tree and its sums exactly as before */
+            c->inner = before;
             opt_step_done(c);
             continue;
-        }
-        if (p->ins_treelet >= 3) {
-            uint32_t ups[2] = {x, P};
-            for (int q = 0; q < 2; q++) {
-                uint32_t a = ups[q];
-                for (uint32_t u = 0; u < p->ins_treelet_up && a != BVH_NONE; u++) {
-                    opt_treelet_at(c, a, (int)p->ins_treelet);
-                    a = t->nodes[a].parent;
-                }
-            }
         }
         h = opt_set_find(&c->sel, P);
         if (h != SIZE_MAX)

@@ -41,7 +41,6 @@ typedef struct opt_ctx {
     double inner;        /* incremental sum of SA over inner nodes */
     double leaf;         /* sum of SA * count over leaves (constant) */
     double avg_share;    /* initial cost / inner nodes: a typical node's share */
-    double ins_temp;     /* current insertion temperature (relative to avg_share) */
 
     opt_undo *log;       /* edits since the log base (see optimize.c) */
     size_t nlog, caplog;

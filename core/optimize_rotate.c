@@ -185,7 +185,7 @@ int opt_treelet_at(opt_ctx *c, uint32_t r, int n)
     int full = (1 << k) - 1;
     float blo[1 << TL_MAX][3], bhi[1 << TL_MAX][3];
     double area[1 << TL_MAX], cost[1 << TL_MAX];
-    unsigned char part[1 << TL_MAX];
+    uint16_t part[1 << TL_MAX];
     for (int m = 1; m <= full; m++) {
         int low = m & -m;
         int bit = 0;
@@ -220,7 +220,7 @@ int opt_treelet_at(opt_ctx *c, uint32_t r, int n)
             }
         }
         cost[m] = area[m] + best;
-        part[m] = (unsigned char)bp;
+        part[m] = (uint16_t)bp;
     }
     double old = 0;
     for (int i = 0; i < ni; i++)

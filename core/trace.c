@@ -14,6 +14,65 @@ typedef struct stack_ent {
     float tn;
 } stack_ent;
 
+/* Float offsets of the near and far planes (x, y, z) inside a trace_node2,
+ * for this ray's direction signs. */
+static inline void node2_offsets(const trace_rs *s, unsigned off[6])
+{
+    for (int a = 0; a < 3; a++) {
+        off[a] = (s->neg[a] ? 6u : 0u) + 2u * (unsigned)a;
+        off[3 + a] = (s->neg[a] ? 0u : 6u) + 2u * (unsigned)a;
+    }
+}
+
+TRACE_INLINE int child_hit(const trace_node2 *n, unsigned c, const unsigned off[6],
+                           const trace_rs *s, float tcull, float *tn)
+{
+    const float *b = &n->lo[0][0];
+    return trace_slab(b[off[0] + c], b[off[1] + c], b[off[2] + c], b[off[3] + c], b[off[4] + c],
+                      b[off[5] + c], s, tcull, tn);
+}
+
+/* Both children's slab tests; bit k of the result is set when child k is
+ * hit, tn[k] its entry distance. With SSE2 the two run in two lanes with the
+ * operations of trace_slab in the same order (so the same results). */
+#if defined(__SSE2__) && !defined(TRACE_PORTABLE)
+#include <emmintrin.h>
+static inline __m128 load2(const float *p)
+{
+    return _mm_loadl_pi(_mm_setzero_ps(), (const __m64 *)(const void *)p);
+}
+
+TRACE_INLINE int node2_hit(const trace_node2 *n, const unsigned off[6], const trace_rs *s,
+                           float tcull, float tn[2])
+{
+    const float *b = &n->lo[0][0];
+    const __m128 ox = _mm_set1_ps(s->o[0]), oy = _mm_set1_ps(s->o[1]), oz = _mm_set1_ps(s->o[2]);
+    const __m128 ix = _mm_set1_ps(s->inv[0]), iy = _mm_set1_ps(s->inv[1]),
+                 iz = _mm_set1_ps(s->inv[2]);
+    __m128 tnx = _mm_mul_ps(_mm_sub_ps(load2(b + off[0]), ox), ix);
+    __m128 tny = _mm_mul_ps(_mm_sub_ps(load2(b + off[1]), oy), iy);
+    __m128 tnz = _mm_mul_ps(_mm_sub_ps(load2(b + off[2]), oz), iz);
+    __m128 tfx = _mm_mul_ps(_mm_sub_ps(load2(b + off[3]), ox), ix);
+    __m128 tfy = _mm_mul_ps(_mm_sub_ps(load2(b + off[4]), oy), iy);
+    __m128 tfz = _mm_mul_ps(_mm_sub_ps(load2(b + off[5]), oz), iz);
+    const __m128 zero = _mm_setzero_ps(), inf = _mm_set1_ps(INFINITY);
+    /* NaN-ignoring max / min as a pairwise tree: the value of trace_slab's chain */
+    __m128 t0 = _mm_max_ps(tnz, _mm_max_ps(_mm_max_ps(tnx, zero), _mm_max_ps(tny, zero)));
+    __m128 t1 = _mm_min_ps(tfz, _mm_min_ps(_mm_min_ps(tfx, inf), _mm_min_ps(tfy, inf)));
+    t1 = _mm_min_ps(_mm_mul_ps(t1, _mm_set1_ps(TRACE_IZE_SCALE)), _mm_set1_ps(tcull));
+    _mm_storel_pi((__m64 *)(void *)tn, t0);
+    return _mm_movemask_ps(_mm_cmple_ps(t0, t1)) & 3;
+}
+#else
+TRACE_INLINE int node2_hit(const trace_node2 *n, const unsigned off[6], const trace_rs *s,
+                           float tcull, float tn[2])
+{
+    int h0 = child_hit(n, 0, off, s, tcull, &tn[0]);
+    int h1 = child_hit(n, 1, off, s, tcull, &tn[1]);
+    return h0 | h1 << 1;
+}
+#endif
+
 /* Ordered traversal with a fixed stack; needs depth2 - 1 <= TRACE_STACK
  * (the stack holds at most one entry per level above the current node). */
 TRACE_INLINE int trav_stack(const trace_bvh *tb, const trace_rs *s, trace_best *b, int any_hit,
@@ -22,7 +81,9 @@ TRACE_INLINE int trav_stack(const trace_bvh *tb, const trace_rs *s, trace_best *
     float tn;
     if (!trace_box_hit(tb->root_box, s, b->tcull, &tn))
         return 0;
-    stack_ent st[TRACE_STACK];
+    unsigned off[6];
+    node2_offsets(s, off);
+    stack_ent st[TRACE_STACK + 1]; /* + 1: the unconditional write above the top */
     unsigned sp = 0;
     uint32_t ref = tb->root_ref, cnt = tb->root_cnt;
     for (;;) {
@@ -30,28 +91,23 @@ TRACE_INLINE int trav_stack(const trace_bvh *tb, const trace_rs *s, trace_best *
             const trace_node2 *n = &tb->n2[ref];
             if (c)
                 c->nodes++;
-            float t0, t1;
-            int h0 = trace_box_hit(n->box[0], s, b->tcull, &t0);
-            int h1 = trace_box_hit(n->box[1], s, b->tcull, &t1);
-            if (h0 && h1) {
-                int f = t1 < t0;
+            float tn2[2];
+            int mask = node2_hit(n, off, s, b->tcull, tn2);
+            if (mask) {
+                /* Next: the nearer child when both are hit, else the one hit.
+                 * The other is written to the stack slot unconditionally and
+                 * kept only when both are hit (fewer unpredictable branches). */
+                unsigned both = mask == 3;
+                unsigned f = both ? tn2[1] < tn2[0] : (unsigned)mask >> 1;
                 st[sp].ref = n->ref[1 - f];
                 st[sp].cnt = n->cnt[1 - f];
-                st[sp].tn = f ? t0 : t1;
-                sp++;
+                st[sp].tn = tn2[1 - f];
+                sp += both;
                 ref = n->ref[f];
                 cnt = n->cnt[f];
-                tn = f ? t1 : t0;
                 continue;
             }
-            if (h0 || h1) {
-                int k = h1;
-                ref = n->ref[k];
-                cnt = n->cnt[k];
-                tn = k ? t1 : t0;
-                continue;
-            }
-        } else if (trace_leaf(tb, s, ref & ~TRACE_LEAF, cnt, tn, b, any_hit, c)) {
+        } else if (trace_leaf(tb, s, ref & ~TRACE_LEAF, cnt, b, any_hit, c)) {
             return 1;
         }
         for (;;) {
@@ -61,7 +117,6 @@ TRACE_INLINE int trav_stack(const trace_bvh *tb, const trace_rs *s, trace_best *
             if (st[sp].tn <= b->tcull) {
                 ref = st[sp].ref;
                 cnt = st[sp].cnt;
-                tn = st[sp].tn;
                 break;
             }
         }
@@ -74,7 +129,7 @@ static inline int first_child(const trace_node2 *n, const trace_rs *s)
 {
     float dot = 0.0f;
     for (int k = 0; k < 3; k++)
-        dot += ((n->box[1][k] + n->box[1][3 + k]) - (n->box[0][k] + n->box[0][3 + k])) * s->d[k];
+        dot += ((n->lo[k][1] + n->hi[k][1]) - (n->lo[k][0] + n->hi[k][0])) * s->d[k];
     return dot < 0.0f;
 }
 
@@ -87,8 +142,10 @@ TRACE_INLINE int trav_stackless(const trace_bvh *tb, const trace_rs *s, trace_be
     if (!trace_box_hit(tb->root_box, s, b->tcull, &tn))
         return 0;
     if (tb->root_ref & TRACE_LEAF)
-        return trace_leaf(tb, s, tb->root_ref & ~TRACE_LEAF, tb->root_cnt, tn, b, any_hit, c) ||
+        return trace_leaf(tb, s, tb->root_ref & ~TRACE_LEAF, tb->root_cnt, b, any_hit, c) ||
                b->tri != UINT32_MAX;
+    unsigned off[6];
+    node2_offsets(s, off);
     uint32_t node = tb->root_ref;
     int phase = 0; /* 0: entering, 1: first child done, 2: both done */
     for (;;) {
@@ -97,11 +154,11 @@ TRACE_INLINE int trav_stackless(const trace_bvh *tb, const trace_rs *s, trace_be
             if (phase == 0 && c)
                 c->nodes++;
             int f = first_child(n, s);
-            int k = phase == 0 ? f : 1 - f;
+            unsigned k = (unsigned)(phase == 0 ? f : 1 - f);
             phase++;
-            if (trace_box_hit(n->box[k], s, b->tcull, &tn)) {
+            if (child_hit(n, k, off, s, b->tcull, &tn)) {
                 if (n->ref[k] & TRACE_LEAF) {
-                    if (trace_leaf(tb, s, n->ref[k] & ~TRACE_LEAF, n->cnt[k], tn, b, any_hit, c))
+                    if (trace_leaf(tb, s, n->ref[k] & ~TRACE_LEAF, n->cnt[k], b, any_hit, c))
                         return 1;
                 } else {
                     node = n->ref[k];

@@ -13,10 +13,12 @@
  *    or tmax NaN or < 0 is a miss. Hits have 0 <= t <= tmax (t in units of d,
  *    which need not be normalized; any magnitude works: d is rescaled by an
  *    exact power of two internally when it is extreme);
- *  - the result is deterministic and independent of traversal order: the hit
- *    is the smallest (t, mesh triangle index) among the triangles the
- *    watertight test accepts, so every tracer here (binary, stackless, 4-wide,
- *    SIMD or portable) returns the same triangle and bit-identical t, u, v;
+ *  - the result is deterministic and independent of traversal order and
+ *    layout: the hit is the smallest (t, mesh triangle index) among the
+ *    triangles accepted by the watertight test and by the slab test of the
+ *    triangle's own bounding box (see trace_common.h), so every tracer here
+ *    (binary, stackless, 4-wide, SIMD or portable) returns the same triangle
+ *    and bit-identical t, u, v;
  *  - any depth: the binary traversal uses a fixed stack of TRACE_STACK
  *    entries when the tree is shallow enough for it (a traversal stack never
  *    holds more than depth-1 entries) and otherwise a stackless traversal that
@@ -55,25 +57,39 @@ typedef struct trace_counters {
     uint64_t tris;  /* ray/triangle tests */
 } trace_counters;
 
-/* Binary node: an inner node holding both children's boxes (one cache line).
+/* Binary node: an inner node holding both children's boxes (one cache line),
+ * as structure of arrays: lo[axis][child], hi[axis][child].
  * ref[k] with TRACE_LEAF set is a leaf: (ref & ~TRACE_LEAF) is the first
- * stored triangle and cnt[k] the number of triangles (0 possible when all its
- * triangles were degenerate); otherwise ref[k] is an inner node index. */
+ * stored triangle (tv, tid) and cnt[k] the number of triangles (0 possible
+ * when all its triangles were degenerate); otherwise ref[k] is an inner node
+ * index. */
 #define TRACE_LEAF 0x80000000u
 
 typedef struct trace_node2 {
-    float box[2][6]; /* per child: lo xyz, hi xyz */
+    float lo[3][2], hi[3][2];
     uint32_t ref[2];
     uint32_t cnt[2];
 } trace_node2; /* 64 bytes */
 
 /* 4-wide node collapsed from the binary tree, boxes as structure of arrays.
- * Unused slots have an empty box (lo = +inf, hi = -inf) and are never hit. */
+ * A leaf slot has (ref & ~TRACE_LEAF) = its first triangle pack and cnt its
+ * triangles (packs: ceil(cnt / 4)). Unused slots have an empty box (lo = +inf,
+ * hi = -inf) and are never hit. */
 typedef struct trace_node4 {
     float lo[3][4], hi[3][4];
     uint32_t ref[4];
     uint32_t cnt[4];
 } trace_node4; /* 128 bytes */
+
+/* Four triangles for the 4-wide path's SIMD triangle test: v[vertex][axis]
+ * [lane]. Unused lanes have NaN vertices (never hit) and id UINT32_MAX. */
+typedef struct trace_tri4 {
+    float v[3][3][4];
+    uint32_t id[4]; /* mesh triangle index */
+} trace_tri4; /* 160 bytes */
+
+/* Subtrees of at most this many triangles become one 4-wide leaf. */
+#define TRACE_WIDE_LEAF 4
 
 typedef struct trace_bvh {
     trace_node2 *n2;     /* inner nodes, depth-first order */
@@ -81,15 +97,17 @@ typedef struct trace_bvh {
     uint32_t n2count;
     trace_node4 *n4;     /* 4-wide inner nodes */
     uint32_t n4count;
+    trace_tri4 *p4;      /* triangle packs of the 4-wide leaves */
+    uint32_t p4count;
     float *tv;           /* 9 floats per stored triangle: v0, v1, v2 (leaf order) */
     uint32_t *tid;       /* mesh triangle index per stored triangle */
     uint32_t ntris;      /* stored (non-degenerate) triangles */
     uint32_t degenerate; /* triangles left out */
     float root_box[6];   /* lo xyz, hi xyz of the whole tree */
     uint32_t root_ref, root_cnt;   /* binary root (inner index or TRACE_LEAF | first) */
-    uint32_t root4_ref, root4_cnt; /* 4-wide root */
+    uint32_t root4_ref, root4_cnt; /* 4-wide root (inner index or TRACE_LEAF | pack) */
     uint32_t depth2;     /* levels of the binary tree (root alone = 1) */
-    uint32_t depth4;     /* levels of the 4-wide tree */
+    uint32_t depth4;     /* levels of 4-wide inner nodes */
 } trace_bvh;
 
 /* Builds the traversal layout of tree t over mesh m: copies triangle vertices

@@ -14,24 +14,50 @@
  * the next float above it, 1 + 2^-21, keeps the test conservative. */
 #define TRACE_IZE_SCALE (1.0f + 1.0f / 2097152.0f)
 
-/* Robust slab test of one box (lo xyz, hi xyz) against [0, min(far, tcull)].
- * NaN-ignoring min/max (`cand > acc ? cand : acc`, the same semantics as SSE
- * maxps/minps with the accumulator second): a slab distance 0 * inf = NaN,
- * from an axis-parallel ray whose origin lies on the slab plane, leaves the
- * interval unconstrained on that axis. Writes the entry distance. */
-static inline int trace_box_hit(const float *b, const trace_rs *s, float tcull, float *tnear)
+/* Robust slab test against [0, min(far, tcull)] given the box's near and far
+ * planes per axis (chosen by the sign of the ray's direction, see
+ * trace_rs.neg). NaN-ignoring min/max (`cand > acc ? cand : acc`, the
+ * semantics of SSE maxps/minps with the accumulator second): a slab distance
+ * 0 * inf = NaN, from an axis-parallel ray whose origin lies on the slab
+ * plane, leaves that axis unconstrained. The rounded result is monotonic in
+ * the box: a box containing another passes whenever the other passes. Writes
+ * the entry distance. */
+TRACE_INLINE int trace_slab(float nx, float ny, float nz, float fx, float fy, float fz,
+                            const trace_rs *s, float tcull, float *tnear)
 {
-    float tn = 0.0f, tf = INFINITY;
-    for (int k = 0; k < 3; k++) {
-        float n = (b[s->nearo[k]] - s->o[k]) * s->inv[k];
-        float f = (b[s->faro[k]] - s->o[k]) * s->inv[k];
-        tn = n > tn ? n : tn;
-        tf = f < tf ? f : tf;
-    }
+    float tnx = (nx - s->o[0]) * s->inv[0], tfx = (fx - s->o[0]) * s->inv[0];
+    float tny = (ny - s->o[1]) * s->inv[1], tfy = (fy - s->o[1]) * s->inv[1];
+    float tnz = (nz - s->o[2]) * s->inv[2], tfz = (fz - s->o[2]) * s->inv[2];
+    float tn = tnx > 0.0f ? tnx : 0.0f;
+    tn = tny > tn ? tny : tn;
+    tn = tnz > tn ? tnz : tn;
+    float tf = tfx < INFINITY ? tfx : INFINITY;
+    tf = tfy < tf ? tfy : tf;
+    tf = tfz < tf ? tfz : tf;
     tf = tf * TRACE_IZE_SCALE;
     tf = tf < tcull ? tf : tcull;
     *tnear = tn;
     return tn <= tf;
+}
+
+/* The slab test of a box stored as lo xyz, hi xyz. */
+TRACE_INLINE int trace_box_hit(const float *b, const trace_rs *s, float tcull, float *tnear)
+{
+    return trace_slab(b[s->neg[0] ? 3 : 0], b[s->neg[1] ? 4 : 1], b[s->neg[2] ? 5 : 2],
+                      b[s->neg[0] ? 0 : 3], b[s->neg[1] ? 1 : 4], b[s->neg[2] ? 2 : 5], s, tcull,
+                      tnear);
+}
+
+/* The slab test of a triangle's own bounding box (vertices v[0..8]). */
+TRACE_INLINE int trace_tri_box_hit(const float *v, const trace_rs *s, float tcull)
+{
+    float b[6], tn;
+    for (int k = 0; k < 3; k++) {
+        float lo = v[k] < v[3 + k] ? v[k] : v[3 + k], hi = v[k] > v[3 + k] ? v[k] : v[3 + k];
+        b[k] = v[6 + k] < lo ? v[6 + k] : lo;
+        b[3 + k] = v[6 + k] > hi ? v[6 + k] : hi;
+    }
+    return trace_box_hit(b, s, tcull, &tn);
 }
 
 #endif

@@ -1,16 +1,17 @@
 /* trace_common.h - internal to the tracer: the running best hit and the leaf
  * loop shared by the binary (trace.c) and 4-wide (trace_wide.c) traversals.
  *
- * Why every traversal returns the same hit: a triangle is accepted when the
- * watertight test gives 0 <= t <= tmax and its leaf box's computed entry
- * distance tn satisfies tn <= t * TRACE_CULL; the answer is the accepted
- * triangle with the smallest (t, mesh index). A box is skipped only when its
- * computed entry exceeds best_t * TRACE_CULL (or its own far distance). An
- * accepted triangle X with t_X <= best_t therefore has a leaf box that passes
- * at every culling distance the traversal ever uses, and so do all boxes
- * containing that leaf box (the rounded slab distances are monotonic in the
- * box planes). So every traversal visits the winner, whatever its order, and
- * the winner does not depend on which other triangles were tested. */
+ * Why every traversal returns the same hit: a triangle X is accepted when the
+ * watertight test gives 0 <= t_X <= tmax and the slab test of X's own
+ * bounding box passes with culling distance t_X * TRACE_CULL; the answer is
+ * the accepted triangle with the smallest (t, mesh index). A traversal skips
+ * a box only when the same slab test fails at its current culling distance
+ * best_t * TRACE_CULL >= t_X * TRACE_CULL for the winner X. The slab test is
+ * monotonic in the box and in the culling distance, and every box on the way
+ * to X contains X's own box, so every traversal, in any order and over any
+ * layout whose boxes contain their triangles, reaches X; and X is the same
+ * whichever other triangles were tested. The triangle test and the slab test
+ * compute the same IEEE operations in scalar and SIMD code. */
 #ifndef BVH_TRACE_COMMON_H
 #define BVH_TRACE_COMMON_H
 
@@ -20,12 +21,6 @@
 #include "trace.h"
 #include "trace_box.h"
 #include "trace_tri.h"
-
-#if defined(__GNUC__)
-#define TRACE_INLINE static inline __attribute__((always_inline))
-#else
-#define TRACE_INLINE static inline
-#endif
 
 typedef struct trace_best {
     float t, u, v;
@@ -41,28 +36,36 @@ static inline void trace_best_init(trace_best *b, const trace_rs *s)
     b->tcull = s->tmax * TRACE_CULL;
 }
 
-/* Tests the cnt stored triangles from first; the leaf box's entry was tn.
- * Returns 1 when any_hit and a triangle was accepted. */
+/* Offers triangle id (vertices v) hit at t <= b->t with barycentrics u, w;
+ * returns 1 when it becomes the best hit. */
+TRACE_INLINE int trace_offer(const trace_rs *s, const float *v, uint32_t id, float t, float u,
+                             float w, trace_best *b)
+{
+    if (!(t < b->t || id < b->tri))
+        return 0;
+    if (!trace_tri_box_hit(v, s, t * TRACE_CULL))
+        return 0;
+    b->t = t;
+    b->u = u;
+    b->v = w;
+    b->tri = id;
+    b->tcull = t * TRACE_CULL;
+    return 1;
+}
+
+/* Tests the cnt stored triangles (tv, tid) from first. Returns 1 when
+ * any_hit and a triangle was accepted. */
 TRACE_INLINE int trace_leaf(const trace_bvh *tb, const trace_rs *s, uint32_t first, uint32_t cnt,
-                            float tn, trace_best *b, int any_hit, trace_counters *c)
+                            trace_best *b, int any_hit, trace_counters *c)
 {
     const float *v = tb->tv + 9 * (size_t)first;
     for (uint32_t i = 0; i < cnt; i++, v += 9) {
         float t, u, w;
         if (c)
             c->tris++;
-        if (!trace_tri_hit(s, v, b->t, &t, &u, &w) || !(tn <= t * TRACE_CULL))
-            continue;
-        uint32_t id = tb->tid[first + i];
-        if (t < b->t || id < b->tri) {
-            b->t = t;
-            b->u = u;
-            b->v = w;
-            b->tri = id;
-            b->tcull = t * TRACE_CULL;
-            if (any_hit)
-                return 1;
-        }
+        if (trace_tri_hit(s, v, b->t, &t, &u, &w) && trace_offer(s, v, tb->tid[first + i], t, u, w, b) &&
+            any_hit)
+            return 1;
     }
     return 0;
 }

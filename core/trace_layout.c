@@ -1,7 +1,9 @@
 /* trace_layout.c - builds the compact traversal copy of a bvh_t (trace.h):
  * binary nodes holding their children's boxes (64 bytes), parent links for
- * the stackless fallback, a 4-wide tree collapsed from the binary one, and the
- * triangle vertices copied in leaf order (degenerate triangles left out). */
+ * the stackless fallback, a 4-wide tree collapsed from the binary one (with
+ * subtrees of up to TRACE_WIDE_LEAF triangles merged into leaves of SIMD
+ * triangle packs), and the triangle vertices copied in leaf order
+ * (degenerate triangles left out). */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -23,6 +25,7 @@ void trace_bvh_free(trace_bvh *tb)
     free(tb->n2);
     free(tb->parent2);
     free(tb->n4);
+    free(tb->p4);
     free(tb->tv);
     free(tb->tid);
     memset(tb, 0, sizeof *tb);
@@ -31,7 +34,7 @@ void trace_bvh_free(trace_bvh *tb)
 size_t trace_bvh_bytes(const trace_bvh *tb)
 {
     return (size_t)tb->n2count * (sizeof(trace_node2) + sizeof(uint32_t)) +
-           (size_t)tb->n4count * sizeof(trace_node4) +
+           (size_t)tb->n4count * sizeof(trace_node4) + (size_t)tb->p4count * sizeof(trace_tri4) +
            (size_t)tb->ntris * (9 * sizeof(float) + sizeof(uint32_t));
 }
 
@@ -48,6 +51,22 @@ static void box_grow(float *b, const float *a)
     for (int k = 0; k < 3; k++) {
         b[k] = a[k] < b[k] ? a[k] : b[k];
         b[3 + k] = a[3 + k] > b[3 + k] ? a[3 + k] : b[3 + k];
+    }
+}
+
+static void slot_get(const trace_node2 *n, int c, float *b)
+{
+    for (int a = 0; a < 3; a++) {
+        b[a] = n->lo[a][c];
+        b[3 + a] = n->hi[a][c];
+    }
+}
+
+static void slot_set(trace_node2 *n, int c, const float *b)
+{
+    for (int a = 0; a < 3; a++) {
+        n->lo[a][c] = b[a];
+        n->hi[a][c] = b[3 + a];
     }
 }
 
@@ -178,7 +197,7 @@ static int build_binary(trace_bvh *tb, const bvh_t *t, const mesh_t *m, uint32_t
             tb->root_cnt = cnt;
         } else {
             trace_node2 *p = &tb->n2[it.pidx];
-            memcpy(p->box[it.slot], box, sizeof box);
+            slot_set(p, (int)it.slot, box);
             p->ref[it.slot] = ref;
             p->cnt[it.slot] = cnt;
         }
@@ -190,13 +209,21 @@ static int build_binary(trace_bvh *tb, const bvh_t *t, const mesh_t *m, uint32_t
         for (int k = 0; k < 2; k++)
             if (!(p->ref[k] & TRACE_LEAF)) {
                 const trace_node2 *c = &tb->n2[p->ref[k]];
-                box_grow(p->box[k], c->box[0]);
-                box_grow(p->box[k], c->box[1]);
+                float b[6], cb[6];
+                slot_get(p, k, b);
+                slot_get(c, 0, cb);
+                box_grow(b, cb);
+                slot_get(c, 1, cb);
+                box_grow(b, cb);
+                slot_set(p, k, b);
             }
     }
     if (!(tb->root_ref & TRACE_LEAF)) {
-        box_grow(tb->root_box, tb->n2[tb->root_ref].box[0]);
-        box_grow(tb->root_box, tb->n2[tb->root_ref].box[1]);
+        float cb[6];
+        slot_get(&tb->n2[tb->root_ref], 0, cb);
+        box_grow(tb->root_box, cb);
+        slot_get(&tb->n2[tb->root_ref], 1, cb);
+        box_grow(tb->root_box, cb);
     }
 out:
     free(seen);
@@ -209,87 +236,158 @@ static double box_area(const float *b)
     return aabb_area(b, b + 3);
 }
 
+/* Copies the stored triangles [first, first + cnt) into packs of four;
+ * returns the first pack's index. */
+static uint32_t make_packs(trace_bvh *tb, uint32_t first, uint32_t cnt)
+{
+    uint32_t p0 = tb->p4count;
+    for (uint32_t i = 0; i < cnt; i += 4) {
+        trace_tri4 *p = &tb->p4[tb->p4count++];
+        for (uint32_t l = 0; l < 4; l++) {
+            int used = i + l < cnt;
+            const float *v = tb->tv + 9 * (size_t)(first + i + l);
+            for (int j = 0; j < 3; j++)
+                for (int a = 0; a < 3; a++)
+                    p->v[j][a][l] = used ? v[3 * j + a] : NAN;
+            p->id[l] = used ? tb->tid[first + i + l] : UINT32_MAX;
+        }
+    }
+    return p0;
+}
+
 typedef struct wide_item {
     uint32_t bin;   /* binary inner node */
     uint32_t widx;  /* its wide index */
     uint32_t depth; /* wide depth, root = 1 */
 } wide_item;
 
+/* An entry while opening a binary subtree into a wide node. */
+typedef struct wide_ent {
+    float box[6];
+    uint32_t ref, cnt;   /* binary reference */
+    uint32_t first, num; /* its stored triangle range */
+} wide_ent;
+
+static int wide_is_leaf(const wide_ent *e)
+{
+    return (e->ref & TRACE_LEAF) || e->num <= TRACE_WIDE_LEAF;
+}
+
 static int build_wide(trace_bvh *tb, char *err, size_t errlen)
 {
-    if (tb->root_ref & TRACE_LEAF) {
-        tb->root4_ref = tb->root_ref;
-        tb->root4_cnt = tb->root_cnt;
-        tb->depth4 = 1;
-        return BVH_OK;
-    }
+    uint32_t n = tb->n2count;
+    uint32_t *sub = malloc(2 * (size_t)(n ? n : 1) * sizeof *sub); /* first, count per inner node */
     size_t cap = 64, sp = 0;
     wide_item *st = malloc(cap * sizeof *st);
-    if (!st)
+    if (!sub || !st) {
+        free(sub);
+        free(st);
         return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the 4-wide layout");
+    }
+    /* Each subtree's triangles are contiguous (depth-first leaf order). */
+    for (uint32_t i = n; i-- > 0;) {
+        const trace_node2 *p = &tb->n2[i];
+        uint32_t f[2], c[2];
+        for (int k = 0; k < 2; k++) {
+            int leaf = (p->ref[k] & TRACE_LEAF) != 0;
+            f[k] = leaf ? p->ref[k] & ~TRACE_LEAF : sub[2 * p->ref[k]];
+            c[k] = leaf ? p->cnt[k] : sub[2 * p->ref[k] + 1];
+        }
+        sub[2 * i] = f[0];
+        sub[2 * i + 1] = c[0] + c[1];
+    }
+    wide_ent root;
+    memcpy(root.box, tb->root_box, sizeof root.box);
+    root.ref = tb->root_ref;
+    root.cnt = tb->root_cnt;
+    root.first = (root.ref & TRACE_LEAF) ? root.ref & ~TRACE_LEAF : sub[2 * root.ref];
+    root.num = (root.ref & TRACE_LEAF) ? root.cnt : sub[2 * root.ref + 1];
+    tb->depth4 = 1;
+    if (wide_is_leaf(&root)) {
+        tb->root4_ref = TRACE_LEAF | make_packs(tb, root.first, root.num);
+        tb->root4_cnt = root.num;
+        free(sub);
+        free(st);
+        return BVH_OK;
+    }
     tb->root4_ref = 0;
     tb->root4_cnt = 0;
     tb->n4count = 1;
-    st[sp++] = (wide_item){tb->root_ref, 0, 1};
+    st[sp++] = (wide_item){root.ref, 0, 1};
     while (sp) {
         wide_item it = st[--sp];
         if (it.depth > tb->depth4)
             tb->depth4 = it.depth;
-        /* Open the binary subtree: replace the largest inner entry by its
-         * two children until there are four entries or only leaves. */
-        const float *box[4];
-        uint32_t ref[4], cnt[4];
-        int n = 0;
-        const trace_node2 *b = &tb->n2[it.bin];
-        for (int k = 0; k < 2; k++, n++) {
-            box[n] = b->box[k];
-            ref[n] = b->ref[k];
-            cnt[n] = b->cnt[k];
+        /* Open the binary subtree: replace the largest entry that is not a
+         * wide leaf by its two children until there are four entries. */
+        wide_ent e[4];
+        int ne = 0;
+        uint32_t bin = it.bin;
+        for (int k = 0; k < 2; k++, ne++) {
+            const trace_node2 *b = &tb->n2[bin];
+            slot_get(b, k, e[ne].box);
+            e[ne].ref = b->ref[k];
+            e[ne].cnt = b->cnt[k];
+            int leaf = (b->ref[k] & TRACE_LEAF) != 0;
+            e[ne].first = leaf ? b->ref[k] & ~TRACE_LEAF : sub[2 * b->ref[k]];
+            e[ne].num = leaf ? b->cnt[k] : sub[2 * b->ref[k] + 1];
         }
-        while (n < 4) {
+        while (ne < 4) {
             int best = -1;
             double ba = -1.0;
-            for (int k = 0; k < n; k++)
-                if (!(ref[k] & TRACE_LEAF) && box_area(box[k]) > ba) {
-                    ba = box_area(box[k]);
+            for (int k = 0; k < ne; k++)
+                if (!wide_is_leaf(&e[k]) && box_area(e[k].box) > ba) {
+                    ba = box_area(e[k].box);
                     best = k;
                 }
             if (best < 0)
                 break;
-            const trace_node2 *c = &tb->n2[ref[best]];
-            box[best] = c->box[0];
-            ref[best] = c->ref[0];
-            cnt[best] = c->cnt[0];
-            box[n] = c->box[1];
-            ref[n] = c->ref[1];
-            cnt[n] = c->cnt[1];
-            n++;
-        }
-        trace_node4 *w = &tb->n4[it.widx];
-        for (int k = 0; k < 4; k++) {
-            for (int a = 0; a < 3; a++) {
-                w->lo[a][k] = k < n ? box[k][a] : INFINITY;
-                w->hi[a][k] = k < n ? box[k][3 + a] : -INFINITY;
+            const trace_node2 *c = &tb->n2[e[best].ref];
+            wide_ent kids[2];
+            for (int k = 0; k < 2; k++) {
+                slot_get(c, k, kids[k].box);
+                kids[k].ref = c->ref[k];
+                kids[k].cnt = c->cnt[k];
+                int leaf = (c->ref[k] & TRACE_LEAF) != 0;
+                kids[k].first = leaf ? c->ref[k] & ~TRACE_LEAF : sub[2 * c->ref[k]];
+                kids[k].num = leaf ? c->cnt[k] : sub[2 * c->ref[k] + 1];
             }
-            w->ref[k] = k < n ? ref[k] : TRACE_LEAF;
-            w->cnt[k] = k < n ? cnt[k] : 0;
+            e[best] = kids[0];
+            e[ne++] = kids[1];
         }
         if (sp + 4 > cap) {
             cap *= 2;
             wide_item *ns = realloc(st, cap * sizeof *ns);
             if (!ns) {
+                free(sub);
                 free(st);
                 return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the 4-wide layout");
             }
             st = ns;
         }
-        for (int k = n; k-- > 0;)
-            if (!(ref[k] & TRACE_LEAF)) {
+        trace_node4 *w = &tb->n4[it.widx];
+        for (int k = 0; k < 4; k++) {
+            for (int a = 0; a < 3; a++) {
+                w->lo[a][k] = k < ne ? e[k].box[a] : INFINITY;
+                w->hi[a][k] = k < ne ? e[k].box[3 + a] : -INFINITY;
+            }
+            w->ref[k] = TRACE_LEAF;
+            w->cnt[k] = 0;
+        }
+        for (int k = 0; k < ne; k++)
+            if (wide_is_leaf(&e[k])) {
+                w->ref[k] = TRACE_LEAF | make_packs(tb, e[k].first, e[k].num);
+                w->cnt[k] = e[k].num;
+            }
+        for (int k = ne; k-- > 0;)
+            if (!wide_is_leaf(&e[k])) {
                 uint32_t wi = tb->n4count++;
-                st[sp++] = (wide_item){ref[k], wi, it.depth + 1};
+                st[sp++] = (wide_item){e[k].ref, wi, it.depth + 1};
+                w = &tb->n4[it.widx];
                 w->ref[k] = wi;
             }
     }
+    free(sub);
     free(st);
     return BVH_OK;
 }
@@ -305,9 +403,10 @@ int trace_bvh_build(trace_bvh *out, const bvh_t *t, const mesh_t *m, char *err, 
     out->n2 = alloc64(ninner, sizeof *out->n2);
     out->parent2 = malloc((size_t)ninner * sizeof *out->parent2);
     out->n4 = alloc64(ninner, sizeof *out->n4);
+    out->p4 = alloc64(m->ntris, sizeof *out->p4);
     out->tv = malloc((size_t)(m->ntris ? m->ntris : 1) * 9 * sizeof(float));
     out->tid = malloc((size_t)(m->ntris ? m->ntris : 1) * sizeof(uint32_t));
-    if (!out->n2 || !out->parent2 || !out->n4 || !out->tv || !out->tid) {
+    if (!out->n2 || !out->parent2 || !out->n4 || !out->p4 || !out->tv || !out->tid) {
         trace_bvh_free(out);
         return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory for the trace layout");
     }

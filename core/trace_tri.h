@@ -24,11 +24,17 @@
 #pragma STDC FP_CONTRACT OFF
 #endif
 
+#if defined(__GNUC__)
+#define TRACE_INLINE static inline __attribute__((always_inline))
+#else
+#define TRACE_INLINE static inline
+#endif
+
 /* Culling slack: a box is skipped only when it starts beyond
- * best_t * TRACE_CULL, and a triangle is accepted only when its t satisfies
- * leaf_tnear <= t * TRACE_CULL. Together these make the accepted set, and so
- * the (t, index)-smallest hit, independent of the traversal order (see
- * trace.c). */
+ * best_t * TRACE_CULL, and a triangle is accepted only when its own bounding
+ * box passes the slab test up to t * TRACE_CULL. Together these make the
+ * accepted set, and so the (t, index)-smallest hit, independent of the
+ * traversal order and layout (see trace_common.h). */
 #define TRACE_CULL (1.0f + 1.0f / 4096.0f)
 
 /* Per-ray state shared by every traversal. */
@@ -36,8 +42,7 @@ typedef struct trace_rs {
     float o[3];        /* origin */
     float d[3];        /* direction (possibly rescaled, see tscale) */
     float inv[3];      /* 1 / d per axis (+-inf for a zero component) */
-    uint32_t nearo[3]; /* box float offset of the near plane per axis (k or 3+k) */
-    uint32_t faro[3];
+    int neg[3];        /* 1 where d < 0 (or is -0): the near slab plane is hi */
     int kx, ky, kz;    /* watertight test: kz the dominant axis of d */
     float sx, sy, sz;  /* shear constants */
     float tmax;        /* interval end in internal units */
@@ -53,30 +58,30 @@ void trace_tri_edges_double(float ax, float ay, float bx, float by, float cx, fl
 
 /* Fills s from r; returns 0 when the ray can hit nothing (NaN/Inf in o or d,
  * zero direction, tmax NaN or negative). */
-static inline int trace_rs_init(trace_rs *s, const trace_ray *r)
+TRACE_INLINE int trace_rs_init(trace_rs *s, const trace_ray *r)
 {
-    float m = 0.0f;
+    /* x - x is 0 for finite x and NaN for NaN or +-inf */
+    float fin = (r->o[0] - r->o[0]) + (r->o[1] - r->o[1]) + (r->o[2] - r->o[2]) +
+                (r->d[0] - r->d[0]) + (r->d[1] - r->d[1]) + (r->d[2] - r->d[2]);
+    float ax = fabsf(r->d[0]), ay = fabsf(r->d[1]), az = fabsf(r->d[2]);
+    float m = ax > ay ? ax : ay;
+    m = az > m ? az : m;
+    if (!(fin == 0.0f) || !(m > 0.0f) || !(r->tmax >= 0.0f))
+        return 0;
     for (int k = 0; k < 3; k++) {
-        if (!isfinite(r->o[k]) || !isfinite(r->d[k]))
-            return 0;
-        float a = fabsf(r->d[k]);
-        m = a > m ? a : m;
         s->o[k] = r->o[k];
         s->d[k] = r->d[k];
     }
-    if (!(m > 0.0f) || !(r->tmax >= 0.0f))
-        return 0;
     s->tmax = r->tmax;
     s->texp = 0;
-    if (m < 1.0f / 65536.0f || m > 65536.0f)
+    if (m < 1.0f / 65536.0f || m > 65536.0f) {
         trace_rs_rescale(s, m);
+        ax = fabsf(s->d[0]), ay = fabsf(s->d[1]), az = fabsf(s->d[2]);
+    }
     for (int k = 0; k < 3; k++) {
         s->inv[k] = 1.0f / s->d[k];
-        int neg = signbit(s->inv[k]) != 0;
-        s->nearo[k] = neg ? 3u + (uint32_t)k : (uint32_t)k;
-        s->faro[k] = neg ? (uint32_t)k : 3u + (uint32_t)k;
+        s->neg[k] = s->inv[k] < 0.0f; /* 1 / -0 = -inf */
     }
-    float ax = fabsf(s->d[0]), ay = fabsf(s->d[1]), az = fabsf(s->d[2]);
     int kz = ax >= ay ? (ax >= az ? 0 : 2) : (ay >= az ? 1 : 2);
     int kx = kz == 2 ? 0 : kz + 1;
     int ky = kx == 2 ? 0 : kx + 1;
@@ -88,16 +93,16 @@ static inline int trace_rs_init(trace_rs *s, const trace_ray *r)
     s->kx = kx;
     s->ky = ky;
     s->kz = kz;
-    s->sx = s->d[kx] / s->d[kz];
-    s->sy = s->d[ky] / s->d[kz];
-    s->sz = 1.0f / s->d[kz];
+    s->sz = s->inv[kz];
+    s->sx = s->d[kx] * s->sz;
+    s->sy = s->d[ky] * s->sz;
     return 1;
 }
 
 /* Watertight test of the triangle with vertices v[0..8] (no backface culling).
  * On a hit with 0 <= t <= tlim writes t and the barycentrics of v1 (u) and
  * v2 (w) and returns 1. */
-static inline int trace_tri_hit(const trace_rs *s, const float *v, float tlim, float *t, float *u,
+TRACE_INLINE int trace_tri_hit(const trace_rs *s, const float *v, float tlim, float *t, float *u,
                                 float *w)
 {
     const int kx = s->kx, ky = s->ky, kz = s->kz;

@@ -2,12 +2,13 @@
  * the binary tree (trace_layout.c), four slab tests at once.
  *
  * SIMD through SSE2 intrinsics when the compiler targets SSE2 (every x86-64);
- * otherwise a portable scalar emulation of the same four-lane operations. The
- * lane operations are exactly those of trace_box_hit (trace_box.h) in the same
- * order - sub, mul, max(cand, acc), min(cand, acc) with SSE's NaN semantics -
- * so a box gets the same answer and entry distance here as in the binary
- * path, and triangles go through the same watertight test. Results are
- * therefore identical to trace_closest (see trace_common.h). */
+ * otherwise a portable scalar emulation of the same four-lane operations.
+ * Four child boxes are tested at once with exactly the operations of
+ * trace_slab (trace_box.h) in the same order - sub, mul, max(cand, acc),
+ * min(cand, acc) with SSE's NaN semantics - and leaves hold packs of four
+ * triangles tested at once with the operations of trace_tri_hit
+ * (trace_tri.h). Results are therefore identical to trace_closest (see
+ * trace_common.h). */
 #include <math.h>
 
 #include "trace.h"
@@ -16,66 +17,65 @@
 #if defined(__SSE2__) && !defined(TRACE_PORTABLE)
 #include <emmintrin.h>
 typedef __m128 v4;
+typedef __m128 m4;
 #define V4_KIND "bvh4-sse2"
 static inline v4 v4_load(const float *p) { return _mm_load_ps(p); }
 static inline v4 v4_set1(float x) { return _mm_set1_ps(x); }
+static inline v4 v4_add(v4 a, v4 b) { return _mm_add_ps(a, b); }
 static inline v4 v4_sub(v4 a, v4 b) { return _mm_sub_ps(a, b); }
 static inline v4 v4_mul(v4 a, v4 b) { return _mm_mul_ps(a, b); }
+static inline v4 v4_div(v4 a, v4 b) { return _mm_div_ps(a, b); }
 /* maxps/minps return the second operand when either is NaN. */
 static inline v4 v4_max(v4 cand, v4 acc) { return _mm_max_ps(cand, acc); }
 static inline v4 v4_min(v4 cand, v4 acc) { return _mm_min_ps(cand, acc); }
-static inline int v4_le_mask(v4 a, v4 b) { return _mm_movemask_ps(_mm_cmple_ps(a, b)); }
+static inline m4 v4_le(v4 a, v4 b) { return _mm_cmple_ps(a, b); }
+static inline m4 v4_ge(v4 a, v4 b) { return _mm_cmpge_ps(a, b); }
+static inline m4 v4_lt(v4 a, v4 b) { return _mm_cmplt_ps(a, b); }
+static inline m4 v4_gt(v4 a, v4 b) { return _mm_cmpgt_ps(a, b); }
+static inline m4 v4_eq(v4 a, v4 b) { return _mm_cmpeq_ps(a, b); }
+static inline m4 v4_neq(v4 a, v4 b) { return _mm_cmpneq_ps(a, b); }
+static inline m4 m4_or(m4 a, m4 b) { return _mm_or_ps(a, b); }
+static inline m4 m4_and(m4 a, m4 b) { return _mm_and_ps(a, b); }
+static inline m4 m4_andnot(m4 a, m4 b) { return _mm_andnot_ps(a, b); } /* ~a & b */
+static inline int m4_bits(m4 a) { return _mm_movemask_ps(a); }
 static inline void v4_store(float *p, v4 a) { _mm_storeu_ps(p, a); }
 #else
+/* Portable emulation: the same IEEE operations lane by lane. */
 typedef struct v4 {
     float f[4];
 } v4;
+typedef struct m4 {
+    int m[4];
+} m4;
 #define V4_KIND "bvh4-portable"
-static inline v4 v4_load(const float *p)
-{
-    v4 r;
-    for (int i = 0; i < 4; i++)
-        r.f[i] = p[i];
-    return r;
-}
-static inline v4 v4_set1(float x)
-{
-    v4 r;
-    for (int i = 0; i < 4; i++)
-        r.f[i] = x;
-    return r;
-}
-static inline v4 v4_sub(v4 a, v4 b)
-{
-    for (int i = 0; i < 4; i++)
-        a.f[i] -= b.f[i];
-    return a;
-}
-static inline v4 v4_mul(v4 a, v4 b)
-{
-    for (int i = 0; i < 4; i++)
-        a.f[i] *= b.f[i];
-    return a;
-}
-static inline v4 v4_max(v4 cand, v4 acc)
-{
-    for (int i = 0; i < 4; i++)
-        acc.f[i] = cand.f[i] > acc.f[i] ? cand.f[i] : acc.f[i];
-    return acc;
-}
-static inline v4 v4_min(v4 cand, v4 acc)
-{
-    for (int i = 0; i < 4; i++)
-        acc.f[i] = cand.f[i] < acc.f[i] ? cand.f[i] : acc.f[i];
-    return acc;
-}
-static inline int v4_le_mask(v4 a, v4 b)
-{
-    int m = 0;
-    for (int i = 0; i < 4; i++)
-        m |= (a.f[i] <= b.f[i]) << i;
-    return m;
-}
+#define V4_MAP(expr)                                                                              \
+    v4 r;                                                                                         \
+    for (int i = 0; i < 4; i++)                                                                   \
+        r.f[i] = (expr);                                                                          \
+    return r
+#define M4_MAP(expr)                                                                              \
+    m4 r;                                                                                         \
+    for (int i = 0; i < 4; i++)                                                                   \
+        r.m[i] = (expr);                                                                          \
+    return r
+static inline v4 v4_load(const float *p) { V4_MAP(p[i]); }
+static inline v4 v4_set1(float x) { V4_MAP(x); }
+static inline v4 v4_add(v4 a, v4 b) { V4_MAP(a.f[i] + b.f[i]); }
+static inline v4 v4_sub(v4 a, v4 b) { V4_MAP(a.f[i] - b.f[i]); }
+static inline v4 v4_mul(v4 a, v4 b) { V4_MAP(a.f[i] * b.f[i]); }
+static inline v4 v4_div(v4 a, v4 b) { V4_MAP(a.f[i] / b.f[i]); }
+static inline v4 v4_max(v4 cand, v4 acc) { V4_MAP(cand.f[i] > acc.f[i] ? cand.f[i] : acc.f[i]); }
+static inline v4 v4_min(v4 cand, v4 acc) { V4_MAP(cand.f[i] < acc.f[i] ? cand.f[i] : acc.f[i]); }
+static inline m4 v4_le(v4 a, v4 b) { M4_MAP(a.f[i] <= b.f[i]); }
+static inline m4 v4_ge(v4 a, v4 b) { M4_MAP(a.f[i] >= b.f[i]); }
+static inline m4 v4_lt(v4 a, v4 b) { M4_MAP(a.f[i] < b.f[i]); }
+static inline m4 v4_gt(v4 a, v4 b) { M4_MAP(a.f[i] > b.f[i]); }
+static inline m4 v4_eq(v4 a, v4 b) { M4_MAP(a.f[i] == b.f[i]); }
+static inline m4 v4_neq(v4 a, v4 b) { M4_MAP(a.f[i] != b.f[i]); }
+static inline m4 m4_or(m4 a, m4 b) { M4_MAP(a.m[i] | b.m[i]); }
+static inline m4 m4_and(m4 a, m4 b) { M4_MAP(a.m[i] & b.m[i]); }
+static inline m4 m4_andnot(m4 a, m4 b) { M4_MAP(!a.m[i] & b.m[i]); }
+static inline int m4_bits(m4 a) { return a.m[0] | a.m[1] << 1 | a.m[2] << 2 | a.m[3] << 3; }
 static inline void v4_store(float *p, v4 a)
 {
     for (int i = 0; i < 4; i++)
@@ -90,6 +90,89 @@ typedef struct stack_ent {
     float tn;
 } stack_ent;
 
+/* Per-ray broadcast constants of the SIMD triangle test. */
+typedef struct tri_consts {
+    v4 ox, oy, oz, sx, sy, sz;
+    unsigned fx, fy, fz; /* float offsets of axes kx, ky, kz in a vertex of a pack */
+} tri_consts;
+
+/* The 9 vertex floats of lane l of a pack. */
+static inline void pack_tri(const trace_tri4 *q, int l, float v[9])
+{
+    for (int j = 0; j < 3; j++)
+        for (int a = 0; a < 3; a++)
+            v[3 * j + a] = q->v[j][a][l];
+}
+
+/* The watertight test on four triangles at once, lane by lane the same
+ * operations as trace_tri_hit; lanes where an edge function is exactly 0 go
+ * through trace_tri_hit itself (for its double-precision recomputation). */
+TRACE_INLINE int leaf4(const trace_bvh *tb, const trace_rs *s, const tri_consts *k,
+                       uint32_t first, uint32_t cnt, trace_best *b, int any_hit,
+                       trace_counters *c)
+{
+    const v4 zero = v4_set1(0.0f), one = v4_set1(1.0f);
+    for (uint32_t p = 0; p < cnt; p += 4) {
+        const trace_tri4 *q = &tb->p4[first + p / 4];
+        const float *f = &q->v[0][0][0];
+        if (c)
+            c->tris += cnt - p < 4 ? cnt - p : 4;
+        v4 ax0 = v4_sub(v4_load(f + k->fx), k->ox), ay0 = v4_sub(v4_load(f + k->fy), k->oy);
+        v4 az0 = v4_sub(v4_load(f + k->fz), k->oz);
+        v4 bx0 = v4_sub(v4_load(f + 12 + k->fx), k->ox), by0 = v4_sub(v4_load(f + 12 + k->fy), k->oy);
+        v4 bz0 = v4_sub(v4_load(f + 12 + k->fz), k->oz);
+        v4 cx0 = v4_sub(v4_load(f + 24 + k->fx), k->ox), cy0 = v4_sub(v4_load(f + 24 + k->fy), k->oy);
+        v4 cz0 = v4_sub(v4_load(f + 24 + k->fz), k->oz);
+        v4 ax = v4_sub(ax0, v4_mul(k->sx, az0)), ay = v4_sub(ay0, v4_mul(k->sy, az0));
+        v4 bx = v4_sub(bx0, v4_mul(k->sx, bz0)), by = v4_sub(by0, v4_mul(k->sy, bz0));
+        v4 cx = v4_sub(cx0, v4_mul(k->sx, cz0)), cy = v4_sub(cy0, v4_mul(k->sy, cz0));
+        v4 eu = v4_sub(v4_mul(cx, by), v4_mul(cy, bx));
+        v4 ev = v4_sub(v4_mul(ax, cy), v4_mul(ay, cx));
+        v4 ew = v4_sub(v4_mul(bx, ay), v4_mul(by, ax));
+        int zbits = m4_bits(m4_or(m4_or(v4_eq(eu, zero), v4_eq(ev, zero)), v4_eq(ew, zero)));
+        m4 neg = m4_or(m4_or(v4_lt(eu, zero), v4_lt(ev, zero)), v4_lt(ew, zero));
+        m4 pos = m4_or(m4_or(v4_gt(eu, zero), v4_gt(ev, zero)), v4_gt(ew, zero));
+        m4 inside = m4_andnot(m4_and(neg, pos), m4_or(neg, pos)); /* one sign, not all zero */
+        if (!(m4_bits(inside) & ~zbits) && !zbits)
+            continue;
+        v4 det = v4_add(v4_add(eu, ev), ew);
+        v4 T = v4_add(v4_add(v4_mul(eu, v4_mul(k->sz, az0)), v4_mul(ev, v4_mul(k->sz, bz0))),
+                      v4_mul(ew, v4_mul(k->sz, cz0)));
+        v4 rcp = v4_div(one, det);
+        v4 t = v4_mul(T, rcp);
+        m4 ok = m4_and(m4_and(inside, v4_neq(det, zero)),
+                       m4_and(v4_ge(t, zero), v4_le(t, v4_set1(b->t))));
+        int bits = m4_bits(ok) & ~zbits;
+        zbits &= (int)(cnt - p >= 4 ? 15u : (1u << (cnt - p)) - 1u);
+        if (!bits && !zbits)
+            continue;
+        float ts[4], us[4], ws[4];
+        v4_store(ts, t);
+        v4_store(us, v4_mul(ev, rcp));
+        v4_store(ws, v4_mul(ew, rcp));
+        for (int l = 0; l < 4; l++) {
+            float v[9], tt, u, w;
+            if (bits >> l & 1) {
+                tt = ts[l] + 0.0f;
+                u = us[l];
+                w = ws[l];
+                if (tt > b->t)
+                    continue;
+                pack_tri(q, l, v);
+            } else if (zbits >> l & 1) {
+                pack_tri(q, l, v);
+                if (!trace_tri_hit(s, v, b->t, &tt, &u, &w))
+                    continue;
+            } else {
+                continue;
+            }
+            if (trace_offer(s, v, q->id[l], tt, u, w, b) && any_hit)
+                return 1;
+        }
+    }
+    return 0;
+}
+
 /* Needs depth4 <= TRACE_STACK (at most three pushes per wide level). */
 TRACE_INLINE int trav4(const trace_bvh *tb, const trace_rs *s, trace_best *b, int any_hit,
                        trace_counters *c)
@@ -97,16 +180,27 @@ TRACE_INLINE int trav4(const trace_bvh *tb, const trace_rs *s, trace_best *b, in
     float tn;
     if (!trace_box_hit(tb->root_box, s, b->tcull, &tn))
         return 0;
+    tri_consts k;
+    k.ox = v4_set1(s->o[s->kx]);
+    k.oy = v4_set1(s->o[s->ky]);
+    k.oz = v4_set1(s->o[s->kz]);
+    k.sx = v4_set1(s->sx);
+    k.sy = v4_set1(s->sy);
+    k.sz = v4_set1(s->sz);
+    k.fx = 4u * (unsigned)s->kx;
+    k.fy = 4u * (unsigned)s->ky;
+    k.fz = 4u * (unsigned)s->kz;
     if (tb->root4_ref & TRACE_LEAF)
-        return trace_leaf(tb, s, tb->root4_ref & ~TRACE_LEAF, tb->root4_cnt, tn, b, any_hit, c) ||
+        return leaf4(tb, s, &k, tb->root4_ref & ~TRACE_LEAF, tb->root4_cnt, b, any_hit, c) ||
                b->tri != UINT32_MAX;
     const v4 ox = v4_set1(s->o[0]), oy = v4_set1(s->o[1]), oz = v4_set1(s->o[2]);
     const v4 ix = v4_set1(s->inv[0]), iy = v4_set1(s->inv[1]), iz = v4_set1(s->inv[2]);
     const v4 zero = v4_set1(0.0f), inf = v4_set1(INFINITY), scale = v4_set1(TRACE_IZE_SCALE);
     /* float offsets of the near / far planes inside a node (lo at 0, hi at 12) */
-    size_t nx = s->nearo[0] < 3 ? 0 : 12, ny = (s->nearo[1] < 3 ? 0 : 12) + 4,
-           nz = (s->nearo[2] < 3 ? 0 : 12) + 8;
-    size_t fx = nx == 0 ? 12 : 0, fy = ny == 4 ? 16 : 4, fz = nz == 8 ? 20 : 8;
+    const unsigned nx = s->neg[0] ? 12 : 0, ny = (s->neg[1] ? 12 : 0) + 4,
+                   nz = (s->neg[2] ? 12 : 0) + 8;
+    const unsigned fx = s->neg[0] ? 0 : 12, fy = (s->neg[1] ? 0 : 12) + 4,
+                   fz = (s->neg[2] ? 0 : 12) + 8;
     stack_ent st[3 * TRACE_STACK];
     unsigned sp = 0;
     uint32_t ref = tb->root4_ref, cnt = tb->root4_cnt;
@@ -122,43 +216,60 @@ TRACE_INLINE int trav4(const trace_bvh *tb, const trace_rs *s, trace_best *b, in
             v4 tfy = v4_mul(v4_sub(v4_load(base + fy), oy), iy);
             v4 tnz = v4_mul(v4_sub(v4_load(base + nz), oz), iz);
             v4 tfz = v4_mul(v4_sub(v4_load(base + fz), oz), iz);
-            v4 t0 = v4_max(tnz, v4_max(tny, v4_max(tnx, zero)));
-            v4 t1 = v4_min(tfz, v4_min(tfy, v4_min(tfx, inf)));
+            /* max / min of the candidates ignoring NaN: a pairwise tree
+             * gives exactly the value of trace_slab's chain, with less latency */
+            v4 t0 = v4_max(tnz, v4_max(v4_max(tnx, zero), v4_max(tny, zero)));
+            v4 t1 = v4_min(tfz, v4_min(v4_min(tfx, inf), v4_min(tfy, inf)));
             t1 = v4_min(v4_mul(t1, scale), v4_set1(b->tcull));
-            int mask = v4_le_mask(t0, t1);
+            int mask = m4_bits(v4_le(t0, t1));
             if (mask) {
                 float tns[4];
                 v4_store(tns, t0);
                 if (!(mask & (mask - 1))) {
-                    int k = mask & 1 ? 0 : mask & 2 ? 1 : mask & 4 ? 2 : 3;
-                    ref = n->ref[k];
-                    cnt = n->cnt[k];
-                    tn = tns[k];
+                    int j = mask & 1 ? 0 : mask & 2 ? 1 : mask & 4 ? 2 : 3;
+                    ref = n->ref[j];
+                    cnt = n->cnt[j];
+                    continue;
+                }
+                if (any_hit) {
+                    /* occlusion: any order will do; first hit slot next */
+                    int first = -1;
+                    for (int j = 3; j >= 0; j--)
+                        if (mask >> j & 1) {
+                            if (first >= 0) {
+                                st[sp].ref = n->ref[first];
+                                st[sp].cnt = n->cnt[first];
+                                st[sp].tn = tns[first];
+                                sp++;
+                            }
+                            first = j;
+                        }
+                    ref = n->ref[first];
+                    cnt = n->cnt[first];
                     continue;
                 }
                 /* Two or more: nearest next, the others pushed farthest first. */
                 int ks[4], m = 0;
-                for (int k = 0; k < 4; k++)
-                    if (mask >> k & 1) {
-                        int j = m++;
-                        while (j > 0 && tns[ks[j - 1]] > tns[k]) {
-                            ks[j] = ks[j - 1];
-                            j--;
+                for (int j = 0; j < 4; j++)
+                    if (mask >> j & 1) {
+                        int i = m++;
+                        while (i > 0 && tns[ks[i - 1]] > tns[j]) {
+                            ks[i] = ks[i - 1];
+                            i--;
                         }
-                        ks[j] = k;
+                        ks[i] = j;
                     }
-                for (int j = m - 1; j > 0; j--) {
-                    st[sp].ref = n->ref[ks[j]];
-                    st[sp].cnt = n->cnt[ks[j]];
-                    st[sp].tn = tns[ks[j]];
+                for (int i = m - 1; i > 0; i--) {
+                    st[sp].ref = n->ref[ks[i]];
+                    st[sp].cnt = n->cnt[ks[i]];
+                    st[sp].tn = tns[ks[i]];
                     sp++;
                 }
                 ref = n->ref[ks[0]];
                 cnt = n->cnt[ks[0]];
-                tn = tns[ks[0]];
                 continue;
             }
-        } else if (trace_leaf(tb, s, ref & ~TRACE_LEAF, cnt, tn, b, any_hit, c)) {
+        } else if (leaf4(tb, s, &k, ref & ~TRACE_LEAF, cnt, b, any_hit, c)) {
             return 1;
         }
         for (;;) {
@@ -168,7 +279,6 @@ TRACE_INLINE int trav4(const trace_bvh *tb, const trace_rs *s, trace_best *b, in
             if (st[sp].tn <= b->tcull) {
                 ref = st[sp].ref;
                 cnt = st[sp].cnt;
-                tn = st[sp].tn;
                 break;
             }
         }

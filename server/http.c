@@ -25,6 +25,7 @@
 #include "util.h"
 
 #define PP_BUFFER 65536
+#define DISCARD_MAX (16u << 20)
 
 /* ---------- responses ---------- */
 
@@ -343,7 +344,7 @@ static void body_begin(req_t *r)
                       "multipart/form-data without a usable boundary");
             return;
         }
-        cap = L->max_upload_bytes + L->max_json_bytes + 65536;
+        cap = L->max_upload_bytes; /* the whole body: mesh part, params part, boundaries */
     } else if (r->route->body == BODY_JSON) {
         if (mt[0] && strcmp(mt, "application/json") &&
             strcmp(mt, "application/x-www-form-urlencoded") && strcmp(mt, "text/plain")) {
@@ -515,15 +516,19 @@ static enum MHD_Result ahc(void *cls, struct MHD_Connection *c, const char *url,
         return MHD_YES;
     }
     if (*upload_data_size) {
+        if (r->err_status) {
+            /* libmicrohttpd (0.9.x) can queue a response only before the body
+             * or after all of it, so after an error found mid-body (a chunked
+             * body over the cap, a bad multipart part) the rest is read and
+             * dropped, up to DISCARD_MAX bytes; beyond that the connection is
+             * closed without an answer. A body whose Content-Length is over
+             * the cap is refused before any of it is read (begin). */
+            r->discarded += *upload_data_size;
+            *upload_data_size = 0;
+            return r->discarded > DISCARD_MAX ? MHD_NO : MHD_YES;
+        }
         body_feed(r, upload_data, *upload_data_size);
         *upload_data_size = 0;
-        if (r->err_status) {
-            /* Answer now and stop reading the body: MHD sends the response
-             * and closes the connection instead of draining the upload. */
-            send_set_error(r);
-            if (!r->status)
-                return MHD_NO;
-        }
         return MHD_YES;
     }
     body_end(r);

@@ -62,6 +62,7 @@ struct req {
     unsigned err_status;
     char err_code[40], err_field[64], err_msg[300];
     char allow[64];         /* for 405 */
+    uint64_t discarded;     /* body bytes dropped after an error */
 };
 
 /* Starts the daemon on the already listening socket fd. 0 or -1. */

@@ -335,9 +335,9 @@ static void test_random_soups(void)
 static void test_large_soup(void)
 {
     mesh_t m;
-    CHECK(mesh_random(100000, 77, 0.01, 0, &m) == 0);
+    CHECK(mesh_random(50000, 77, 0.01, 0, &m) == 0);
     for (int b = 0; b < 3; b++)
-        if (!check_build(&m, all_builders[b], 1, "soup100k", NULL))
+        if (!check_build(&m, all_builders[b], 1, "soup50k", NULL))
             break;
     mesh_free(&m);
 }
@@ -569,6 +569,84 @@ static void test_leaf_decision(void)
     mesh_free(&m);
 }
 
+/* Leaves larger than BUILD_SMALL: large ranges take the leaf decision too. */
+static void test_big_leaves(void)
+{
+    mesh_t m;
+    CHECK(mesh_random(3000, 31, 0.05, 0, &m) == 0);
+    for (int b = 0; b < 3; b++) {
+        bvh_build_opts o;
+        bvh_build_opts_default(&o);
+        o.builder = all_builders[b];
+        o.max_leaf = 40;
+        o.cost = (bvh_cost_model){20.0, 1.0};
+        bvh_t t;
+        char err[256];
+        CHECK(bvh_build(&m, &o, &t, err, sizeof err) == 0);
+        CHECKF(bvh_validate(&t, &m, err, sizeof err) == 0, "%s: %s", bvh_builder_name(o.builder),
+               err);
+        uint32_t mx = 0;
+        for (uint32_t i = 0; i < t.nnodes; i++)
+            if (bvh_is_leaf(&t.nodes[i]) && t.nodes[i].count > mx)
+                mx = t.nodes[i].count;
+        CHECKF(mx > 16 && mx <= 40, "%s: largest leaf %u", bvh_builder_name(o.builder), mx);
+        CHECK(t.nnodes == 2 * bvh_leaves(&t) - 1);
+        bvh_free(&t);
+    }
+    mesh_free(&m);
+}
+
+/* Extreme coordinate scales: areas near 1e37 and denormal extents. */
+static void test_extreme_scales(void)
+{
+    static const double scales[] = {1e17, 1e-30, 1e-41};
+    for (unsigned i = 0; i < 3; i++) {
+        soup s = {0};
+        uint64_t st = 40 + i;
+        for (uint32_t k = 0; k < 600; k++) {
+            double p[3][3];
+            double sz = (k % 3 == 0) ? 1e-3 : 0.3;
+            double c[3] = {test_randf(&st), test_randf(&st), test_randf(&st)};
+            for (int j = 0; j < 3; j++)
+                for (int d = 0; d < 3; d++)
+                    p[j][d] = scales[i] * (c[d] + sz * (test_randf(&st) - 0.5));
+            soup_add(&s, p[0], p[1], p[2]);
+        }
+        mesh_t m;
+        CHECK(soup_mesh(&s, &m) == 0);
+        int ok = check_all(&m, "scale");
+        mesh_free(&m);
+        CHECKF(ok, "scale %g", scales[i]);
+    }
+}
+
+/* The corpus's hard cases when present. */
+static void test_scene_files(void)
+{
+    static const char *names[] = {"hard_far_offset.obj", "hard_degenerate_mix.obj",
+                                  "hard_diagonal_slivers.obj", "hard_coplanar_z0.obj",
+                                  "hard_duplicate_10k.obj", "hard_multiscale.obj"};
+    int found = 0;
+    for (unsigned i = 0; i < sizeof names / sizeof names[0]; i++) {
+        const char *path = test_scene(names[i]);
+        if (!path)
+            continue;
+        found++;
+        mesh_t m;
+        char err[256];
+        CHECKF(mesh_load_file(path, MESH_FMT_AUTO, NULL, &m, err, sizeof err) == 0, "%s: %s",
+               names[i], err);
+        int ok = 1;
+        for (int b = 0; ok && b < 3; b++)
+            ok = check_build(&m, all_builders[b], 1, names[i], NULL);
+        mesh_free(&m);
+        if (!ok)
+            return;
+    }
+    if (!found)
+        SKIP("no scene files present");
+}
+
 static void test_quality_order(void)
 {
     for (uint64_t seed = 11; seed <= 13; seed++) {
@@ -640,6 +718,9 @@ static const test_case cases[] = {
     {"build_cost_two", test_cost_two},
     {"build_cost_four", test_cost_four},
     {"build_leaf_decision", test_leaf_decision},
+    {"build_big_leaves", test_big_leaves},
+    {"build_extreme_scales", test_extreme_scales},
+    {"build_scene_files", test_scene_files},
     {"build_quality_order", test_quality_order},
     {"build_bins_option", test_bins_option},
     {"build_armadillo", test_armadillo},

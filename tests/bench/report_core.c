@@ -22,7 +22,8 @@ void rep_table3(FILE *f, const db *d)
                "runs. Embree: device `threads=1` in its own process; *commit* is "
                "`rtcCommitScene` (quality MEDIUM, its own BVH4 with its own leaves), *BuildBVH* is "
                "`rtcBuildBVH` (MEDIUM, binary, leaf size 1) into user nodes, whose SAH cost is "
-               "evaluated with our definition. Mtris/s = triangles / median time.\n\n",
+               "evaluated with our definition. Mtris/s = triangles / median time. Ratios are ours / "
+               "Embree's (below 1 = ours faster).\n\n",
             db_meta(d, "reps", "?"));
     fprintf(f, "| scene | triangles | median ms | binned ms | sweep ms | Embree commit ms | Embree "
                "BuildBVH ms | binned Mtris/s | Embree commit Mtris/s | binned / commit time | "
@@ -96,7 +97,8 @@ void rep_table4(FILE *f, const db *d)
     const rec *w = db_first(d, "trace_work", "path", "fast", NULL);
     fprintf(f, "One thread, the same rays for every tracer (the bench camera of "
                "`tests/bench/bench_rays.h`: %s primary rays, one shadow ray per primary hit), "
-               "Mrays/s = rays / median of %s runs. Ours: *robust* = binary BVH (`trace_closest` / "
+               "Mrays/s = rays / median of %s timing samples (each the mean of passes over >= 50 "
+               "ms; Embree timed the same way). Ours: *robust* = binary BVH (`trace_closest` / "
                "`trace_occluded`: 64-byte nodes holding both child boxes, watertight triangles, Ize "
                "boxes); *fast* = 4-wide BVH collapsed from the binary one (`trace_closest4` / "
                "`trace_occluded4`, implementation `%s`). Trees: *leaf1* = binned SAH with one "

@@ -68,7 +68,7 @@ void rep_table1(FILE *f, const db *d)
                 ? ", **plus a time limit of the QUICK cap** (see the header)"
                 : "",
             db_meta(d, "reps", "?"));
-    fprintf(f, "| scene | triangles | initial builder | cost before | cost after | change %% | "
+    fprintf(f, "| scene | triangles | initial builder | cost before (C_T=1, C_I=1) | cost after | change %% | "
                "build s | optimization s | n | iterations | stop | render-time improvement %% "
                "(robust / fast) | nodes/ray before -> after | tris/ray before -> after |\n"
                "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|\n");
@@ -426,6 +426,7 @@ void rep_table6(FILE *f, const db *d)
     for (size_t k = 0; k < nk; k++) {
         double xs[MAXS], ys[MAXS], bs[MAXS], ps[MAXS];
         size_t m = 0;
+        int capped = 0;
         for (size_t i = 0; i < ns; i++) {
             char kk[64];
             if (!gen_kind(sc[i], kk, sizeof kk) || strcmp(kk, kinds[k]))
@@ -444,6 +445,8 @@ void rep_table6(FILE *f, const db *d)
             bs[m] = bld.med;
             ps[m] = it > 0 ? os.med / it : NAN;
             m++;
+            const char *stop = rec_get(o, "stop");
+            capped |= stop && !strcmp(stop, "time_limit");
             fprintf(f, "| %s | %.0f | %s | %s | %.0f | %s | %s | %s | %s | %s | %s |\n", kinds[k], n,
                     fmt_num(b[0], 64, bld.med, 3), fmt_stat(b[1], 64, os, 1, 2), it,
                     rec_get(o, "stop"), fmt_num(b[2], 64, it > 0 ? 1e3 * os.med / it : NAN, 2),
@@ -452,9 +455,11 @@ void rep_table6(FILE *f, const db *d)
                     fmt_num(b[5], 64, mem ? rec_num(mem, "trace_bytes") / n : NAN, 1),
                     fmt_num(b[6], 64, mem ? rec_num(mem, "opt_extra") / n : NAN, 1));
         }
+        fmt_num(b[1], 64, fit_exponent(xs, ys, m), 2);
+        if (capped)
+            snprintf(b[1], 64, "n/a (time-limited runs)");
         fprintf(f, "| **%s: fitted exponent b** | | %s | %s | | | %s | | | | |\n", kinds[k],
-                fmt_num(b[0], 64, fit_exponent(xs, bs, m), 2),
-                fmt_num(b[1], 64, fit_exponent(xs, ys, m), 2),
+                fmt_num(b[0], 64, fit_exponent(xs, bs, m), 2), b[1],
                 fmt_num(b[2], 64, fit_exponent(xs, ps, m), 2));
     }
     fprintf(f, "\n");

@@ -49,7 +49,7 @@ GEN_ALL=""
 if [ $GEN_OK = 1 ]; then
     for size in 10k 100k 1m; do
         for kind in sphere grid soup; do
-            [ "$QUICK" = 1 ] && [ $size = 1m ] && [ $kind = grid ] && continue
+            [ "$QUICK" = 1 ] && [ $size = 1m ] && [ $kind != sphere ] && continue
             p=$(gen_scene $kind $size) || { GEN_OK=0; break; }
             GEN_ALL="$GEN_ALL $p"
         done
@@ -63,7 +63,7 @@ REAL_ALL=""
 [ -d "$SCENES" ] && REAL_ALL=$(ls "$SCENES"/*.obj 2>/dev/null)
 if [ "$QUICK" = 1 ]; then
     LOAD_SET="$(real armadillo) $(g sphere_1m)"
-    BUILD_SET="$(real armadillo) $(real oa_thor) $(g sphere_100k soup_1m)"
+    BUILD_SET="$(real armadillo) $(real oa_thor) $(g sphere_100k sphere_1m)"
     TRACE_SET="$(real armadillo) $(real oa_thor) $(g sphere_100k)"
     OPT_FULL_SET="$(real armadillo)"              # every optimizer run
     OPT_INS_SET="$(g sphere_10k grid_10k soup_10k sphere_100k grid_100k soup_100k)"
@@ -78,7 +78,7 @@ fi
 # ---- what this run is ----
 meta date "$(date -u '+%Y-%m-%d %H:%M:%S UTC')"
 meta commit "$(git rev-parse HEAD 2>/dev/null || echo unknown)$( [ -n "$(git status --porcelain 2>/dev/null | head -1)" ] && echo ' (working tree has uncommitted changes)')"
-meta cpu "$(sed -n 's/^model name[[:space:]]*: //p' /proc/cpuinfo | head -1)"
+meta cpu "$(sed -n 's/^model name[[:space:]]*: //p' /proc/cpuinfo | head -1) (SIMD flags: $(grep -m1 '^flags' /proc/cpuinfo | tr ' ' '\n' | grep -E '^(sse4_2|avx|avx2|avx512f)$' | tr '\n' ' '))"
 meta cores "$(nproc 2>/dev/null || echo '?') online; load average at start: $(cut -d' ' -f1-3 /proc/loadavg)"
 meta kernel "$(uname -sr)"
 meta cc "$(${CC:-cc} --version 2>/dev/null | head -1)"
@@ -95,7 +95,7 @@ meta load_reps "$LOAD_REPS"
 meta rays "${RAYS_W}x${RAYS_H}"
 meta opt_cap "$OPT_CAP"
 meta budget "$BUDGET"
-meta scenes "$(for s in $REAL_ALL; do basename "$s" .obj; done | tr '\n' ' ')+ generated: $(for s in $GEN_ALL; do basename "$s" .obj; done | tr '\n' ' ')"
+meta scenes "$(for s in $LOAD_SET $BUILD_SET $TRACE_SET $OPT_FULL_SET $OPT_INS_SET; do basename "$s" .obj; done | awk '!seen[$0]++' | tr '\n' ' ')(generated ones: bvhopt gen KIND --tris N --seed 1)"
 [ -n "$REAL_ALL" ] || meta scenes_note "../shared/scenes not present: generated scenes only"
 
 # ---- steps, with progress and an estimate of the time left ----

@@ -7,7 +7,9 @@
  * (float i goes to bytes [12i, 12i+12), double i was at [24i, 24i+24); each
  * vertex is read before it is overwritten) and shrinks both arrays, so the
  * index array is never copied and the peak is about 24 bytes/vertex +
- * 12 bytes/triangle over the input.
+ * 12 bytes/triangle over the input. When the input is our own file mapping
+ * (mesh_load_file), the loaders also drop the pages they have parsed, so only
+ * a window of the file stays resident.
  *
  * mesh_text hands out the lines of a text buffer such that every line ends
  * with '\n' and is followed by at least MESH_TEXT_PAD readable bytes: the

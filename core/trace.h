@@ -23,7 +23,8 @@
  *    entries when the tree is shallow enough for it (a traversal stack never
  *    holds more than depth-1 entries) and otherwise a stackless traversal that
  *    walks parent links (O(1) memory, correct at any depth); the 4-wide path
- *    falls back to the binary one when its own stack could overflow.
+ *    falls back to the binary one when its own stack could overflow (more
+ *    than TRACE_STACK4 wide levels). Tested on a 10k-level tree.
  *
  * Rays and the layout are in the MESH frame (mesh.h: original = stored +
  * m->offset). trace_world_rays converts rays given in the input's frame. */
@@ -36,8 +37,13 @@
 #include "bvh.h"
 #include "mesh.h"
 
-/* Fixed traversal stack entries (binary path; the 4-wide path uses 3x). */
+/* Fixed traversal stacks: the binary path handles trees of up to TRACE_STACK
+ * levels with its stack (deeper ones stacklessly), the 4-wide path up to
+ * TRACE_STACK4 wide levels (3 entries each; deeper trees use the binary path).
+ * Kept small: a traversal stack of more than a page costs a stack probe per
+ * call. */
 #define TRACE_STACK 128
+#define TRACE_STACK4 64
 
 typedef struct trace_ray {
     float o[3], d[3], tmax; /* mesh frame; hits at t in [0, tmax] */

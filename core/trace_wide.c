@@ -173,7 +173,7 @@ TRACE_INLINE int leaf4(const trace_bvh *tb, const trace_rs *s, const tri_consts 
     return 0;
 }
 
-/* Needs depth4 <= TRACE_STACK (at most three pushes per wide level). */
+/* Needs depth4 <= TRACE_STACK4 (at most three pushes per wide level). */
 TRACE_INLINE int trav4(const trace_bvh *tb, const trace_rs *s, trace_best *b, int any_hit,
                        trace_counters *c)
 {
@@ -201,7 +201,7 @@ TRACE_INLINE int trav4(const trace_bvh *tb, const trace_rs *s, trace_best *b, in
                    nz = (s->neg[2] ? 12 : 0) + 8;
     const unsigned fx = s->neg[0] ? 0 : 12, fy = (s->neg[1] ? 0 : 12) + 4,
                    fz = (s->neg[2] ? 0 : 12) + 8;
-    stack_ent st[3 * TRACE_STACK];
+    stack_ent st[3 * TRACE_STACK4 + 4]; /* + 4: the unconditional writes above the top */
     unsigned sp = 0;
     uint32_t ref = tb->root4_ref, cnt = tb->root4_cnt;
     for (;;) {
@@ -232,20 +232,17 @@ TRACE_INLINE int trav4(const trace_bvh *tb, const trace_rs *s, trace_best *b, in
                     continue;
                 }
                 if (any_hit) {
-                    /* occlusion: any order will do; first hit slot next */
-                    int first = -1;
-                    for (int j = 3; j >= 0; j--)
-                        if (mask >> j & 1) {
-                            if (first >= 0) {
-                                st[sp].ref = n->ref[first];
-                                st[sp].cnt = n->cnt[first];
-                                st[sp].tn = tns[first];
-                                sp++;
-                            }
-                            first = j;
-                        }
-                    ref = n->ref[first];
-                    cnt = n->cnt[first];
+                    /* occlusion: any order will do. Every slot is written,
+                     * the stack grows by the hit ones, the last is next. */
+                    for (int j = 0; j < 4; j++) {
+                        st[sp].ref = n->ref[j];
+                        st[sp].cnt = n->cnt[j];
+                        st[sp].tn = tns[j];
+                        sp += (unsigned)(mask >> j) & 1u;
+                    }
+                    sp--;
+                    ref = st[sp].ref;
+                    cnt = st[sp].cnt;
                     continue;
                 }
                 /* Two or more: nearest next, the others pushed farthest first. */
@@ -304,14 +301,14 @@ static int run4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_cou
 
 int trace_closest4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c)
 {
-    if (tb->depth4 > TRACE_STACK)
+    if (tb->depth4 > TRACE_STACK4)
         return trace_closest(tb, r, h, c);
     return run4(tb, r, h, c, 0);
 }
 
 int trace_occluded4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c)
 {
-    if (tb->depth4 > TRACE_STACK)
+    if (tb->depth4 > TRACE_STACK4)
         return trace_occluded(tb, r, h, c);
     return run4(tb, r, h, c, 1);
 }

@@ -4,7 +4,8 @@
 #
 # Scenes: every *.obj of ../shared/scenes (or $BVHOPT_SCENES) when present,
 # plus generated ones (bvhopt gen: sphere, grid, soup at 10k, 100k and 1M
-# triangles, cached in tests/bench/out/scenes). QUICK=1 runs a subset with
+# triangles, cached in tests/bench/out/scenes: delete that directory after a
+# change to the generator). QUICK=1 runs a subset with
 # an optimizer time cap so it ends in a few minutes on 2 cores.
 #
 # Every harness appends raw records to tests/bench/out/raw.txt; bench_report
@@ -35,7 +36,7 @@ fi
 gen_scene() { # kind size -> path (generated once, cached)
     f="$OUT/scenes/$1_$2.obj"
     case $2 in 10k) n=10000 ;; 100k) n=100000 ;; 1m) n=1000000 ;; esac
-    if [ ! -s "$f" ] || [ "$BUILD/bvhopt" -nt "$f" ]; then
+    if [ ! -s "$f" ]; then
         "$BUILD/bvhopt" gen "$1" --tris "$n" --seed 1 -o "$f.tmp" >/dev/null 2>"$OUT/gen.err" &&
             mv "$f.tmp" "$f" || { rm -f "$f.tmp"; return 1; }
     fi

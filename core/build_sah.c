@@ -12,7 +12,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "aabb.h"
 #include "build_internal.h"
 #include "err.h"
 

@@ -33,22 +33,39 @@ static int normalize3(double v[3])
 void camera_default_view(const mesh_t *m, double fov_deg, uint32_t w, uint32_t h, double eye[3],
                          double target[3], double up[3])
 {
-    double dir[3] = CAMERA_DEFAULT_DIR;
+    double dir[3] = CAMERA_DEFAULT_DIR, yup[3] = {0, 1, 0}, right[3], cup[3];
     normalize3(dir);
-    double r2 = 0;
+    double ext[3], r2 = 0, cmax = 0;
     for (int k = 0; k < 3; k++) {
         target[k] = 0.5 * (m->lo[k] + m->hi[k]);
-        double e = 0.5 * (m->hi[k] - m->lo[k]);
-        r2 += e * e;
+        ext[k] = 0.5 * (m->hi[k] - m->lo[k]);
+        r2 += ext[k] * ext[k];
+        cmax = fmax(cmax, fabs(target[k]));
     }
     double r = sqrt(r2);
-    if (!(r > 0))
-        r = fmax(1e-3 * fmax(fabs(target[0]), fmax(fabs(target[1]), fabs(target[2]))), 1e-3);
-    double half_v = 0.5 * fov_deg * CAM_PI / 180.0;
-    double aspect = h ? (double)w / h : 1.0;
-    double half_h = atan(tan(half_v) * aspect);
-    double half = half_v < half_h ? half_v : half_h;
-    double dist = 1.02 * r / sin(half);
+    if (!(r > 0)) { /* a point: any small box around it */
+        r = fmax(1e-3 * cmax, 1e-3);
+        ext[0] = ext[1] = ext[2] = r;
+    }
+    /* camera basis: forward = -dir, right = forward x up, up' = right x forward */
+    double fwd[3] = {-dir[0], -dir[1], -dir[2]};
+    cross3(fwd, yup, right);
+    normalize3(right);
+    cross3(right, fwd, cup);
+    double tv = tan(0.5 * fov_deg * CAM_PI / 180.0), th = tv * (h ? (double)w / h : 1.0);
+    /* the smallest distance at which all eight box corners project into the
+     * image (with a 5% margin): corner c at depth dist - c.dir must satisfy
+     * |c.right| <= th' (dist - c.dir) and |c.up| <= tv' (dist - c.dir) */
+    double dist = 0;
+    const double margin = 0.95;
+    for (int i = 0; i < 8; i++) {
+        double c[3] = {(i & 1 ? 1 : -1) * ext[0], (i & 2 ? 1 : -1) * ext[1],
+                       (i & 4 ? 1 : -1) * ext[2]};
+        double along = dot3(c, dir), x = fabs(dot3(c, right)), y = fabs(dot3(c, cup));
+        dist = fmax(dist, along + x / (th * margin));
+        dist = fmax(dist, along + y / (tv * margin));
+    }
+    dist = fmax(dist, 1.05 * r); /* the eye stays outside the bounding sphere */
     for (int k = 0; k < 3; k++)
         eye[k] = target[k] + dist * dir[k];
     up[0] = 0, up[1] = 1, up[2] = 0;

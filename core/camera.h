@@ -25,8 +25,9 @@ typedef struct camera {
 
 /* The default view used when none is given (documented in render.h): looks
  * at the centre of the mesh's box from direction CAMERA_DEFAULT_DIR (front,
- * right, above), up = +y, at the distance where the box's bounding sphere
- * fits the narrower of the two fields of view. */
+ * right, above), up = +y, from the nearest distance at which all eight box
+ * corners project inside the central 95% of the image (and at least 1.05
+ * times the box's half-diagonal away). */
 #define CAMERA_DEFAULT_DIR {0.45, 0.35, 1.0}
 void camera_default_view(const mesh_t *m, double fov_deg, uint32_t w, uint32_t h, double eye[3],
                          double target[3], double up[3]);

@@ -52,7 +52,10 @@ int job_params_check(const job_params *p, char *err, size_t errlen)
 static int render_tree(const mesh_t *m, const bvh_t *t, const job_params *p, render_stats *st,
                        image_rgb *img, image_rgb *heat, char *err, size_t errlen)
 {
-    return render_run(m, t, &p->rp, st, img, heat, err, errlen);
+    int rc = render_run(m, t, &p->rp, st, img, heat, err, errlen);
+    if (rc == 0)
+        st->sah_cost = bvh_cost(t, p->build.cost); /* under the job's own cost model */
+    return rc;
 }
 
 int job_run(const mesh_t *m, const job_params *p, job_result *r, char *err, size_t errlen)
@@ -156,7 +159,14 @@ static void write_render_stats(json_out *j, const char *key, const render_stats 
     json_key(j, "shadow_mrays_per_s"), json_num(j, s->shadow_mrays_per_s);
     json_key(j, "nodes_per_ray"), json_num(j, s->nodes_per_ray);
     json_key(j, "tris_per_ray"), json_num(j, s->tris_per_ray);
+    json_key(j, "primary_seconds"), json_num(j, s->primary_seconds);
+    json_key(j, "shadow_seconds"), json_num(j, s->shadow_seconds);
+    json_key(j, "primary_nodes_per_ray"), json_num(j, s->primary_nodes_per_ray);
+    json_key(j, "primary_tris_per_ray"), json_num(j, s->primary_tris_per_ray);
+    json_key(j, "shadow_nodes_per_ray"), json_num(j, s->shadow_nodes_per_ray);
+    json_key(j, "shadow_tris_per_ray"), json_num(j, s->shadow_tris_per_ray);
     json_key(j, "sah_cost"), json_num(j, s->sah_cost);
+    json_key(j, "tracer"), json_str(j, s->tracer ? s->tracer : "");
     json_obj_end(j);
 }
 

@@ -440,8 +440,13 @@ int opt_run(bvh_t *t, const mesh_t *m, const opt_params *pin, opt_result *r, cha
     c.rng = p.seed ^ 0x6F70745F72756E31ull; /* "opt_run1" */
     bvh_cost_sums(t, &c.inner, &c.leaf);
     c.log_keep = 1;
-    c.cap_log = (size_t)t->nnodes / 8 + 4096;
     uint32_t ninner = t->nnodes - bvh_leaves(t);
+    /* the log must hold a batch (a step logs a few dozen nodes) so that an
+     * improving run never copies the tree; rotations log a sweep, O(n) anyway */
+    if (p.method == OPT_INSERTION)
+        c.cap_log = 64 * (size_t)ceil(p.batch * ninner) + 4096;
+    else
+        c.cap_log = (size_t)t->nnodes / 8 + 4096;
     c.avg_share = ninner ? r->initial_cost / ninner : 0;
     s.temperature = p.anneal_t0 * c.avg_share;
     s.t_floor = 1e-4 * s.temperature;

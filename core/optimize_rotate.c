@@ -11,7 +11,11 @@
  * lowers the cost. Annealing proposes one valid rotation uniformly at random
  * and takes it when it lowers the cost, or otherwise with probability
  * exp(-d / T), d the cost increase; the driver (optimize.c) lowers T
- * geometrically between sweeps. */
+ * geometrically between sweeps.
+ *
+ * The same file holds the generalization the insertion optimizer uses between
+ * batches: optimal restructuring of treelets of up to 10 leaves (a rotation
+ * is the 3- and 4-leaf case), applied in the same bottom-up sweep. */
 #include <math.h>
 
 #include "optimize_internal.h"
@@ -143,12 +147,16 @@ uint64_t opt_rotate_sweep(opt_ctx *c, double temperature)
     return moved;
 }
 
-/* ---- treelet restructuring (Karras & Aila 2013 style, exact DP) ---- */
+/* ---- treelet restructuring ---- */
 
 #define TL_MAX 10
 
-/* Optimal restructuring of the treelet under node r with up to n leaves;
- * returns 1 when it lowered the cost and was applied. */
+/* Treelet under r: starting from r's two children, the treelet leaf of largest
+ * area is replaced by its children until there are n (Karras & Aila 2013).
+ * A dynamic program over the 2^n leaf subsets finds the binary tree over these
+ * leaves with the least sum of inner areas (each subset's box area plus the
+ * best split of it); when that beats the present shape by more than rounding,
+ * the treelet's inner slots are rewired to it. Returns 1 when applied. */
 int opt_treelet_at(opt_ctx *c, uint32_t r, int n)
 {
     bvh_node *nodes = c->t->nodes;
@@ -207,17 +215,18 @@ int opt_treelet_at(opt_ctx *c, uint32_t r, int n)
             bhi[m][d] = bhi[rest][d] > e->hi[d] ? bhi[rest][d] : e->hi[d];
         }
         area[m] = aabb_area(blo[m], bhi[m]);
-        /* partitions m = a | b with a holding the lowest bit */
+        /* partitions m = a | (m ^ a), a = low | (a proper subset of rest) */
         double best = INFINITY;
-        int bp = 0;
-        for (int a = (m - 1) & m; a; a = (a - 1) & m) {
-            if (!(a & low))
-                continue;
+        int bp = low;
+        for (int sub = (rest - 1) & rest;; sub = (sub - 1) & rest) {
+            int a = sub | low;
             double v = cost[a] + cost[m ^ a];
             if (v < best) {
                 best = v;
                 bp = a;
             }
+            if (!sub)
+                break;
         }
         cost[m] = area[m] + best;
         part[m] = (uint16_t)bp;
@@ -269,8 +278,6 @@ int opt_treelet_at(opt_ctx *c, uint32_t r, int n)
                 nodes[ch[j]].parent = s;
             }
         }
-        if (s != r)
-            ; /* box already set */
         opt_touch(c, s);
         nodes[s].left = ch[0];
         nodes[s].right = ch[1];

@@ -7,8 +7,9 @@
  * Default camera (has_camera = 0): looks at the centre of the mesh's bounding
  * box from the direction (0.45, 0.35, 1.0) (normalized): in front (+z),
  * a little to the right (+x) and above (+y); up = +y; vertical field of view
- * fov_deg (default 45); at the distance where the box's bounding sphere just
- * fits the narrower of the horizontal and vertical fields (x 1.02).
+ * fov_deg (default 45); from the nearest distance at which all eight corners
+ * of the box project inside the central 95% of the image (and at least 1.05
+ * half-diagonals from the centre).
  * Default light (has_light = 0): a point light at centre + r * (0.5, 2.5, 1.5),
  * r the radius of that sphere: above and in front of the scene.
  *

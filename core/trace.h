@@ -12,7 +12,9 @@
  *  - a ray with NaN or Inf in its origin or direction, an all-zero direction,
  *    or tmax NaN or < 0 is a miss. Hits have 0 <= t <= tmax (t in units of d,
  *    which need not be normalized; any magnitude works: d is rescaled by an
- *    exact power of two internally when it is extreme);
+ *    exact power of two internally when it is extreme). A ray starting on a
+ *    surface may report that surface at t ~ 0 or skip it (the same answer
+ *    from every tracer); callers offset such origins (render.h says how);
  *  - the result is deterministic and independent of traversal order and
  *    layout: the hit is the smallest (t, mesh triangle index) among the
  *    triangles accepted by the watertight test and by the slab test of the

@@ -74,7 +74,7 @@ static inline m4 v4_eq(v4 a, v4 b) { M4_MAP(a.f[i] == b.f[i]); }
 static inline m4 v4_neq(v4 a, v4 b) { M4_MAP(a.f[i] != b.f[i]); }
 static inline m4 m4_or(m4 a, m4 b) { M4_MAP(a.m[i] | b.m[i]); }
 static inline m4 m4_and(m4 a, m4 b) { M4_MAP(a.m[i] & b.m[i]); }
-static inline m4 m4_andnot(m4 a, m4 b) { M4_MAP(!a.m[i] & b.m[i]); }
+static inline m4 m4_andnot(m4 a, m4 b) { M4_MAP((!a.m[i]) & b.m[i]); }
 static inline int m4_bits(m4 a) { return a.m[0] | a.m[1] << 1 | a.m[2] << 2 | a.m[3] << 3; }
 static inline void v4_store(float *p, v4 a)
 {

@@ -26,3 +26,25 @@ $(BUILD)/server/schema_sql.o: $(BUILD)/server/schema_sql.inc
 
 $(BUILD)/bvhoptd: $(SERVER_OBJ) $(LIB)
 	$(CC) $(LDFLAGS) -o $@ $(SERVER_OBJ) $(LIB) $(SERVER_LIBS) $(PNG_LIBS) $(LDLIBS)
+
+# Unit tests of the daemon's pure parts (every server object but main.o).
+SERVER_LIB_OBJ := $(filter-out $(BUILD)/server/main.o,$(SERVER_OBJ))
+
+$(BUILD)/tests/server/%.o: tests/server/%.c
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(SERVER_CFLAGS) -Icore -Iserver -Itests -MMD -MP -c $< -o $@
+
+$(BUILD)/tests/test_server_units: $(BUILD)/tests/server/test_server_units.o $(SERVER_LIB_OBJ) \
+		$(TESTLIB_OBJ) $(LIB)
+	$(CC) $(LDFLAGS) -o $@ $^ $(SERVER_LIBS) $(PNG_LIBS) $(LDLIBS)
+
+# The shell tests tests/server/test_*.sh need the daemon and the CLI built.
+TEST_EXTRA += $(BUILD)/test_server_units_deps $(BUILD)/tests/test_server_units
+.PHONY: $(BUILD)/test_server_units_deps
+$(BUILD)/test_server_units_deps: $(BUILD)/bvhoptd $(BUILD)/bvhopt
+
+# `make run`: the daemon in the foreground with the defaults (127.0.0.1:8080, ./var).
+RUN_RECIPE_DEFINED := 1
+run: all
+	@mkdir -p var
+	$(BUILD)/bvhoptd --listen 127.0.0.1:8080 --data ./var

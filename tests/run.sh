@@ -11,7 +11,7 @@ for t in "$BUILD"/tests/test_*; do
     case "$t" in *.o|*.d) continue ;; esac
     name=$(basename "$t")
     echo "== $name"
-    "$t" > "$out.one" 2>"$out.err"; rc=$?
+    timeout 600 "$t" > "$out.one" 2>"$out.err"; rc=$?
     cat "$out.one"
     cat "$out.one" >> "$out"
     if [ $rc -ne 0 ] && ! grep -q '^FAIL' "$out.one"; then
@@ -25,8 +25,9 @@ done
 for s in tests/cli_*.sh tests/server/test_*.sh; do
     [ -f "$s" ] || continue
     echo "== $s"
-    sh "$s" > "$out.one" 2>&1
+    timeout 600 sh "$s" > "$out.one" 2>&1; rc=$?
     cat "$out.one"
+    [ $rc -eq 124 ] && echo "FAIL $s: timed out after 600 s" | tee -a "$out"
     grep -E '^(PASS|FAIL|SKIP) ' "$out.one" >> "$out"
     rm -f "$out.one"
 done

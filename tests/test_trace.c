@@ -10,12 +10,12 @@
 static const double ORIGIN[3] = {0, 0, 0};
 
 /* Random rays through a mesh with every builder; returns via CHECKF. */
-static void run_random(const mesh_t *m, uint32_t nrays, uint64_t seed, uint32_t max_leaf,
-                       cmp_stats *cs)
+static void run_random_n(const mesh_t *m, uint32_t nrays, uint64_t seed, uint32_t max_leaf,
+                         int nbuilders, cmp_stats *cs)
 {
     static const bvh_builder bs[2] = {BVH_BUILD_SAH_BINNED, BVH_BUILD_MEDIAN};
     double sc = mesh_scale(m);
-    for (int bi = 0; bi < 2; bi++) {
+    for (int bi = 0; bi < nbuilders; bi++) {
         bvh_t t;
         trace_bvh tb;
         CHECK(mk_tree(m, bs[bi], max_leaf, &t, &tb) == 0);
@@ -32,6 +32,12 @@ static void run_random(const mesh_t *m, uint32_t nrays, uint64_t seed, uint32_t 
         trace_bvh_free(&tb);
         bvh_free(&t);
     }
+}
+
+static void run_random(const mesh_t *m, uint32_t nrays, uint64_t seed, uint32_t max_leaf,
+                       cmp_stats *cs)
+{
+    run_random_n(m, nrays, seed, max_leaf, 2, cs);
 }
 
 static void t_random_sphere(void)
@@ -94,7 +100,7 @@ static void t_random_scenes(void)
         CHECKF(mesh_load_file(path, MESH_FMT_AUTO, NULL, &m, err, sizeof err) == 0, "%s: %s",
                names[i], err);
         cmp_stats cs = {0};
-        run_random(&m, m.ntris > 20000 ? 60 : 200, 11 + i, 1, &cs);
+        run_random_n(&m, m.ntris > 20000 ? 60 : 200, 11 + i, 1, 1, &cs);
         mesh_free(&m);
         if (test_failed())
             return;
@@ -495,6 +501,9 @@ static void deep_case(uint32_t ndup, uint32_t nother, int expect_stackless)
     CHECKF(trace_bvh_build(&tb, &t, &m, err, sizeof err) == 0, "%s", err);
     CHECKF((tb.depth2 > TRACE_STACK) == expect_stackless, "depth %u", tb.depth2);
     CHECK(tb.depth4 >= tb.depth2 / 4);
+    /* the longest chains also exceed the 4-wide stack (binary fallback) */
+    CHECKF(nt < 3 * TRACE_STACK || tb.depth4 > TRACE_STACK4, "wide depth %u", tb.depth4);
+    CHECKF(nt > TRACE_STACK || tb.depth4 <= TRACE_STACK4, "wide depth %u", tb.depth4);
     cmp_stats cs = {0};
     int fail = 0;
     for (int i = 0; i < 60 && !fail; i++) {

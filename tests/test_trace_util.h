@@ -17,7 +17,7 @@
 /* ---- meshes ---------------------------------------------------------------- */
 
 /* Flips triangles of a convex mesh around centre c so all face outwards. */
-static void orient_outward(const double *v, uint32_t *idx, uint32_t nt, const double c[3])
+static inline void orient_outward(const double *v, uint32_t *idx, uint32_t nt, const double c[3])
 {
     for (uint32_t t = 0; t < nt; t++) {
         const double *a = v + 3 * idx[3 * t], *b = v + 3 * idx[3 * t + 1], *d = v + 3 * idx[3 * t + 2];
@@ -40,7 +40,7 @@ static void orient_outward(const double *v, uint32_t *idx, uint32_t nt, const do
 }
 
 /* Closed UV sphere: nu segments, nv rings, shared vertices. */
-static int mk_sphere(mesh_t *m, int nu, int nv, const double c[3], double r)
+static inline int mk_sphere(mesh_t *m, int nu, int nv, const double c[3], double r)
 {
     uint32_t nverts = (uint32_t)(nu * (nv - 1) + 2), nt = (uint32_t)(2 * nu * (nv - 1));
     double *v = malloc(3 * sizeof *v * nverts);
@@ -82,7 +82,7 @@ static int mk_sphere(mesh_t *m, int nu, int nv, const double c[3], double r)
 }
 
 /* Closed cube [c-h, c+h]^3, each face an n x n grid of quads, shared vertices. */
-static int mk_cube(mesh_t *m, int n, const double c[3], double h)
+static inline int mk_cube(mesh_t *m, int n, const double c[3], double h)
 {
     size_t side = (size_t)n + 1, nl = side * side * side;
     uint32_t *map = malloc(nl * sizeof *map);
@@ -125,7 +125,7 @@ static int mk_cube(mesh_t *m, int n, const double c[3], double h)
 }
 
 /* n random triangles of size ~sz in [-1, 1]^3 (own vertices each). */
-static int mk_soup(mesh_t *m, uint32_t n, uint64_t seed, double sz)
+static inline int mk_soup(mesh_t *m, uint32_t n, uint64_t seed, double sz)
 {
     double *v = malloc(9 * sizeof *v * n);
     uint32_t *idx = malloc(3 * sizeof *idx * n);
@@ -147,7 +147,7 @@ static int mk_soup(mesh_t *m, uint32_t n, uint64_t seed, double sz)
 }
 
 /* Open heightfield grid over [-1, 1]^2 with gentle relief, n x n quads. */
-static int mk_grid(mesh_t *m, int n)
+static inline int mk_grid(mesh_t *m, int n)
 {
     uint32_t side = (uint32_t)n + 1, nv = side * side, nt = 2u * (uint32_t)n * (uint32_t)n, t = 0;
     double *v = malloc(3 * sizeof *v * nv);
@@ -172,7 +172,7 @@ static int mk_grid(mesh_t *m, int n)
     return rc;
 }
 
-static int mk_tree(const mesh_t *m, bvh_builder b, uint32_t max_leaf, bvh_t *t, trace_bvh *tb)
+static inline int mk_tree(const mesh_t *m, bvh_builder b, uint32_t max_leaf, bvh_t *t, trace_bvh *tb)
 {
     bvh_build_opts o;
     bvh_build_opts_default(&o);
@@ -192,7 +192,7 @@ static int mk_tree(const mesh_t *m, bvh_builder b, uint32_t max_leaf, bvh_t *t, 
 }
 
 /* Half the largest extent of the mesh (mesh frame is centred). */
-static double mesh_scale(const mesh_t *m)
+static inline double mesh_scale(const mesh_t *m)
 {
     double s = 0;
     for (int k = 0; k < 3; k++)
@@ -200,7 +200,7 @@ static double mesh_scale(const mesh_t *m)
     return s > 0 ? s : 1;
 }
 
-static const float *tri_vert(const mesh_t *m, uint32_t tri, int j)
+static inline const float *tri_vert(const mesh_t *m, uint32_t tri, int j)
 {
     return m->pos + 3 * (size_t)m->idx[3 * (size_t)tri + (size_t)j];
 }
@@ -212,7 +212,7 @@ typedef struct cmp_stats {
     char msg[512];
 } cmp_stats;
 
-static int same_hit(const trace_hit *a, const trace_hit *b)
+static inline int same_hit(const trace_hit *a, const trace_hit *b)
 {
     return a->tri == b->tri && memcmp(&a->t, &b->t, sizeof a->t) == 0 && a->u == b->u &&
            a->v == b->v;
@@ -227,7 +227,7 @@ static int same_hit(const trace_hit *a, const trace_hit *b)
  * t along the ray). margin = min_j b_j h_j / eps (>= -1: inside to within
  * eps; <= 1: within eps of the boundary); tolt = 1e-5 t + 2 eps (1/|d| +
  * sum_j |z_j - t| / h_j). Returns 0 when degenerate or parallel. */
-static int ref_tri_tol(const mesh_t *m, uint32_t tri, const double o[3], const double d[3],
+static inline int ref_tri_tol(const mesh_t *m, uint32_t tri, const double o[3], const double d[3],
                        double *t, double *margin, double *tolt)
 {
     double b[3];
@@ -277,7 +277,7 @@ static int ref_tri_tol(const mesh_t *m, uint32_t tri, const double o[3], const d
 /* Checks one ray: all tracers bit-identical, any-hit consistent, and the hit
  * matching the brute-force double reference within tolerance. Returns 0, or
  * -1 with cs->msg. */
-static int check_ray(const mesh_t *m, const trace_bvh *tb, const trace_ray *r, double scale,
+static inline int check_ray(const mesh_t *m, const trace_bvh *tb, const trace_ray *r, double scale,
                      cmp_stats *cs)
 {
     (void)scale;
@@ -364,7 +364,7 @@ static int check_ray(const mesh_t *m, const trace_bvh *tb, const trace_ray *r, d
 }
 
 /* A random unit vector. */
-static void rand_dir(uint64_t *s, double d[3])
+static inline void rand_dir(uint64_t *s, double d[3])
 {
     for (;;) {
         double l = 0;
@@ -384,7 +384,7 @@ static void rand_dir(uint64_t *s, double d[3])
 /* Mixed random rays for a mesh of half-extent sc (mesh frame): free rays,
  * rays aimed at points inside triangles, at vertices and at edge points, some
  * with a finite tmax. */
-static void rand_ray(const mesh_t *m, uint64_t *s, double sc, trace_ray *r)
+static inline void rand_ray(const mesh_t *m, uint64_t *s, double sc, trace_ray *r)
 {
     int kind = (int)(test_rand(s) % 4);
     double dir[3];

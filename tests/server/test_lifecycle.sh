@@ -55,13 +55,15 @@ expect life_cancel_twice 409 error.schema.json job_finished
 
 # --- concurrent submissions from several clients
 n=0
+cpids=""
 while [ $n -lt 6 ]; do
     curl -s -o "$T/c$n.json" -w '%{http_code}' -H 'Content-Type: application/json' \
         -d "{\"mesh_id\":\"$MS\",\"termination\":{\"max_iterations\":10},\"seed\":$n}" \
         "$U/v1/jobs" > "$T/c$n.code" &
+    cpids="$cpids $!"
     n=$((n + 1))
 done
-wait
+for p in $cpids; do wait "$p"; done
 ok=1
 ids=""
 n=0

@@ -1,0 +1,415 @@
+openapi: 3.1.0
+info:
+  title: bvhoptd - BVH optimization service
+  version: "1.0"
+  description: |
+    Upload a triangle mesh, submit an optimization job (build a BVH, optimize it with
+    insertion-based reinsertion or tree rotations, optionally collapse leaves and ray-trace
+    the tree before and after), follow its progress, and fetch the cost history, the
+    optimized BVH, render statistics and images.
+
+    Conventions:
+    - Bodies are JSON unless said otherwise; errors are `{"error": {"code", "message",
+      "field"?}}` (error.schema.json) with the status listed per operation.
+    - Ids are opaque random strings (`m_` + 20 base32 characters for meshes, `j_` for jobs);
+      a malformed id is simply not found (404).
+    - With `--token T` (or BVHOPT_TOKEN) every route but /healthz needs
+      `Authorization: Bearer T` (401 otherwise; compared in constant time).
+    - Unknown query parameters are rejected (400 unknown_parameter).
+    - Lists are oldest first and paginated with `limit` and the cursor `after` (the `next`
+      member of the previous page).
+    - Server caps are daemon flags (`bvhoptd --help`) and are reported in every job (`limits`).
+    - Jobs that were running when the daemon stopped or died are marked `interrupted`
+      (never re-queued); queued jobs stay queued across restarts.
+    - Requests over the body caps are refused with 413 before the body is read when they
+      announce a Content-Length; a chunked body is read and dropped until its end (or the
+      connection is closed 16 MiB past the cap).
+servers:
+  - url: http://127.0.0.1:8080
+components:
+  securitySchemes:
+    bearer:
+      type: http
+      scheme: bearer
+      description: only when the daemon runs with --token
+  parameters:
+    id:
+      name: id
+      in: path
+      required: true
+      schema: {type: string}
+    limit:
+      name: limit
+      in: query
+      schema: {type: integer, minimum: 1}
+    after:
+      name: after
+      in: query
+      description: cursor - the `next` value of the previous page
+      schema: {type: string}
+  responses:
+    Error:
+      description: error (see the code)
+      content:
+        application/json:
+          schema: {$ref: "./error.schema.json"}
+    NotFound:
+      description: no such resource
+      content:
+        application/json:
+          schema: {$ref: "./error.schema.json"}
+    Unauthorized:
+      description: missing or wrong bearer token (with WWW-Authenticate)
+      content:
+        application/json:
+          schema: {$ref: "./error.schema.json"}
+    MethodNotAllowed:
+      description: wrong method; the Allow header lists the right ones
+      headers:
+        Allow: {schema: {type: string}}
+      content:
+        application/json:
+          schema: {$ref: "./error.schema.json"}
+security:
+  - {}
+  - bearer: []
+paths:
+  /healthz:
+    get:
+      summary: liveness (no token, no database access)
+      security: [{}]
+      responses:
+        "200":
+          description: alive
+          content:
+            application/json:
+              schema: {$ref: "./health.schema.json"}
+  /metrics:
+    get:
+      summary: Prometheus text metrics
+      description: |
+        bvhoptd_http_requests_total{method,route,code}, bvhoptd_http_request_seconds_total,
+        bvhoptd_jobs{state}, bvhoptd_queue_length, bvhoptd_jobs_finished_total{state},
+        bvhoptd_workers, bvhoptd_workers_busy, bvhoptd_worker_busy_seconds_total,
+        bvhoptd_optimization_iterations_total, bvhoptd_upload_bytes_total, bvhoptd_uptime_seconds.
+      responses:
+        "200":
+          description: text/plain; version=0.0.4
+          content:
+            text/plain: {schema: {type: string}}
+  /v1/meshes:
+    post:
+      summary: upload a mesh (stored once per content)
+      description: |
+        Raw body (`curl --data-binary @m.obj`) with the format from Content-Type (model/obj,
+        model/stl, application/ply, model/off; application/octet-stream, text/plain,
+        application/x-www-form-urlencoded or none = detect from the content) or `?format=`;
+        or multipart/form-data with a `mesh` part (`curl -F mesh=@m.obj`; then the part's
+        Content-Type or file name extension). The body streams to a temporary file, is
+        parsed, fsynced and renamed into place before its row is committed.
+      parameters:
+        - name: format
+          in: query
+          schema: {enum: [obj, ply, stl, off, auto]}
+      requestBody:
+        required: true
+        content:
+          model/obj: {schema: {type: string, format: binary}}
+          model/stl: {schema: {type: string, format: binary}}
+          application/ply: {schema: {type: string, format: binary}}
+          model/off: {schema: {type: string, format: binary}}
+          application/octet-stream: {schema: {type: string, format: binary}}
+          multipart/form-data:
+            schema:
+              type: object
+              required: [mesh]
+              properties:
+                mesh: {type: string, format: binary}
+      responses:
+        "201":
+          description: stored (Location /v1/meshes/{id})
+          headers:
+            Location: {schema: {type: string}}
+          content:
+            application/json:
+              schema: {$ref: "./mesh.schema.json"}
+        "200":
+          description: the same bytes were stored before (deduplicated true)
+          content:
+            application/json:
+              schema: {$ref: "./mesh.schema.json"}
+        "400": {$ref: "#/components/responses/Error"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "413":
+          description: body over --max-upload-bytes (payload_too_large) or mesh over --max-triangles (mesh_too_large)
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+        "415":
+          description: not a mesh format, unknown ?format, or undetectable content (unsupported_format)
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+        "422":
+          description: invalid mesh, with the loader's message naming line or byte (invalid_mesh); bad multipart part
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+    get:
+      summary: list meshes
+      parameters:
+        - {$ref: "#/components/parameters/limit"}
+        - {$ref: "#/components/parameters/after"}
+      responses:
+        "200":
+          description: one page (limit default 100, at most 1000)
+          content:
+            application/json:
+              schema: {$ref: "./mesh_list.schema.json"}
+        "400": {$ref: "#/components/responses/Error"}
+  /v1/meshes/{id}:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    get:
+      summary: show a mesh
+      responses:
+        "200":
+          description: the mesh
+          content:
+            application/json:
+              schema: {$ref: "./mesh.schema.json"}
+        "404": {$ref: "#/components/responses/NotFound"}
+    delete:
+      summary: delete a mesh (finished jobs keep their results)
+      responses:
+        "204": {description: deleted}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409":
+          description: queued or running jobs use it (mesh_in_use)
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+  /v1/jobs:
+    post:
+      summary: submit a job
+      description: |
+        JSON parameters (job_request.schema.json, mesh_id required), or multipart/form-data with
+        a `mesh` part (stored as by POST /v1/meshes) and an optional `params` part (the same JSON
+        without mesh_id) - one call from a file to a job:
+        `curl -F mesh=@m.obj -F 'params={"termination":{"time_limit_s":5}}' .../v1/jobs`.
+        `?format=` applies to the mesh part.
+      parameters:
+        - name: format
+          in: query
+          schema: {enum: [obj, ply, stl, off, auto]}
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              allOf:
+                - {$ref: "./job_request.schema.json"}
+                - {required: [mesh_id]}
+          multipart/form-data:
+            schema:
+              type: object
+              required: [mesh]
+              properties:
+                mesh: {type: string, format: binary}
+                params: {$ref: "./job_request.schema.json"}
+      responses:
+        "202":
+          description: queued (Location /v1/jobs/{id})
+          headers:
+            Location: {schema: {type: string}}
+          content:
+            application/json:
+              schema: {$ref: "./job.schema.json"}
+        "400":
+          description: malformed JSON, with position, line and column (invalid_json)
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404":
+          description: unknown mesh_id (mesh_not_found, field mesh_id)
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+        "413":
+          description: body over --max-json-bytes / --max-upload-bytes, or mesh part over --max-triangles
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+        "415":
+          description: neither JSON nor multipart, or an unsupported mesh part
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+        "422":
+          description: unknown field, duplicate key, wrong type or out-of-range value (field names it); invalid mesh part
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+        "429":
+          description: --max-queue jobs are queued (queue_full); retry after Retry-After seconds
+          headers:
+            Retry-After: {schema: {type: integer}}
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+        "503":
+          description: shutting down or database busy (Retry-After)
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+    get:
+      summary: list jobs
+      parameters:
+        - name: status
+          in: query
+          schema: {enum: [queued, running, done, failed, cancelled, interrupted]}
+        - name: mesh_id
+          in: query
+          schema: {type: string}
+        - {$ref: "#/components/parameters/limit"}
+        - {$ref: "#/components/parameters/after"}
+      responses:
+        "200":
+          description: one page (limit default 50, at most 500)
+          content:
+            application/json:
+              schema: {$ref: "./job_list.schema.json"}
+        "400": {$ref: "#/components/responses/Error"}
+  /v1/jobs/{id}:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    get:
+      summary: job status, live progress, result summary
+      responses:
+        "200":
+          description: the job
+          content:
+            application/json:
+              schema: {$ref: "./job.schema.json"}
+        "404": {$ref: "#/components/responses/NotFound"}
+    delete:
+      summary: cancel
+      description: |
+        A queued job is cancelled at once. A running job is asked to stop (the optimizer checks
+        the flag inside each batch); the answer waits up to 2 s for it: 200 when it reached a
+        final state, else 202 (poll). The job keeps its history (and, when it got that far, its
+        result and BVH).
+      responses:
+        "200":
+          description: cancelled (or it finished meanwhile)
+          content:
+            application/json:
+              schema: {$ref: "./job.schema.json"}
+        "202":
+          description: still stopping
+          content:
+            application/json:
+              schema: {$ref: "./job.schema.json"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409":
+          description: already final (job_finished)
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+  /v1/jobs/{id}/history:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+      - name: since
+        in: query
+        description: first iteration to return (rows with iteration >= since); poll with next_since
+        schema: {type: integer, minimum: 0}
+      - name: limit
+        in: query
+        schema: {type: integer, minimum: 1}
+      - name: format
+        in: query
+        schema: {enum: [json, csv]}
+    get:
+      summary: cost history (streamed, chunked)
+      responses:
+        "200":
+          description: JSON (history.schema.json) or text/csv `iteration,cost,seconds,moved`
+          content:
+            application/json:
+              schema: {$ref: "./history.schema.json"}
+            text/csv:
+              schema: {type: string}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /v1/jobs/{id}/bvh:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+      - name: format
+        in: query
+        schema: {enum: [json, binary]}
+    get:
+      summary: the optimized BVH (streamed without Content-Length)
+      description: JSON generated node by node (never built as a tree in memory), or the binary form of core/bvh_io.h.
+      responses:
+        "200":
+          description: the BVH
+          content:
+            application/json:
+              schema: {$ref: "./bvh.schema.json"}
+            application/octet-stream:
+              schema: {type: string, format: binary}
+        "404":
+          description: no such job, or it ended without a result (no_result)
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+        "409":
+          description: queued or running (not_ready)
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+  /v1/jobs/{id}/render:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    get:
+      summary: render statistics before and after optimization
+      responses:
+        "200":
+          description: the render section of the result
+          content:
+            application/json:
+              schema: {$ref: "./render.schema.json"}
+        "404":
+          description: no such job, no result, or submitted without render (no_render)
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+        "409":
+          description: queued or running (not_ready)
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+  /v1/jobs/{id}/image.png:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    get:
+      summary: shaded image of the final render (render.image, default true)
+      responses:
+        "200":
+          description: PNG
+          content:
+            image/png: {schema: {type: string, format: binary}}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Error"}
+  /v1/jobs/{id}/heatmap.png:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    get:
+      summary: inner nodes visited per pixel of the final render (render.heatmap true)
+      responses:
+        "200":
+          description: PNG
+          content:
+            image/png: {schema: {type: string, format: binary}}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Error"}

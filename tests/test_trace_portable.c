@@ -1,0 +1,93 @@
+/* test_trace_portable.c - the 4-wide tracer's portable (non-SIMD) fallback:
+ * core/trace_wide.c compiled a second time here with TRACE_PORTABLE and its
+ * public names renamed, and compared with the library's tracers, which must
+ * agree bit for bit. */
+#define TRACE_PORTABLE 1
+#define trace_wide_kind trace_wide_kind_portable
+#define trace_closest4 trace_closest4_portable
+#define trace_occluded4 trace_occluded4_portable
+#include "trace_wide.c"
+#undef trace_wide_kind
+#undef trace_closest4
+#undef trace_occluded4
+
+#include <string.h>
+
+/* the library's (SIMD) versions, whose declarations the renaming hid */
+int trace_closest4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
+int trace_occluded4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
+const char *trace_wide_kind(void);
+
+#include "test_trace_util.h"
+
+static int compare(const mesh_t *m, uint32_t max_leaf, uint64_t seed, uint32_t nrays)
+{
+    bvh_t t;
+    trace_bvh tb;
+    if (mk_tree(m, BVH_BUILD_SAH_BINNED, max_leaf, &t, &tb))
+        return -1;
+    uint64_t s = seed;
+    int bad = 0;
+    double sc = mesh_scale(m);
+    for (uint32_t i = 0; i < nrays && !bad; i++) {
+        trace_ray r;
+        rand_ray(m, &s, sc, &r);
+        trace_hit a, b, c;
+        trace_counters ca = {0}, cb = {0};
+        int ha = trace_closest4_portable(&tb, &r, &a, &ca);
+        int hb = trace_closest4(&tb, &r, &b, &cb);
+        int hc = trace_closest(&tb, &r, &c, NULL);
+        bad = ha != hb || ha != hc || !same_hit(&a, &b) || !same_hit(&a, &c) ||
+              ca.nodes != cb.nodes || ca.tris != cb.tris;
+        bad = bad || trace_occluded4_portable(&tb, &r, NULL, NULL) != ha;
+    }
+    trace_bvh_free(&tb);
+    bvh_free(&t);
+    return bad ? -1 : 0;
+}
+
+static void t_portable_equals_simd(void)
+{
+    CHECK(strcmp(trace_wide_kind_portable(), "bvh4-portable") == 0);
+    CHECK(trace_wide_kind() != NULL);
+    mesh_t m;
+    CHECK(mk_soup(&m, 1200, 17, 0.3) == 0);
+    CHECK(compare(&m, 1, 1, 3000) == 0);
+    CHECK(compare(&m, 6, 2, 1000) == 0);
+    mesh_free(&m);
+    const double c[3] = {0, 0, 0};
+    CHECK(mk_cube(&m, 6, c, 1.0) == 0);
+    CHECK(compare(&m, 1, 3, 3000) == 0); /* axis-aligned faces: NaN slabs */
+    mesh_free(&m);
+}
+
+static void t_portable_edge_rays(void)
+{
+    mesh_t m;
+    const double c[3] = {0, 0, 0};
+    CHECK(mk_cube(&m, 4, c, 1.0) == 0);
+    bvh_t t;
+    trace_bvh tb;
+    CHECK(mk_tree(&m, BVH_BUILD_SAH_BINNED, 1, &t, &tb) == 0);
+    trace_ray rs[] = {{{-5, 1, 0.2f}, {1, 0, 0}, INFINITY},
+                      {{-5, 0.5f, 0.5f}, {1, 0, 0}, INFINITY},
+                      {{0.3f, 5, 0.2f}, {-0.0f, -1, 0}, INFINITY},
+                      {{NAN, 0, 0}, {1, 0, 0}, INFINITY},
+                      {{-5, 0, 0}, {0, 0, 0}, INFINITY}};
+    for (size_t i = 0; i < sizeof rs / sizeof *rs; i++) {
+        trace_hit a, b;
+        int ha = trace_closest4_portable(&tb, &rs[i], &a, NULL), hb = trace_closest(&tb, &rs[i], &b, NULL);
+        CHECKF(ha == hb && same_hit(&a, &b), "ray %zu", i);
+    }
+    trace_bvh_free(&tb);
+    bvh_free(&t);
+    mesh_free(&m);
+}
+
+static const test_case cases[] = {
+    {"portable_equals_simd", t_portable_equals_simd},
+    {"portable_edge_rays", t_portable_edge_rays},
+    {NULL, NULL},
+};
+
+TEST_MAIN(cases)

@@ -86,7 +86,10 @@ int job_run(const mesh_t *m, const job_params *p, job_result *r, char *err, size
     if (rc)
         goto fail;
 
-    if (p->collapse) {
+    /* A cancelled job keeps what it has (the tree and history so far) and skips
+     * the remaining steps, so it ends within a fraction of a second. */
+    int cancelled = p->opt.cancel && atomic_load(p->opt.cancel);
+    if (p->collapse && !cancelled) {
         t0 = now_s();
         rc = bvh_collapse(&r->tree, m, p->build.cost, p->collapse_leaf, err, errlen);
         if (rc)
@@ -100,7 +103,7 @@ int job_run(const mesh_t *m, const job_params *p, job_result *r, char *err, size
     r->final_cost = bvh_cost(&r->tree, p->build.cost);
     r->final_depth = bvh_depth(&r->tree);
 
-    if (p->render) {
+    if (p->render && !cancelled) {
         rc = render_tree(m, &r->tree, p, &r->after, p->want_image ? &r->image : NULL,
                          p->want_heatmap ? &r->heatmap : NULL, err, errlen);
         if (rc)

@@ -14,7 +14,14 @@
  * Cost: the inner-node area sum is kept incrementally (area changes along the
  * refitted paths, in double). A batch whose incremental cost beats the best is
  * recounted in full (bvh_cost), so the best cost and the returned tree's cost
- * are exact full recounts, and every history entry is >= the best. */
+ * are exact full recounts, and every history entry is >= the best.
+ *
+ * Threads: every method runs on one thread whatever `threads` says. The
+ * searches of a batch read a tree that the previous steps of the same batch
+ * have just edited (that is what makes the batch improve), so a parallel
+ * version needs Meister & Bittner's search-then-apply-with-conflict-checks
+ * scheme; it was not built, and threads > 1 runs the same sequential code (so
+ * results do not depend on the thread count). */
 #include "optimize.h"
 
 #include <math.h>
@@ -26,19 +33,25 @@
 #include "err.h"
 #include "optimize_internal.h"
 
-/* Measured defaults (see the optimizer report in the bench): a small share of
- * random picks in every measure-selected batch, raised after a few batches
- * without a new best; slots reused by the previous batches are skipped. */
-#define DEF_RANDOM_MIX 0.1
-#define DEF_STALL_MIX 0.5
+/* Measured defaults (one thread, C_T = C_I = 1, leaf size 1, 10 s CPU on
+ * armadillo, oa_thor, cyberparcour01): pure comb selection stalls (armadillo
+ * 27.58 after 1500 batches, random picks 26.95); a random share of 0.1 / 0.5 /
+ * 0.9 per batch gave 26.89 / 26.80 / 26.80 on armadillo and 28.62 / 28.59 /
+ * 28.59 on oa_thor, so half the batch is random and all of it once 5 batches
+ * brought no new best. Treelet sweeps every 50 batches: armadillo 27.03 ->
+ * 26.76 in 10 s; every 20-100 batches and 5-9 leaves were all within noise.
+ * Keeping cost-raising steps beats undoing them (armadillo 26.96 vs 27.28,
+ * oa_thor 28.63 vs 28.70 after 1500 batches). */
+#define DEF_RANDOM_MIX 0.5
+#define DEF_STALL_MIX 1.0
 #define DEF_STALL_BATCHES 5
 #define DEF_TABU 2
-#define DEF_AREA_FLOOR 1e-7
+#define DEF_AREA_FLOOR 0.01
 #define DEF_SWEEP_EVERY 50
 #define DEF_TREELET 7
 #define DEF_WINDOW 500
 #define DEF_EPSILON 1e-4
-#define DEF_MAX_ITERS 0
+#define DEF_MAX_ITERS 5000
 
 void opt_params_default(opt_params *p)
 {
@@ -127,8 +140,8 @@ int opt_params_check(const opt_params *p, char *err, size_t errlen)
         return bvh_seterr(err, errlen, BVH_EINVAL, "cost model needs C_T > 0 and C_I >= 0");
     if (!frac_ok(p->random_mix) || !frac_ok(p->stall_mix))
         return bvh_seterr(err, errlen, BVH_EINVAL, "random_mix and stall_mix must be in [0, 1]");
-    if (!(isfinite(p->area_floor) && p->area_floor > 0 && p->area_floor < 1))
-        return bvh_seterr(err, errlen, BVH_EINVAL, "area_floor must be in (0, 1)");
+    if (!(isfinite(p->area_floor) && p->area_floor > 0 && p->area_floor <= 1))
+        return bvh_seterr(err, errlen, BVH_EINVAL, "area_floor must be in (0, 1]");
     if (p->sweep_every && (p->treelet < 3 || p->treelet > 10))
         return bvh_seterr(err, errlen, BVH_EINVAL, "treelet must be in [3, 10] leaves");
     if (p->tabu > 63)

@@ -48,7 +48,7 @@ typedef struct opt_params {
     double epsilon;          /* epsilon (relative) over the last `window` iterations; 0 = off */
 
     uint64_t seed;           /* random selection, stall remedy and annealing draw from it */
-    uint32_t threads;        /* accepted for the API; the optimizers run on one thread */
+    uint32_t threads;        /* accepted; every method runs on one thread (see optimize.c) */
     bvh_cost_model cost;
 
     const atomic_int *cancel; /* may be NULL; non-zero cancels, checked inside a batch */
@@ -56,16 +56,24 @@ typedef struct opt_params {
     void *progress_ctx;
     uint32_t check_every;    /* debug: full recount + bvh_validate every K batches, 0 = off */
 
-    /* Insertion: stall remedy and guards (see optimize.c for the measured defaults). */
-    double random_mix;       /* fraction of each measure-selected batch picked at random */
-    double stall_mix;        /* random fraction once `stall_batches` passed without a new best */
-    uint32_t stall_batches;  /* 0 = never raise the random fraction */
-    uint32_t tabu;           /* slots reused by the last `tabu` batches are not measure-selected */
-    double area_floor;       /* child areas below area_floor * SA(root) count as that (> 0) */
+    /* Insertion, beyond the paper (defaults measured, see optimize.c):
+     * Stall remedy: a share of each measure-selected batch is drawn uniformly
+     * at random, all of it once the best cost has not improved for a few
+     * batches, and slots reused by the last batches are not measure-picked
+     * (they win again by construction and the optimizer cycles otherwise).
+     * Every `sweep_every` batches a bottom-up sweep restructures treelets
+     * optimally (the 7-leaf generalization of a rotation); remove-and-
+     * reinsert steps that raise the cost are kept (they let the search move
+     * on; the best tree is kept apart). */
+    double random_mix;       /* share of random picks in a measure batch; default 0.5 */
+    double stall_mix;        /* share once stalled; default 1.0 */
+    uint32_t stall_batches;  /* batches without a new best that count as stalled; 0 = never */
+    uint32_t tabu;           /* reused slots of the last `tabu` batches skipped (<= 63); 2 */
+    double area_floor;       /* child areas below area_floor * mean leaf area count as that; 0.01 */
     uint64_t search_limit;   /* max queue pops per insertion search; 0 = unbounded (exact) */
-    int reject_worse;        /* undo a remove-and-reinsert step that raises the cost (default 0) */
-    uint32_t sweep_every;    /* a treelet-restructuring sweep after every K-th batch; 0 = off */
-    uint32_t treelet;        /* leaves per treelet in those sweeps, 3..10 (default 7) */
+    int reject_worse;        /* undo a step that raises the cost; default 0 (measured worse) */
+    uint32_t sweep_every;    /* treelet sweep after every K-th batch; 0 = off; default 50 */
+    uint32_t treelet;        /* leaves per treelet in those sweeps, 3..10; default 7 */
 
     /* Annealing (Kensler 2008): temperature T_k = t0 * avg * alpha^k on sweep k,
      * avg = cost / inner nodes (a typical node's share of the cost); rotations
@@ -75,8 +83,9 @@ typedef struct opt_params {
 } opt_params;
 
 /* Defaults a user gets without tuning: insertion, comb selection with the stall
- * remedy, batch 0.01, C_T = C_I = 1, one thread, and a finite termination
- * (convergence window and an iteration cap; no time limit). */
+ * remedy and treelet sweeps, batch 0.01, C_T = C_I = 1, one thread, seed 1, and
+ * a finite termination: convergence (best cost gains < 1e-4 over 500 batches)
+ * or 5000 batches, whichever comes first; no time limit, no target. */
 void opt_params_default(opt_params *p);
 
 typedef struct opt_result {

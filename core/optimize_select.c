@@ -3,13 +3,18 @@
  * over a buffer of 2k entries, so O(k) memory), uniform random picks, and the
  * small hash set used to keep picks distinct and to skip tabu slots.
  *
- * Zero-area guard: child areas are clamped from below at area_floor * SA(root)
- * before they divide. A degenerate triangle's leaf box has zero area and would
- * give M_min = M_sum = inf; with a floor that is a fixed tiny constant such
- * leaves still get ratios of 1e10 and more and fill every batch (the Q3 maps
- * have hundreds of them). Relative to the scene the floor keeps their measure
- * in the range of a merely poor node: with the default 1e-7 a node of area
- * 1e-5 SA(root) over a zero-area child scores like a node 100x larger than its
+ * Zero-area guard: before they divide, child areas are clamped from below at
+ * area_floor (default 0.01) times the mean leaf box area of the scene, and
+ * never below 1e-12 SA(root). A degenerate triangle's box has zero area and
+ * would give M_min = M_sum = inf; a fixed tiny constant instead of zero still
+ * gives ratios of 1e15 and more. Measured on the binned-SAH tree of oa_thor
+ * (285 zero-area triangles, 0.7 %): of the 420 comb picks of a batch, 53 sat
+ * over a zero-area child with a floor of 1e-12 SA(root), 29 with 1e-9, 15
+ * with 1e-7 and 3 with 1e-5. The mean leaf area is about 2e-4 SA(root) there,
+ * so the default floor is about 2e-6 SA(root) and leaves 4 such picks (about
+ * their share of the nodes); being tied to the triangles' own scale it does
+ * not clamp most leaves of a million-triangle scene, as a fixed fraction of
+ * SA(root) large enough for oa_thor would.
  * smaller child. The root and its children are never candidates. */
 #include <math.h>
 #include <stdlib.h>
@@ -270,7 +275,10 @@ size_t opt_select_batch(opt_ctx *c, size_t k, double random_frac)
             return SIZE_MAX;
         opt_account(c, (ptrdiff_t)(capb * sizeof *buf));
         const bvh_node *root = &t->nodes[t->root];
-        double floor_area = c->p->area_floor * opt_area(root);
+        double aroot = opt_area(root);
+        double floor_area = c->p->area_floor * (t->ntris ? c->leaf / t->ntris : 0);
+        if (!(floor_area > 1e-12 * aroot))
+            floor_area = 1e-12 * aroot;
         if (!(floor_area > 0))
             floor_area = 1e-300;
         size_t nb = 0;

@@ -153,9 +153,10 @@ int db_init(srv_t *s, char *err, size_t errlen)
         return -1;
     int v = user_version(c->db);
     if (v < 0 || v > srv_nmigrations) {
-        snprintf(err, errlen, "%s: schema version %d is not one this build knows (1..%d)",
+        char e2[64];
+        exec(c->db, "ROLLBACK", e2, sizeof e2);
+        snprintf(err, errlen, "%.300s: schema version %d is not one this build knows (0..%d)",
                  s->db_path, v, srv_nmigrations);
-        exec(c->db, "ROLLBACK", err + strlen(err), 0);
         return -1;
     }
     for (int k = v; k < srv_nmigrations; k++) {

@@ -39,6 +39,7 @@ static void usage(FILE *f)
             "  --data DIR             data directory: database, meshes, results (default ./var)\n"
             "  --workers N            optimization worker threads (default: one per core)\n"
             "  --http-threads N       HTTP threads, each with an epoll loop (default 4)\n"
+            "  --worker-nice N        nice value of the worker threads, 0..19 (default 5)\n"
             "  --token T              require 'Authorization: Bearer T' (also BVHOPT_TOKEN)\n"
             "  --port-file FILE       write the bound port to FILE once listening\n"
             "  --quiet                no log line per request (job lines stay)\n"
@@ -124,6 +125,7 @@ static int parse_args(srv_t *s, int argc, char **argv)
     snprintf(s->cfg.data_dir, sizeof s->cfg.data_dir, "./var");
     s->cfg.workers = cores;
     s->cfg.http_threads = 4;
+    s->cfg.worker_nice = 5;
     const char *env = getenv("BVHOPT_TOKEN");
     if (env)
         snprintf(s->cfg.token, sizeof s->cfg.token, "%s", env);
@@ -181,6 +183,10 @@ static int parse_args(srv_t *s, int argc, char **argv)
             if (parse_u64(a, v, 1, 64, &u))
                 return -1;
             s->cfg.http_threads = (uint32_t)u;
+        } else if (!strcmp(a, "--worker-nice")) {
+            if (parse_u64(a, v, 0, 19, &u))
+                return -1;
+            s->cfg.worker_nice = (int)u;
         } else if (!strcmp(a, "--max-upload-bytes")) {
             if (parse_u64(a, v, 1, 1ull << 40, &L->max_upload_bytes))
                 return -1;

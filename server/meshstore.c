@@ -40,6 +40,7 @@ int meshstore_stage(srv_t *s, upload_t *u, const char *format_q, mesh_info *mi, 
     memset(e, 0, sizeof *e);
     if (upload_finish(u, s->tmp_dir, mi->sha256))
         return serr(e, 500, "storage", NULL, "cannot store the upload: %s", strerror(errno));
+    /* the temp file stays open (u->fd) until meshstore_commit fsyncs it */
     mesh_format f = MESH_FMT_AUTO;
     if (format_q && mesh_format_parse(format_q, &f))
         return serr(e, 415, "unsupported_format", "format",
@@ -223,7 +224,7 @@ int meshstore_commit(srv_t *s, db_conn *c, upload_t *u, mesh_info *mi, int *exis
     if (util_new_id('m', mi->id) || meshstore_path(s, mi->id, mi->format, path, sizeof path))
         return serr(e, 500, "internal", NULL, "cannot make a mesh id");
     mi->created = util_now_ms();
-    if (rename(u->path, path) || util_fsync_dir(s->mesh_dir)) {
+    if (fsync(u->fd) || rename(u->path, path) || util_fsync_dir(s->mesh_dir)) {
         int en = errno;
         unlink(path);
         return serr(e, 500, "storage", NULL, "cannot store the mesh: %s", strerror(en));

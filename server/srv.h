@@ -35,6 +35,7 @@ typedef struct srv_config {
     uint32_t workers;             /* --workers: optimization threads */
     uint32_t http_threads;        /* --http-threads: libmicrohttpd pool size */
     int quiet;                    /* --quiet: no per-request log lines */
+    int worker_nice;              /* --worker-nice: nice value of worker threads (0..19) */
 } srv_config;
 
 struct running_set; /* worker.c */

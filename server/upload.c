@@ -58,8 +58,6 @@ int upload_finish(upload_t *u, const char *tmpdir, char hex[65])
         return -1;
     if (u->fd < 0 && open_tmp(u, tmpdir))
         return -1;
-    if (fsync(u->fd))
-        return -1;
     sha256_ctx c = u->sha;
     sha256_final_hex(&c, hex);
     return 0;

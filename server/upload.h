@@ -30,8 +30,9 @@ void upload_init(upload_t *u, uint64_t cap);
 /* Appends data; returns the (sticky) state. Creates the temp file first. */
 int upload_write(upload_t *u, const char *tmpdir, const void *data, size_t len);
 
-/* Makes sure the file exists (an empty body still gets one), fsyncs it and
- * writes the hex digest; 0 or -1 (errno). */
+/* Makes sure the file exists (an empty body still gets one) and writes the
+ * hex digest; 0 or -1 (errno). (The fsync comes later, only for an upload
+ * that is kept: meshstore_commit.) */
 int upload_finish(upload_t *u, const char *tmpdir, char hex[65]);
 
 /* Closes and unlinks the temp file if it still exists. */

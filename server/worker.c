@@ -10,7 +10,10 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "db.h"
 #include "err.h"
@@ -259,6 +262,12 @@ static void *worker_main(void *arg)
     worker_arg wa = *(worker_arg *)arg;
     free(arg);
     srv_t *s = wa.s;
+    /* Workers run at a lower priority (--worker-nice, Linux per-thread nice)
+     * so HTTP threads get a core at once when all workers are busy: status
+     * queries stay fast under load; on an idle machine it changes nothing. */
+    if (s->cfg.worker_nice > 0 &&
+        setpriority(PRIO_PROCESS, (id_t)syscall(SYS_gettid), s->cfg.worker_nice) != 0)
+        util_log("worker %u: setpriority failed (running at normal priority)", wa.k);
     db_conn *c = db_get(s);
     if (!c) {
         util_log("worker %u: no database connection; exiting", wa.k);

@@ -708,6 +708,71 @@ static void test_cancel_from_thread(void)
     mesh_free(&m);
 }
 
+static void test_time_limit_inside_batch(void)
+{
+    /* one batch of every inner node takes far longer than 2 ms: the limit
+     * must cut it short rather than wait for its end */
+    mesh_t m;
+    CHECK(make_soup(&m, 6000, 57, 0.05, 0) == 0);
+    opt_params p = quiet(OPT_INSERTION, 0);
+    p.batch = 1.0;
+    p.time_limit_s = 0.002;
+    opt_result r;
+    bvh_t t;
+    char why[300];
+    int ok = run_checked(&m, BVH_BUILD_MEDIAN, &p, &r, &t, why, sizeof why);
+    CHECKF(ok, "%s", why);
+    CHECK(!strcmp(r.stop_reason, "time_limit") && r.iterations == 1);
+    CHECKF(r.history[1].moved < opt_candidates(&t), "moved %llu",
+           (unsigned long long)r.history[1].moved);
+    opt_result_free(&r);
+    bvh_free(&t);
+    mesh_free(&m);
+}
+
+/* A caterpillar: every inner node has a leaf child, depth = n. */
+static void test_deep_chain_tree(void)
+{
+    uint32_t n = 3000;
+    mesh_t m;
+    CHECK(make_soup(&m, n, 63, 0.02, 0) == 0);
+    bvh_t t;
+    char err[256];
+    CHECK(bvh_init(&t, 2 * n - 1, n, err, sizeof err) == 0);
+    for (uint32_t i = 0; i < n; i++) {
+        t.tris[i] = i;
+        t.nodes[i] = (bvh_node){{0, 0, 0}, {0, 0, 0}, BVH_NONE, i, BVH_NONE, 1};
+    }
+    /* inner n + j joins leaf j with inner n + j + 1 (the last joins two leaves) */
+    for (uint32_t j = 0; j + 1 < n; j++) {
+        uint32_t me = n + j, other = j + 2 < n ? n + j + 1 : n - 1;
+        t.nodes[me] = (bvh_node){{0, 0, 0}, {0, 0, 0}, j ? me - 1 : BVH_NONE, j, other, 0};
+        t.nodes[j].parent = me;
+        t.nodes[other].parent = me;
+    }
+    t.nnodes = 2 * n - 1;
+    t.root = n;
+    bvh_refit_all(&t, &m);
+    CHECK(bvh_validate(&t, &m, err, sizeof err) == 0);
+    CHECK(bvh_depth(&t) == n);
+    for (int meth = OPT_INSERTION; meth <= OPT_ANNEALING; meth++) {
+        bvh_t w;
+        CHECK(bvh_copy(&w, &t, err, sizeof err) == 0);
+        opt_params p = quiet((opt_method)meth, 5);
+        p.check_every = 1;
+        p.sweep_every = 2;
+        opt_result r;
+        int rc = opt_run(&w, &m, &p, &r, err, sizeof err);
+        CHECKF(rc == 0, "%s", err);
+        CHECK_RESULT(&w, &m, &p, &r);
+        CHECK(r.cost < r.initial_cost);
+        opt_result_free(&r);
+        bvh_free(&w);
+    }
+    bvh_free(&t);
+    mesh_free(&m);
+}
+
 /* ---- quality ---- */
 
 /* Clusters of small triangles plus a few long ones: a spatial median tree
@@ -843,13 +908,20 @@ static void test_topk_selection(void)
         memset(&c, 0, sizeof c);
         c.t = &t;
         c.p = &p;
+        double inner;
+        bvh_cost_sums(&t, &inner, &c.leaf);
         size_t k = 37;
         size_t n = opt_select_batch(&c, k, 0.0);
         CHECK(n == k);
         /* brute force: every candidate's measure (recomputed), sorted */
         double *all = malloc(t.nnodes * sizeof *all);
         size_t na = 0;
-        double fl = p.area_floor * aabb_area(t.nodes[t.root].lo, t.nodes[t.root].hi);
+        double sl = 0;
+        for (uint32_t i = 0; i < t.nnodes; i++)
+            if (bvh_is_leaf(&t.nodes[i]))
+                sl += aabb_area(t.nodes[i].lo, t.nodes[i].hi);
+        double fl = fmax(p.area_floor * (sl / t.ntris),
+                         1e-12 * aabb_area(t.nodes[t.root].lo, t.nodes[t.root].hi));
         for (uint32_t i = 0; i < t.nnodes; i++) {
             const bvh_node *nd = &t.nodes[i];
             if (bvh_is_leaf(nd) || nd->parent == BVH_NONE || nd->parent == t.root)
@@ -929,6 +1001,8 @@ static const test_case cases[] = {
     {"stop_time_limit", test_stop_time_limit},
     {"stop_cancel_before", test_stop_cancel_before},
     {"cancel_from_thread", test_cancel_from_thread},
+    {"time_limit_inside_batch", test_time_limit_inside_batch},
+    {"deep_chain_tree", test_deep_chain_tree},
     {"insertion_from_median_gains", test_insertion_from_median_gains},
     {"rotation_and_annealing", test_rotation_and_annealing},
     {"search_is_exact", test_search_is_exact},

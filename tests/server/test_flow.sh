@@ -166,5 +166,27 @@ srv_stop
 grep -q "POST /v1/jobs 202" "$T/flow.log" && grep -q "job $J1 done" "$T/flow.log" &&
     pass flow_log_lines || fail flow_log_lines "$(tail -5 "$T/flow.log")"
 
+# schema/openapi.yaml documents every route of the daemon's table (server/routes.c)
+if "$PY" -c 'import yaml' 2>/dev/null; then
+    out=$("$PY" - "$ROOT" <<'PYEOF'
+import os, re, sys, yaml
+root = sys.argv[1]
+api = yaml.safe_load(open(os.path.join(root, "schema/openapi.yaml")))
+src = open(os.path.join(root, "server/routes.c")).read()
+missing = []
+for method, path in re.findall(r'\{"(GET|POST|DELETE)", "(/[^"]*)"', src):
+    if method.lower() not in api["paths"].get(path, {}):
+        missing.append(method + " " + path)
+for ref in re.findall(r'\$ref: "\./([^"#]+)', open(os.path.join(root, "schema/openapi.yaml")).read()):
+    if not os.path.exists(os.path.join(root, "schema", ref)):
+        missing.append("file " + ref)
+print(" ".join(missing))
+PYEOF
+)
+    [ -z "$out" ] && pass flow_openapi_covers_routes || fail flow_openapi_covers_routes "missing: $out"
+else
+    skip flow_openapi_covers_routes "python3-yaml not installed"
+fi
+
 schema_check flow_schemas
 [ "$FAILS" -eq 0 ]

@@ -53,6 +53,21 @@ expect life_cancel_history 200 history.schema.json
 req DELETE "/v1/jobs/$JA"
 expect life_cancel_twice 409 error.schema.json job_finished
 
+# --- a job whose mesh file vanished fails with an error (and the daemon goes on)
+mesh_obj "$T/gone.obj" 300
+req POST /v1/meshes --data-binary "@$T/gone.obj"
+MG=$(jget 'd["id"]')
+rm -f "$T/life/meshes/$MG".*
+req POST /v1/jobs $J -d "{\"mesh_id\":\"$MG\"}"
+JF=$(jget 'd["id"]')
+wait_job "$JF" 30
+req GET "/v1/jobs/$JF"
+keep job.schema.json
+[ "$STATUS" = failed ] && [ "$(jget 'd["error"]["code"]')" = mesh_load ] && [ "$(jget 'd["result"]')" = null ] &&
+    pass life_failed_job || fail life_failed_job "$(head -c 300 "$T/body")"
+req GET "/v1/jobs/$JF/bvh"
+expect life_failed_no_bvh 404 error.schema.json no_result
+
 # --- concurrent submissions from several clients
 n=0
 cpids=""
@@ -150,6 +165,16 @@ print(c.execute("PRAGMA integrity_check").fetchone()[0], c.execute("PRAGMA user_
       c.execute("PRAGMA journal_mode").fetchone()[0])
 PYEOF
 [ "$(cat "$T/integrity")" = "ok 1 wal" ] && pass life_db_clean || fail life_db_clean "$(cat "$T/integrity")"
+
+# a database from a newer schema version is refused, not touched
+"$PY" -c 'import sqlite3, sys; c = sqlite3.connect(sys.argv[1]); c.execute("PRAGMA user_version = 99"); c.commit()' "$T/life/bvhopt.db"
+if srv_start life --workers 1 2>/dev/null; then
+    fail life_newer_schema_refused "the daemon started"
+    srv_stop
+else
+    grep -q 'schema version 99' "$T/life.log" && pass life_newer_schema_refused ||
+        fail life_newer_schema_refused "$(tail -2 "$T/life.log")"
+fi
 
 schema_check life_schemas
 [ "$FAILS" -eq 0 ]

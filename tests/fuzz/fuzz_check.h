@@ -1,0 +1,311 @@
+/* fuzz_check.h - what the fuzz harnesses do with one input, and what they
+ * require of the result; shared by tests/fuzz/fuzz_*.c (libFuzzer builds) and
+ * tests/test_fuzz_regress.c (the normal build replays tests/fuzz/regress/).
+ *
+ * Each fz_* function runs one input through a core entry point and checks
+ * the contract of its header beyond "no crash": a failed load leaves nothing
+ * behind and says why; a loaded mesh has valid indices and finite,
+ * in-range coordinates and builds into a tree that validates and survives a
+ * write/read round trip bit for bit; a tree that bvh_read accepts validates
+ * and round-trips through both forms; pn_double agrees with strtod. They
+ * return 0, or 1 with a description in why. Header-only (static functions)
+ * so the normal test build, which links one test object, can use it. */
+#ifndef FUZZ_CHECK_H
+#define FUZZ_CHECK_H
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "build.h"
+#include "bvh.h"
+#include "bvh_io.h"
+#include "err.h"
+#include "mesh.h"
+#include "parse_num.h"
+
+/* Meshes up to this many triangles are also built, validated, serialized. */
+#define FZ_BUILD_MAX_TRIS 64
+
+#if defined(__GNUC__)
+__attribute__((format(printf, 3, 4)))
+#endif
+static inline int fz_fail(char *why, size_t n, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(why, n, fmt, ap);
+    va_end(ap);
+    return 1;
+}
+
+/* ---- memory sink ----------------------------------------------------------- */
+
+typedef struct fz_buf {
+    unsigned char *p;
+    size_t len, cap;
+    int oom;
+} fz_buf;
+
+static inline int fz_buf_write(void *ctx, const void *data, size_t len)
+{
+    fz_buf *b = ctx;
+    if (b->len + len > b->cap) {
+        size_t nc = b->cap ? b->cap : 256;
+        while (nc < b->len + len)
+            nc *= 2;
+        unsigned char *np = realloc(b->p, nc);
+        if (!np) {
+            b->oom = 1;
+            return 1;
+        }
+        b->p = np;
+        b->cap = nc;
+    }
+    if (len)
+        memcpy(b->p + b->len, data, len);
+    b->len += len;
+    return 0;
+}
+
+/* ---- trees ----------------------------------------------------------------- */
+
+static inline int fz_tree_empty(const bvh_t *t)
+{
+    return !t->nodes && !t->tris && t->nnodes == 0 && t->ntris == 0;
+}
+
+/* Bit-identical trees (boxes compared as bits, parents included). */
+static inline int fz_tree_equal(const bvh_t *a, const bvh_t *b, char *why, size_t n)
+{
+    if (a->nnodes != b->nnodes || a->ntris != b->ntris || a->root != b->root)
+        return fz_fail(why, n, "shape differs: %u/%u nodes, %u/%u tris, root %u/%u", a->nnodes,
+                       b->nnodes, a->ntris, b->ntris, a->root, b->root);
+    for (uint32_t i = 0; i < a->nnodes; i++) {
+        const bvh_node *x = &a->nodes[i], *y = &b->nodes[i];
+        if (memcmp(x->lo, y->lo, sizeof x->lo) || memcmp(x->hi, y->hi, sizeof x->hi))
+            return fz_fail(why, n, "node %u: box differs", i);
+        if (x->left != y->left || x->right != y->right || x->count != y->count ||
+            x->parent != y->parent)
+            return fz_fail(why, n, "node %u: links differ (%u,%u,%u,%u vs %u,%u,%u,%u)", i,
+                           x->left, x->right, x->count, x->parent, y->left, y->right, y->count,
+                           y->parent);
+    }
+    if (a->ntris && memcmp(a->tris, b->tris, (size_t)a->ntris * sizeof *a->tris))
+        return fz_fail(why, n, "tris differ");
+    return 0;
+}
+
+/* Writes t in one form, reads it back and compares. */
+static inline int fz_roundtrip_one(const bvh_t *t, const double off[3], int binary, char *why,
+                                   size_t n)
+{
+    const char *form = binary ? "binary" : "json";
+    char err[256] = "";
+    fz_buf b = {0};
+    int rc = binary ? bvh_write_binary(t, off, fz_buf_write, &b, err, sizeof err)
+                    : bvh_write_json(t, off, fz_buf_write, &b, err, sizeof err);
+    if (rc) {
+        free(b.p);
+        if (b.oom)
+            return 0;
+        return fz_fail(why, n, "bvh_write_%s of a valid tree failed (%d): %s", form, rc, err);
+    }
+    bvh_t u;
+    double off2[3] = {0, 0, 0};
+    rc = bvh_read(b.p, b.len, &u, off2, err, sizeof err);
+    free(b.p);
+    if (rc) {
+        if (rc == BVH_ENOMEM)
+            return 0;
+        return fz_fail(why, n, "bvh_read of what bvh_write_%s wrote failed (%d): %s", form, rc,
+                       err);
+    }
+    double z[3] = {0, 0, 0};
+    const double *o = off ? off : z;
+    int bad = fz_tree_equal(t, &u, why, n);
+    if (!bad && memcmp(o, off2, sizeof off2))
+        bad = fz_fail(why, n, "offset differs after the %s round trip", form);
+    else if (bad) {
+        size_t k = strlen(why);
+        snprintf(why + k, n - k, " (after the %s round trip)", form);
+    }
+    bvh_free(&u);
+    return bad;
+}
+
+static inline int fz_roundtrip(const bvh_t *t, const double off[3], char *why, size_t n)
+{
+    return fz_roundtrip_one(t, off, 1, why, n) || fz_roundtrip_one(t, off, 0, why, n);
+}
+
+/* ---- meshes ---------------------------------------------------------------- */
+
+static inline int fz_check_mesh(const mesh_t *m, char *why, size_t n)
+{
+    if (m->nverts == 0 || m->ntris == 0 || !m->pos || !m->idx)
+        return fz_fail(why, n, "loaded mesh is empty (%u vertices, %u triangles)", m->nverts,
+                       m->ntris);
+    if (m->degenerate > m->ntris)
+        return fz_fail(why, n, "degenerate count %u > %u triangles", m->degenerate, m->ntris);
+    for (uint64_t i = 0; i < 3ull * m->ntris; i++)
+        if (m->idx[i] >= m->nverts)
+            return fz_fail(why, n, "triangle %llu: index %u out of range (%u vertices)",
+                           (unsigned long long)(i / 3), m->idx[i], m->nverts);
+    for (uint64_t i = 0; i < 3ull * m->nverts; i++)
+        if (!isfinite(m->pos[i]))
+            return fz_fail(why, n, "vertex %llu: stored coordinate is not finite",
+                           (unsigned long long)(i / 3));
+    for (int k = 0; k < 3; k++) {
+        if (!(m->lo[k] <= m->hi[k]) || !(fabs(m->lo[k]) <= MESH_MAX_COORD) ||
+            !(fabs(m->hi[k]) <= MESH_MAX_COORD) || !isfinite(m->offset[k]))
+            return fz_fail(why, n, "bounds on axis %d are bad: [%g, %g], offset %g", k, m->lo[k],
+                           m->hi[k], m->offset[k]);
+    }
+    uint32_t deg = 0;
+    for (uint32_t t = 0; t < m->ntris; t++)
+        deg += (uint32_t)mesh_tri_degenerate(m, t);
+    if (deg != m->degenerate)
+        return fz_fail(why, n, "degenerate count %u, but mesh_tri_degenerate finds %u",
+                       m->degenerate, deg);
+    return 0;
+}
+
+/* Builds a tree over a small loaded mesh (builder and leaf size picked from
+ * `pick`), validates it against the mesh and round-trips it. */
+static inline int fz_build_mesh(const mesh_t *m, unsigned pick, char *why, size_t n)
+{
+    bvh_build_opts o;
+    bvh_build_opts_default(&o);
+    o.builder = (bvh_builder)(pick % 3);
+    o.max_leaf = (pick / 3) % 2 ? 4 : 1;
+    char err[256] = "";
+    bvh_t t;
+    int rc = bvh_build(m, &o, &t, err, sizeof err);
+    if (rc) {
+        if (rc == BVH_ENOMEM)
+            return 0;
+        return fz_fail(why, n, "bvh_build (%s, leaf %u) failed on a loaded mesh: %s",
+                       bvh_builder_name(o.builder), o.max_leaf, err);
+    }
+    int bad = 0;
+    if (bvh_validate(&t, m, err, sizeof err))
+        bad = fz_fail(why, n, "bvh_build (%s, leaf %u) made an invalid tree: %s",
+                      bvh_builder_name(o.builder), o.max_leaf, err);
+    else
+        bad = fz_roundtrip(&t, m->offset, why, n);
+    bvh_free(&t);
+    return bad;
+}
+
+/* One input through mesh_load_memory with a fixed format or MESH_FMT_AUTO,
+ * under limits like the daemon's. */
+static inline int fz_mesh(const uint8_t *data, size_t size, mesh_format fmt, char *why,
+                          size_t n)
+{
+    mesh_limits lim = {.max_triangles = 1u << 20, .max_vertices = 1u << 21};
+    char err[512] = "";
+    mesh_t m;
+    memset(&m, 0x5a, sizeof m); /* the loader must zero it */
+    int rc = mesh_load_memory(data, size, fmt, &lim, &m, err, sizeof err);
+    if (rc) {
+        if (rc != BVH_EINVAL && rc != BVH_ENOMEM && rc != BVH_ELIMIT)
+            return fz_fail(why, n, "mesh_load_memory returned unexpected code %d: %s", rc, err);
+        if (!err[0])
+            return fz_fail(why, n, "mesh_load_memory failed (%d) without a message", rc);
+        if (m.pos || m.idx || m.nverts || m.ntris)
+            return fz_fail(why, n, "mesh_load_memory failed (%d) but left a mesh behind", rc);
+        return 0;
+    }
+    int bad = fz_check_mesh(&m, why, n);
+    if (!bad && m.ntris <= FZ_BUILD_MAX_TRIS)
+        bad = fz_build_mesh(&m, (unsigned)size, why, n);
+    mesh_free(&m);
+    return bad;
+}
+
+/* ---- bvh_read --------------------------------------------------------------- */
+
+static inline int fz_bvh(const uint8_t *data, size_t size, char *why, size_t n)
+{
+    char err[512] = "";
+    bvh_t t;
+    double off[3] = {-1, -1, -1};
+    memset(&t, 0x5a, sizeof t);
+    int rc = bvh_read(data, size, &t, off, err, sizeof err);
+    if (rc) {
+        if (rc != BVH_EINVAL && rc != BVH_ENOMEM && rc != BVH_ELIMIT)
+            return fz_fail(why, n, "bvh_read returned unexpected code %d: %s", rc, err);
+        if (!err[0])
+            return fz_fail(why, n, "bvh_read failed (%d) without a message", rc);
+        if (!fz_tree_empty(&t))
+            return fz_fail(why, n, "bvh_read failed (%d) but left a tree behind", rc);
+        return 0;
+    }
+    int bad = 0;
+    for (int k = 0; k < 3 && !bad; k++)
+        if (!isfinite(off[k]))
+            bad = fz_fail(why, n, "bvh_read accepted a non-finite offset");
+    if (!bad && bvh_validate(&t, NULL, err, sizeof err))
+        bad = fz_fail(why, n, "bvh_read accepted a tree that bvh_validate rejects: %s", err);
+    if (!bad && bvh_depth(&t) == 0)
+        bad = fz_fail(why, n, "accepted tree has depth 0");
+    if (!bad)
+        bad = fz_roundtrip(&t, off, why, n);
+    bvh_free(&t);
+    return bad;
+}
+
+/* ---- pn_double vs strtod ------------------------------------------------------ */
+
+/* The token of the input (up to the first delimiter, at most 400 bytes) is
+ * parsed by pn_double in a '\n'-terminated, padded copy, as the loaders call
+ * it. When pn_double accepts a number that ends at a delimiter, strtod must
+ * read the same bytes as one number with the bit-identical value; when it
+ * rejects the token, strtod must not read the whole token as a decimal. */
+static inline int fz_parse_num(const uint8_t *data, size_t size, char *why, size_t n)
+{
+    size_t k = 0;
+    while (k < size && k < 400 && data[k] != '\n' && data[k] != ' ' && data[k] != '\t' &&
+           data[k] != '\r' && data[k] != '\v' && data[k] != '\f' && data[k] != 0)
+        k++;
+    char buf[400 + 1 + PN_PAD + 8];
+    memcpy(buf, data, k);
+    buf[k] = '\n';
+    memset(buf + k + 1, 0, sizeof buf - k - 1);
+    double v = 0;
+    const char *q = pn_double(buf, &v);
+    /* strtod on a NUL-terminated copy of the token; hex floats and "nan(...)"
+     * are outside pn_double's syntax, so tokens with x, p or '(' are only
+     * checked for crashes. */
+    char tok[401];
+    memcpy(tok, data, k);
+    tok[k] = 0;
+    if (strpbrk(tok, "xXpP(") || !k)
+        return 0;
+    char *end = NULL;
+    double w = strtod(tok, &end);
+    size_t used = (size_t)(end - tok);
+    if (q) {
+        size_t got = (size_t)(q - buf);
+        if (got > k)
+            return fz_fail(why, n, "pn_double read past the token ('%s': %zu > %zu bytes)", tok,
+                           got, k);
+        if (got != k)
+            return 0; /* the loaders reject a number not followed by a delimiter */
+        if (used != k)
+            return fz_fail(why, n, "pn_double accepts '%s' but strtod reads %zu of %zu bytes",
+                           tok, used, k);
+        if (memcmp(&v, &w, sizeof v) && !(isnan(v) && isnan(w)))
+            return fz_fail(why, n, "pn_double('%s') = %.17g but strtod gives %.17g", tok, v, w);
+        return 0;
+    }
+    if (used == k)
+        return fz_fail(why, n, "pn_double rejects '%s' but strtod reads it all as %.17g", tok, w);
+    return 0;
+}
+
+#endif

@@ -40,7 +40,9 @@ all: check-deps $(LIB) $(BUILD)/bvhopt
 # The daemon's rules (server/server.mk) and the benchmark's (tests/bench/bench.mk)
 # add their targets, Debian packages (DEBS) and pkg-config names (PCS).
 -include server/server.mk
+-include client/remote.mk
 -include tests/bench/bench.mk
+-include tests/fuzz/fuzz.mk
 
 $(LIB): $(CORE_OBJ)
 	@mkdir -p $(@D)
@@ -52,10 +54,10 @@ $(BUILD)/core/%.o: core/%.c
 
 $(BUILD)/client/%.o: client/%.c
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(PNG_CFLAGS) -Icore -MMD -MP -c $< -o $@
+	$(CC) $(CFLAGS) $(PNG_CFLAGS) $(CLIENT_CFLAGS) -Icore -MMD -MP -c $< -o $@
 
 $(BUILD)/bvhopt: $(CLIENT_OBJ) $(LIB)
-	$(CC) $(LDFLAGS) -o $@ $(CLIENT_OBJ) $(LIB) $(PNG_LIBS) $(LDLIBS)
+	$(CC) $(LDFLAGS) -o $@ $(CLIENT_OBJ) $(LIB) $(CLIENT_LIBS) $(PNG_LIBS) $(LDLIBS)
 
 $(BUILD)/tests/%.o: tests/%.c
 	@mkdir -p $(@D)

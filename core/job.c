@@ -243,6 +243,9 @@ void job_write_json(json_out *j, const mesh_t *m, const job_params *p, const job
         json_num(j, o->initial_cost > 0 ? 100.0 * (o->initial_cost - o->cost) / o->initial_cost : 0);
     json_key(j, "moved"), json_uint(j, o->moved);
     json_key(j, "stop_reason"), json_str(j, o->stop_reason ? o->stop_reason : "none");
+    json_key(j, "best_iteration"), json_uint(j, o->best_iteration);
+    json_key(j, "random_picks"), json_uint(j, o->random_picks);
+    json_key(j, "extra_bytes"), json_uint(j, o->extra_bytes);
     if (with_history)
         write_history(j, o);
     json_obj_end(j);

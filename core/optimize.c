@@ -39,7 +39,9 @@
  * 0.9 per batch gave 26.89 / 26.80 / 26.80 on armadillo and 28.62 / 28.59 /
  * 28.59 on oa_thor, so half the batch is random and all of it once 5 batches
  * brought no new best. Treelet sweeps every 50 batches: armadillo 27.03 ->
- * 26.76 in 10 s; every 20-100 batches and 5-9 leaves were all within noise.
+ * 26.76 in 10 s; on the small scenes every 10-100 batches and 5-9 leaves were
+ * all within noise, on city_composite (30 s CPU) every 50 / 20 / 10 batches
+ * gave 53.64 / 53.50-53.59 / 53.48-53.63, hence 20.
  * Keeping cost-raising steps beats undoing them (armadillo 26.96 vs 27.28,
  * oa_thor 28.63 vs 28.70 after 1500 batches). */
 #define DEF_RANDOM_MIX 0.5
@@ -47,9 +49,9 @@
 #define DEF_STALL_BATCHES 5
 #define DEF_TABU 2
 #define DEF_AREA_FLOOR 0.01
-#define DEF_SWEEP_EVERY 50
+#define DEF_SWEEP_EVERY 20
 #define DEF_TREELET 7
-#define DEF_WINDOW 500
+#define DEF_WINDOW 1000
 #define DEF_EPSILON 1e-4
 #define DEF_MAX_ITERS 5000
 
@@ -301,6 +303,7 @@ static void ctx_free(opt_ctx *c)
 {
     free(c->log);
     free(c->best_nodes);
+    free(c->dirty);
     opt_search_free(c);
     opt_insert_free(c);
 }
@@ -461,6 +464,17 @@ int opt_run(bvh_t *t, const mesh_t *m, const opt_params *pin, opt_result *r, cha
     else
         c.cap_log = (size_t)t->nnodes / 8 + 4096;
     c.avg_share = ninner ? r->initial_cost / ninner : 0;
+    if (p.method == OPT_INSERTION && p.sweep_every) {
+        size_t nb = ((size_t)t->nnodes + 7) / 8;
+        c.dirty = malloc(nb);
+        if (!c.dirty) {
+            free(s.bests);
+            opt_result_free(r);
+            return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory for the optimizer");
+        }
+        memset(c.dirty, 0xFF, nb); /* nothing has been swept yet */
+        opt_account(&c, (ptrdiff_t)nb);
+    }
     s.temperature = p.anneal_t0 * c.avg_share;
     s.t_floor = 1e-4 * s.temperature;
 

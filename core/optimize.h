@@ -72,7 +72,7 @@ typedef struct opt_params {
     double area_floor;       /* child areas below area_floor * mean leaf area count as that; 0.01 */
     uint64_t search_limit;   /* max queue pops per insertion search; 0 = unbounded (exact) */
     int reject_worse;        /* undo a step that raises the cost; default 0 (measured worse) */
-    uint32_t sweep_every;    /* treelet sweep after every K-th batch; 0 = off; default 50 */
+    uint32_t sweep_every;    /* treelet sweep after every K-th batch; 0 = off; default 20 */
     uint32_t treelet;        /* leaves per treelet in those sweeps, 3..10; default 7 */
 
     /* Annealing (Kensler 2008): temperature T_k = t0 * avg * alpha^k on sweep k,
@@ -84,7 +84,7 @@ typedef struct opt_params {
 
 /* Defaults a user gets without tuning: insertion, comb selection with the stall
  * remedy and treelet sweeps, batch 0.01, C_T = C_I = 1, one thread, seed 1, and
- * a finite termination: convergence (best cost gains < 1e-4 over 500 batches)
+ * a finite termination: convergence (best cost gains < 1e-4 over 1000 batches)
  * or 5000 batches, whichever comes first; no time limit, no target. */
 void opt_params_default(opt_params *p);
 
@@ -102,7 +102,8 @@ typedef struct opt_result {
     uint64_t best_iteration; /* the iteration whose tree is returned */
     double max_drift;        /* largest relative |incremental - recount| observed */
     uint64_t random_picks;   /* nodes of all batches chosen at random (stall remedy) */
-    size_t extra_bytes;      /* peak scratch memory of the optimizer beyond the tree */
+    size_t extra_bytes;      /* peak scratch memory beyond the tree (undo log, queue,
+                                batch sets, best-tree copy if one was made, history) */
 } opt_result;
 
 /* Optimizes tree in place and returns the best tree seen: on return

@@ -69,6 +69,9 @@ typedef struct opt_ctx {
     uint32_t since_best; /* batches since the last new best */
     uint64_t random_picks;
 
+    unsigned char *dirty; /* one bit per node: edited since the last full treelet
+                             sweep (NULL when sweeps are off) */
+
     /* best tree kept so far (optimize.c) */
     bvh_node *best_nodes;/* materialized best, valid when best_have */
     uint32_t best_root;
@@ -92,6 +95,8 @@ void opt_account(opt_ctx *c, ptrdiff_t delta);
 void opt_log_grow(opt_ctx *c);
 static inline void opt_touch(opt_ctx *c, uint32_t i)
 {
+    if (c->dirty)
+        c->dirty[i >> 3] |= (unsigned char)(1u << (i & 7));
     if (c->nlog == c->caplog) {
         opt_log_grow(c);
         if (c->nlog == c->caplog)
@@ -151,7 +156,8 @@ size_t opt_set_find(const opt_set *s, uint32_t key); /* SIZE_MAX when absent */
  * falling measure order, then random picks) and c->sel with the same keys.
  * Returns the count, or SIZE_MAX on allocation failure. */
 size_t opt_select_batch(opt_ctx *c, size_t k, double random_frac);
-/* Inner nodes that may be selected (not the root nor its children). */
+/* Inner nodes that may be selected (not the root nor its children) of a tree
+ * with one triangle per leaf. */
 uint32_t opt_candidates(const bvh_t *t);
 
 /* --- optimize_search.c --- */

@@ -17,6 +17,7 @@
  * batches: optimal restructuring of treelets of up to 10 leaves (a rotation
  * is the 3- and 4-leaf case), applied in the same bottom-up sweep. */
 #include <math.h>
+#include <string.h>
 
 #include "optimize_internal.h"
 
@@ -144,6 +145,8 @@ uint64_t opt_rotate_sweep(opt_ctx *c, double temperature)
         prev = cur;
         cur = nodes[cur].parent;
     }
+    if (cur == BVH_NONE && c->dirty) /* completed: every treelet is optimal now */
+        memset(c->dirty, 0, ((size_t)t->nnodes + 7) / 8);
     return moved;
 }
 
@@ -190,6 +193,16 @@ int opt_treelet_at(opt_ctx *c, uint32_t r, int n)
     }
     if (k < 3)
         return 0;
+    if (c->dirty) {
+        /* unchanged since the last full sweep: it was optimal then */
+        int any = 0;
+        for (int i = 0; i < ni && !any; i++)
+            any = (c->dirty[in[i] >> 3] >> (in[i] & 7)) & 1;
+        for (int i = 0; i < k && !any; i++)
+            any = (c->dirty[tl[i] >> 3] >> (tl[i] & 7)) & 1;
+        if (!any)
+            return 0;
+    }
     int full = (1 << k) - 1;
     float blo[1 << TL_MAX][3], bhi[1 << TL_MAX][3];
     double area[1 << TL_MAX], cost[1 << TL_MAX];
@@ -317,5 +330,7 @@ uint64_t opt_treelet_sweep(opt_ctx *c, int n)
         prev = cur;
         cur = nodes[cur].parent;
     }
+    if (cur == BVH_NONE && c->dirty) /* completed: every treelet is optimal now */
+        memset(c->dirty, 0, ((size_t)t->nnodes + 7) / 8);
     return moved;
 }

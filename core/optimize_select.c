@@ -107,7 +107,7 @@ uint32_t opt_candidates(const bvh_t *t)
     const bvh_node *r = &t->nodes[t->root];
     if (bvh_is_leaf(r))
         return 0;
-    uint32_t inner = t->nnodes - bvh_leaves(t);
+    uint32_t inner = t->nnodes - t->ntris; /* one triangle per leaf */
     uint32_t n = inner - 1;
     n -= !bvh_is_leaf(&t->nodes[r->left]);
     n -= !bvh_is_leaf(&t->nodes[r->right]);

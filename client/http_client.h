@@ -1,0 +1,55 @@
+/* http_client.h - a small blocking HTTP/1.1 client over libcurl, as the remote
+ * commands need it: JSON requests, multipart file uploads streamed from disk,
+ * and downloads streamed to a FILE. One hc_conn keeps its connection alive
+ * between requests. Not thread-safe (one hc_conn per thread). */
+#ifndef BVHOPT_HTTP_CLIENT_H
+#define BVHOPT_HTTP_CLIENT_H
+
+#include <stddef.h>
+#include <stdio.h>
+
+typedef struct hc_conn {
+    void *curl;              /* CURL * */
+    void *headers;           /* struct curl_slist *: Authorization (or NULL) */
+    char base[1024];         /* "http://host:port", no trailing '/' */
+    long connect_timeout_s;  /* default 10 */
+    long stall_timeout_s;    /* abort when no byte moved for this long; default 60 */
+} hc_conn;
+
+typedef struct hc_resp {
+    long status;             /* HTTP status; 0 when no answer arrived (see err) */
+    char *body;              /* answer body, NUL-terminated (never NULL after a request);
+                                empty when the body was streamed to a file */
+    size_t len;
+    char ctype[128];         /* Content-Type ("" when none) */
+    char err[512];           /* transport failure message when status == 0 */
+} hc_resp;
+
+/* Prepares a connection to base ("http://host:port[/prefix]"); token may be
+ * NULL or "" (no Authorization header). 0, or -1 with a message. */
+int hc_init(hc_conn *c, const char *base, const char *token, char *err, size_t errlen);
+void hc_close(hc_conn *c);
+
+/* METHOD base+path with an optional body (ctype NULL = no Content-Type).
+ * Returns 0 when an HTTP answer arrived (any status, in r), -1 on a
+ * transport failure (r->status 0, r->err). Free r with hc_resp_free. */
+int hc_request(hc_conn *c, const char *method, const char *path, const char *ctype,
+               const char *body, size_t len, hc_resp *r);
+
+/* POST base+path as multipart/form-data with one file part `part` streamed
+ * from file (file name = its basename, type application/octet-stream).
+ * Returns as hc_request; -1 also when the file cannot be read. */
+int hc_post_file(hc_conn *c, const char *path, const char *part, const char *file,
+                 hc_resp *r);
+
+/* GET base+path; a 2xx body is written to out (r->body stays empty), any
+ * other body is kept in r->body. Returns as hc_request; -1 also when writing
+ * to out fails (r->err says so). */
+int hc_download(hc_conn *c, const char *path, FILE *out, hc_resp *r);
+
+void hc_resp_free(hc_resp *r);
+
+/* Percent-encodes s for a query value into out. 0, or -1 if it does not fit. */
+int hc_escape(const char *s, char *out, size_t len);
+
+#endif

@@ -1,0 +1,81 @@
+/* remote_submit.c - mesh upload and job submission (see remote_submit.h). */
+#include "remote_submit.h"
+
+#include <string.h>
+
+#include "commands.h"
+
+int remote_upload(remote *r, const char *file, const char *format, cJSON **mesh, char *why,
+                  size_t whylen)
+{
+    if (why && whylen)
+        why[0] = 0;
+    char path[96] = "/v1/meshes";
+    *mesh = NULL;
+    if (format && strcmp(format, "auto")) {
+        char esc[32];
+        if (hc_escape(format, esc, sizeof esc)) {
+            fprintf(stderr, "bvhopt %s: --format: '%s' is too long\n", r->cmd, format);
+            return EXIT_USAGE;
+        }
+        snprintf(path, sizeof path, "/v1/meshes?format=%s", esc);
+    }
+    hc_resp resp;
+    int rc = hc_post_file(&r->http, path, "mesh", file, &resp);
+    if (rc && resp.status == 0 && !strncmp(resp.err, "cannot read", 11)) {
+        fprintf(stderr, "bvhopt %s: %s\n", r->cmd, resp.err);
+        if (why)
+            snprintf(why, whylen, "%s", resp.err);
+        hc_resp_free(&resp);
+        return EXIT_USAGE;
+    }
+    if (rc || resp.status < 200 || resp.status >= 300) {
+        int ex = remote_report(r, &resp, file);
+        if (why)
+            remote_error_text(r, &resp, why, whylen);
+        hc_resp_free(&resp);
+        return ex;
+    }
+    *mesh = cJSON_ParseWithLength(resp.body, resp.len);
+    hc_resp_free(&resp);
+    if (!rj_str(*mesh, "id")) {
+        cJSON_Delete(*mesh);
+        *mesh = NULL;
+        fprintf(stderr, "bvhopt %s: %s: the server's answer has no mesh id\n", r->cmd, file);
+        return EXIT_SERVER;
+    }
+    return 0;
+}
+
+int remote_submit(remote *r, const cJSON *request, const char *mesh_id, const char *label,
+                  int quiet, cJSON **job)
+{
+    *job = NULL;
+    cJSON *req = cJSON_Duplicate(request, 1);
+    if (!req || !cJSON_AddStringToObject(req, "mesh_id", mesh_id)) {
+        cJSON_Delete(req);
+        fprintf(stderr, "bvhopt %s: out of memory\n", r->cmd);
+        return EXIT_SERVER;
+    }
+    int ex = remote_json(r, "POST", "/v1/jobs", req, label, NULL, job);
+    cJSON_Delete(req);
+    if (ex)
+        return ex;
+    if (!rj_str(*job, "id")) {
+        cJSON_Delete(*job);
+        *job = NULL;
+        fprintf(stderr, "bvhopt %s: %s: the server's answer has no job id\n", r->cmd, label);
+        return EXIT_SERVER;
+    }
+    const cJSON *cl = rj_get(*job, "clamped"), *it;
+    if (!quiet && cJSON_IsArray(cl))
+        cJSON_ArrayForEach(it, cl) {
+            if (!cJSON_IsString(it))
+                continue;
+            char key[160];
+            snprintf(key, sizeof key, "params.%s", it->valuestring);
+            fprintf(stderr, "bvhopt %s: note: %s: the server lowered %s to its cap, %.10g\n",
+                    r->cmd, label, it->valuestring, rj_num(*job, key));
+        }
+    return 0;
+}

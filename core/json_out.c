@@ -2,6 +2,7 @@
  * round-trip printer for floats. */
 #include "json_out.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -159,7 +160,19 @@ void json_num(json_out *j, double v)
         put(j, tmp, (size_t)n);
         return;
     }
-    int n = snprintf(tmp, sizeof tmp, "%.15g", v);
+    int n = 0;
+    if (fabs(v) < DBL_MIN) {
+        /* Subnormals carry fewer than 53 bits, so far fewer than 15 digits
+         * may suffice (5e-324): search for the shortest. */
+        for (int p = 1; p <= 17; p++) {
+            n = snprintf(tmp, sizeof tmp, "%.*g", p, v);
+            if (strtod(tmp, NULL) == v)
+                break;
+        }
+        put(j, tmp, (size_t)n);
+        return;
+    }
+    n = snprintf(tmp, sizeof tmp, "%.15g", v);
     if (strtod(tmp, NULL) != v)
         n = snprintf(tmp, sizeof tmp, "%.16g", v);
     if (strtod(tmp, NULL) != v)

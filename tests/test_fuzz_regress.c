@@ -2,9 +2,9 @@
  * through the same checks as the libFuzzer harnesses (tests/fuzz/fuzz_check.h), in the
  * normal build, so `make test` and `make asan` cover them without clang's fuzzer.
  *
- * One case per harness directory; the daemon's job-parameter inputs
- * (regress/fuzz_job_params) need cJSON and the server objects, so they are replayed by
- * `make fuzz-regress` (tests/fuzz/fuzz.mk) instead. Run from the repository root. */
+ * The daemon's job-parameter inputs (regress/fuzz_job_params) need cJSON and the server
+ * objects, so they are replayed by `make fuzz-regress` (tests/fuzz/fuzz.mk) instead.
+ * Run from the repository root. */
 #include <dirent.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -109,26 +109,46 @@ static int replay(const char *harness, check_fn fn)
     return count;
 }
 
-static void run_harness(const char *harness, check_fn fn)
+static const struct {
+    const char *harness;
+    check_fn fn;
+} HARNESSES[] = {
+    {"fuzz_obj", chk_obj},           {"fuzz_ply", chk_ply},         {"fuzz_stl", chk_stl},
+    {"fuzz_off", chk_off},           {"fuzz_mesh_auto", chk_auto},  {"fuzz_bvh_read", fz_bvh},
+    {"fuzz_parse_num", fz_parse_num}, {"fuzz_json_out", fz_json_out},
+};
+
+/* Every input kept in tests/fuzz/regress/ (harnesses without any pass trivially). */
+static void test_regress_replay(void)
 {
     DIR *root = opendir(REGRESS_DIR);
     if (!root)
         SKIP(REGRESS_DIR " not found (run from the repository root)");
     closedir(root);
-    int n = replay(harness, fn);
-    if (n < 0)
-        return;
-    if (n == 0)
-        SKIP("no regression inputs for this harness");
+    for (size_t i = 0; i < sizeof HARNESSES / sizeof HARNESSES[0]; i++)
+        if (replay(HARNESSES[i].harness, HARNESSES[i].fn) < 0)
+            return;
 }
 
-static void test_regress_obj(void) { run_harness("fuzz_obj", chk_obj); }
-static void test_regress_ply(void) { run_harness("fuzz_ply", chk_ply); }
-static void test_regress_stl(void) { run_harness("fuzz_stl", chk_stl); }
-static void test_regress_off(void) { run_harness("fuzz_off", chk_off); }
-static void test_regress_mesh_auto(void) { run_harness("fuzz_mesh_auto", chk_auto); }
-static void test_regress_bvh_read(void) { run_harness("fuzz_bvh_read", fz_bvh); }
-static void test_regress_parse_num(void) { run_harness("fuzz_parse_num", fz_parse_num); }
+/* Found by fuzz_json_out: json_num printed subnormal doubles with 15 digits
+ * ("4.94065645841247e-324") where fewer read back exactly ("5e-324"). */
+static void test_json_num_subnormal_shortest(void)
+{
+    static const struct {
+        double v;
+        const char *want;
+    } C[] = {{5e-324, "5e-324"}, {-5e-324, "-5e-324"}, {3e-310, "3e-310"},
+             {2.2250738585072009e-308, "2.225073858507201e-308"}, {1e-300, "1e-300"}};
+    for (size_t i = 0; i < sizeof C / sizeof C[0]; i++) {
+        json_out j;
+        fz_text t = {{0}, 0};
+        json_init(&j, fz_text_write, &t, 0);
+        json_num(&j, C[i].v);
+        CHECK(json_finish(&j) == 0);
+        CHECKF(strcmp(t.s, C[i].want) == 0, "json_num(%a) = '%s', want '%s'", C[i].v, t.s,
+               C[i].want);
+    }
+}
 
 /* The checks themselves must pass on ordinary inputs, or a regression file
  * "passing" would mean nothing: a fixture, a tree, a number, and bad inputs. */
@@ -195,13 +215,8 @@ static void test_checks_detect_differences(void)
 }
 
 static const test_case cases[] = {
-    {"regress_obj", test_regress_obj},
-    {"regress_ply", test_regress_ply},
-    {"regress_stl", test_regress_stl},
-    {"regress_off", test_regress_off},
-    {"regress_mesh_auto", test_regress_mesh_auto},
-    {"regress_bvh_read", test_regress_bvh_read},
-    {"regress_parse_num", test_regress_parse_num},
+    {"regress_replay", test_regress_replay},
+    {"json_num_subnormal_shortest", test_json_num_subnormal_shortest},
     {"checks_accept_good_inputs", test_checks_accept_good_inputs},
     {"checks_detect_differences", test_checks_detect_differences},
     {NULL, NULL},

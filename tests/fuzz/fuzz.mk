@@ -7,6 +7,7 @@
 #                              N seconds (default 30); fails if any harness finds a crash
 #   make fuzz-build            builds the harnesses and the seed corpora only
 #   make fuzz-regress          replays tests/fuzz/regress/<harness>/* once through each harness
+#   make fuzz-deps             installs clang and its fuzzer runtime (Debian packages) if missing
 #
 # Core (and the few server) sources get their own instrumented object build under
 # $(BUILD)/fuzz/obj/, never mixed with the normal objects. Per harness: seeds in
@@ -26,7 +27,7 @@ FUZZ_CORE_SRC := $(wildcard core/*.c)
 FUZZ_CORE_OBJ := $(FUZZ_CORE_SRC:%.c=$(FUZZ_DIR)/obj/%.o)
 
 FUZZ_CORE_HARNESSES := fuzz_obj fuzz_ply fuzz_stl fuzz_off fuzz_mesh_auto fuzz_bvh_read \
-                       fuzz_parse_num
+                       fuzz_parse_num fuzz_json_out
 
 # The job-parameter parser of the daemon, when it exists (needs cJSON).
 FUZZ_SRV_SRC  := $(wildcard server/job_params.c server/json_util.c server/util.c)
@@ -37,11 +38,14 @@ ifneq ($(wildcard server/job_params.c),)
 FUZZ_SRV_HARNESSES := fuzz_job_params
 endif
 
+# Debian packages the harnesses need (clang 14 is the Debian 12 default).
+FUZZ_DEBS := clang libclang-rt-14-dev $(if $(FUZZ_SRV_HARNESSES),libcjson-dev)
+
 FUZZ_ALL       := $(FUZZ_CORE_HARNESSES) $(FUZZ_SRV_HARNESSES)
 FUZZ_HARNESSES ?= $(FUZZ_ALL)
 FUZZ_BINS      := $(FUZZ_ALL:%=$(FUZZ_DIR)/%)
 
-.PHONY: fuzz fuzz-build fuzz-regress fuzz-seeds
+.PHONY: fuzz fuzz-build fuzz-regress fuzz-seeds fuzz-deps
 
 fuzz: fuzz-build
 	@FUZZ_DIR=$(FUZZ_DIR) FUZZ_SECONDS=$(FUZZ_SECONDS) FUZZ_ARGS="$(FUZZ_ARGS)" \
@@ -52,6 +56,21 @@ fuzz-build: $(FUZZ_BINS) fuzz-seeds
 fuzz-regress: $(FUZZ_BINS)
 	@FUZZ_DIR=$(FUZZ_DIR) FUZZ_REGRESS_ONLY=1 sh tests/fuzz/run.sh $(FUZZ_HARNESSES)
 
+# Installs missing packages when root (as the top-level `deps`); otherwise says what to run.
+fuzz-deps:
+	@command -v dpkg >/dev/null 2>&1 || exit 0; missing=""; \
+	for p in $(FUZZ_DEBS); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	[ -z "$$missing" ] && exit 0; \
+	if [ "$$(id -u)" = 0 ]; then \
+	  echo "fuzz-deps: installing$$missing"; \
+	  export DEBIAN_FRONTEND=noninteractive; \
+	  apt-get install -y --no-install-recommends $$missing || \
+	  { apt-get update && apt-get install -y --no-install-recommends $$missing; }; \
+	else \
+	  echo "fuzz-deps: missing Debian packages:$$missing"; \
+	  echo "fuzz-deps: run: sudo apt-get install -y$$missing"; exit 1; \
+	fi
+
 # Seeds are regenerated when the generator or a fixture changes.
 fuzz-seeds: $(FUZZ_DIR)/seeds/.stamp
 
@@ -60,21 +79,21 @@ $(FUZZ_DIR)/seeds/.stamp: $(FUZZ_DIR)/fuzz_seeds $(wildcard tests/fixtures/mesh/
 	$(FUZZ_DIR)/fuzz_seeds $(FUZZ_DIR)/seeds $(wildcard tests/fixtures/mesh/*)
 	@touch $@
 
-$(FUZZ_DIR)/obj/core/%.o: core/%.c
+$(FUZZ_DIR)/obj/core/%.o: core/%.c | fuzz-deps
 	@mkdir -p $(@D)
 	$(FUZZ_CC) $(FUZZ_CFLAGS) -fsanitize=fuzzer-no-link -MMD -MP -c $< -o $@
 
-$(FUZZ_DIR)/obj/server/%.o: server/%.c
+$(FUZZ_DIR)/obj/server/%.o: server/%.c | fuzz-deps
 	@mkdir -p $(@D)
 	$(FUZZ_CC) $(FUZZ_CFLAGS) -fsanitize=fuzzer-no-link $(FUZZ_CJSON_CFLAGS) -Icore -Iserver \
 	    -MMD -MP -c $< -o $@
 
-$(FUZZ_DIR)/obj/tests/fuzz/%.o: tests/fuzz/%.c
+$(FUZZ_DIR)/obj/tests/fuzz/%.o: tests/fuzz/%.c | fuzz-deps
 	@mkdir -p $(@D)
 	$(FUZZ_CC) $(FUZZ_CFLAGS) -fsanitize=fuzzer-no-link -Icore -Itests/fuzz -MMD -MP \
 	    -c $< -o $@
 
-$(FUZZ_DIR)/obj/tests/fuzz/fuzz_job_params.o: tests/fuzz/fuzz_job_params.c
+$(FUZZ_DIR)/obj/tests/fuzz/fuzz_job_params.o: tests/fuzz/fuzz_job_params.c | fuzz-deps
 	@mkdir -p $(@D)
 	$(FUZZ_CC) $(FUZZ_CFLAGS) -fsanitize=fuzzer-no-link $(FUZZ_CJSON_CFLAGS) -Icore -Iserver \
 	    -MMD -MP -c $< -o $@

@@ -4,11 +4,14 @@
  *
  * Each fz_* function runs one input through a core entry point and checks
  * the contract of its header beyond "no crash": a failed load leaves nothing
- * behind and says why; a loaded mesh has valid indices and finite,
- * in-range coordinates and builds into a tree that validates and survives a
- * write/read round trip bit for bit; a tree that bvh_read accepts validates
- * and round-trips through both forms; pn_double agrees with strtod. They
- * return 0, or 1 with a description in why. Header-only (static functions)
+ * behind and says why; a loaded mesh respects the limits, has valid indices,
+ * finite in-range coordinates whose stored extremes match its bounds, and
+ * builds into a tree that validates and survives a write/read round trip
+ * bit for bit; a tree that bvh_read accepts validates and round-trips
+ * through both forms; pn_double agrees with strtod; json_out writes numbers
+ * that read back exactly in the shortest form and strings that decode back.
+ * They return 0, or 1
+ * with a description in why. Header-only (static functions)
  * so the normal test build, which links one test object, can use it. */
 #ifndef FUZZ_CHECK_H
 #define FUZZ_CHECK_H
@@ -24,6 +27,7 @@
 #include "bvh.h"
 #include "bvh_io.h"
 #include "err.h"
+#include "json_out.h"
 #include "mesh.h"
 #include "parse_num.h"
 
@@ -165,6 +169,22 @@ static inline int fz_check_mesh(const mesh_t *m, char *why, size_t n)
             return fz_fail(why, n, "bounds on axis %d are bad: [%g, %g], offset %g", k, m->lo[k],
                            m->hi[k], m->offset[k]);
     }
+    /* Conversion to the mesh frame is monotone, so the stored extremes are
+     * exactly the converted bounds. */
+    for (int k = 0; k < 3; k++) {
+        float lo = m->pos[k], hi = m->pos[k];
+        for (uint32_t i = 1; i < m->nverts; i++) {
+            float x = m->pos[3 * (size_t)i + k];
+            lo = x < lo ? x : lo;
+            hi = x > hi ? x : hi;
+        }
+        if (lo != (float)(m->lo[k] - m->offset[k]) || hi != (float)(m->hi[k] - m->offset[k]))
+            return fz_fail(why, n,
+                           "axis %d: stored vertices span [%.9g, %.9g] but the bounds [%.17g, "
+                           "%.17g] - offset %.17g give [%.9g, %.9g]",
+                           k, lo, hi, m->lo[k], m->hi[k], m->offset[k],
+                           (float)(m->lo[k] - m->offset[k]), (float)(m->hi[k] - m->offset[k]));
+    }
     uint32_t deg = 0;
     for (uint32_t t = 0; t < m->ntris; t++)
         deg += (uint32_t)mesh_tri_degenerate(m, t);
@@ -202,11 +222,16 @@ static inline int fz_build_mesh(const mesh_t *m, unsigned pick, char *why, size_
 }
 
 /* One input through mesh_load_memory with a fixed format or MESH_FMT_AUTO,
- * under limits like the daemon's. */
+ * under limits like the daemon's, or (one input size in 8) tight limits of
+ * a few vertices and triangles so the limit paths are exercised too. */
 static inline int fz_mesh(const uint8_t *data, size_t size, mesh_format fmt, char *why,
                           size_t n)
 {
     mesh_limits lim = {.max_triangles = 1u << 20, .max_vertices = 1u << 21};
+    if (size % 8 == 7) {
+        lim.max_triangles = 1 + size % 5;
+        lim.max_vertices = 3 + size % 7;
+    }
     char err[512] = "";
     mesh_t m;
     memset(&m, 0x5a, sizeof m); /* the loader must zero it */
@@ -221,6 +246,10 @@ static inline int fz_mesh(const uint8_t *data, size_t size, mesh_format fmt, cha
         return 0;
     }
     int bad = fz_check_mesh(&m, why, n);
+    if (!bad && (m.ntris > lim.max_triangles || m.nverts > lim.max_vertices))
+        bad = fz_fail(why, n, "mesh of %u vertices, %u triangles exceeds the limits %llu, %llu",
+                      m.nverts, m.ntris, (unsigned long long)lim.max_vertices,
+                      (unsigned long long)lim.max_triangles);
     if (!bad && m.ntris <= FZ_BUILD_MAX_TRIS)
         bad = fz_build_mesh(&m, (unsigned)size, why, n);
     mesh_free(&m);
@@ -306,6 +335,295 @@ static inline int fz_parse_num(const uint8_t *data, size_t size, char *why, size
     if (used == k)
         return fz_fail(why, n, "pn_double rejects '%s' but strtod reads it all as %.17g", tok, w);
     return 0;
+}
+
+/* ---- json_out: numbers and strings ------------------------------------------------ */
+
+/* Strict JSON number grammar over the whole of s. */
+static inline int fz_json_number_ok(const char *s)
+{
+    const char *p = s;
+    if (*p == '-')
+        p++;
+    if (*p == '0')
+        p++;
+    else if (*p >= '1' && *p <= '9')
+        while (*p >= '0' && *p <= '9')
+            p++;
+    else
+        return 0;
+    if (*p == '.') {
+        p++;
+        if (!(*p >= '0' && *p <= '9'))
+            return 0;
+        while (*p >= '0' && *p <= '9')
+            p++;
+    }
+    if (*p == 'e' || *p == 'E') {
+        p++;
+        if (*p == '+' || *p == '-')
+            p++;
+        if (!(*p >= '0' && *p <= '9'))
+            return 0;
+        while (*p >= '0' && *p <= '9')
+            p++;
+    }
+    return *p == 0;
+}
+
+/* Significant digits of a decimal number text (leading and trailing zeros of
+ * the mantissa dropped). */
+static inline int fz_sig_digits(const char *s)
+{
+    char d[64];
+    int n = 0;
+    for (const char *p = s; *p && *p != 'e' && *p != 'E' && n < 63; p++)
+        if (*p >= '0' && *p <= '9')
+            d[n++] = *p;
+    int a = 0, b = n;
+    while (a < b && d[a] == '0')
+        a++;
+    while (b > a && d[b - 1] == '0')
+        b--;
+    return b - a;
+}
+
+/* Renders one value with a fresh writer into buf (NUL-terminated). */
+typedef struct fz_text {
+    char s[256];
+    size_t len;
+} fz_text;
+
+static inline int fz_text_write(void *ctx, const void *data, size_t len)
+{
+    fz_text *t = ctx;
+    if (t->len + len >= sizeof t->s)
+        return 1;
+    memcpy(t->s + t->len, data, len);
+    t->len += len;
+    t->s[t->len] = 0;
+    return 0;
+}
+
+/* Fewest significant digits (%.*e) with which strtof / strtod reads back
+ * the value; *tie set when that shortest candidate is exactly halfway to a
+ * neighbour (json_float documents that it may then print one digit more). */
+static inline int fz_min_digits(double v, int is_float, int *tie)
+{
+    char b[64];
+    *tie = 0;
+    for (int p = 1; p <= 17; p++) {
+        snprintf(b, sizeof b, "%.*e", p - 1, v);
+        if (is_float ? strtof(b, NULL) == (float)v : strtod(b, NULL) == v) {
+            if (is_float) {
+                float f = (float)v;
+                double c = strtod(b, NULL);
+                double lo = ((double)nextafterf(f, -INFINITY) + (double)f) / 2;
+                double hi = ((double)nextafterf(f, INFINITY) + (double)f) / 2;
+                *tie = c == lo || c == hi;
+            }
+            return p;
+        }
+    }
+    return 17;
+}
+
+static inline int fz_check_float(float f, char *why, size_t n)
+{
+    json_out j;
+    fz_text t = {{0}, 0};
+    json_init(&j, fz_text_write, &t, 0);
+    json_float(&j, f);
+    if (json_finish(&j))
+        return fz_fail(why, n, "json_float: write failed");
+    if (!isfinite(f))
+        return strcmp(t.s, "null") ? fz_fail(why, n, "json_float(%a) = '%s', not null",
+                                             (double)f, t.s)
+                                   : 0;
+    if (!fz_json_number_ok(t.s))
+        return fz_fail(why, n, "json_float(%a) = '%s' is not a JSON number", (double)f, t.s);
+    float g = strtof(t.s, NULL);
+    if (memcmp(&f, &g, sizeof f))
+        return fz_fail(why, n, "json_float(%a) = '%s' reads back as %a", (double)f, t.s,
+                       (double)g);
+    int tie, p = fz_min_digits(f, 1, &tie), k = fz_sig_digits(t.s);
+    if (f != 0 && k > p + tie)
+        return fz_fail(why, n, "json_float(%a) = '%s' has %d digits, %d suffice", (double)f,
+                       t.s, k, p);
+    return 0;
+}
+
+static inline int fz_check_double(double v, char *why, size_t n)
+{
+    json_out j;
+    fz_text t = {{0}, 0};
+    json_init(&j, fz_text_write, &t, 0);
+    json_num(&j, v);
+    if (json_finish(&j))
+        return fz_fail(why, n, "json_num: write failed");
+    if (!isfinite(v))
+        return strcmp(t.s, "null") ? fz_fail(why, n, "json_num(%a) = '%s', not null", v, t.s)
+                                   : 0;
+    if (!fz_json_number_ok(t.s))
+        return fz_fail(why, n, "json_num(%a) = '%s' is not a JSON number", v, t.s);
+    double w = strtod(t.s, NULL);
+    if (memcmp(&v, &w, sizeof v))
+        return fz_fail(why, n, "json_num(%a) = '%s' reads back as %a", v, t.s, w);
+    int tie, p = fz_min_digits(v, 0, &tie), k = fz_sig_digits(t.s);
+    if (v != 0 && k > p)
+        return fz_fail(why, n, "json_num(%a) = '%s' has %d digits, %d suffice", v, t.s, k, p);
+    return 0;
+}
+
+/* Decodes the JSON string at *pp (strict: no raw control bytes, known
+ * escapes only; \u escapes must be < 0x80 here, as json_str writes only
+ * those) and compares it with the n bytes of want. */
+static inline int fz_check_string_text(const char **pp, const char *want, size_t wn, char *why,
+                                       size_t n)
+{
+    const char *p = *pp;
+    if (*p++ != '"')
+        return fz_fail(why, n, "json_str output does not start with '\"'");
+    size_t k = 0;
+    for (;;) {
+        unsigned char c = (unsigned char)*p++;
+        if (c == 0)
+            return fz_fail(why, n, "json_str output is unterminated");
+        if (c == '"')
+            break;
+        if (c < 0x20)
+            return fz_fail(why, n, "json_str output holds raw control byte 0x%02x", c);
+        if (c == '\\') {
+            char e = *p++;
+            switch (e) {
+            case '"': c = '"'; break;
+            case '\\': c = '\\'; break;
+            case '/': c = '/'; break;
+            case 'b': c = '\b'; break;
+            case 'f': c = '\f'; break;
+            case 'n': c = '\n'; break;
+            case 'r': c = '\r'; break;
+            case 't': c = '\t'; break;
+            case 'u': {
+                unsigned u = 0;
+                for (int i = 0; i < 4; i++) {
+                    char h = *p++;
+                    int d = h >= '0' && h <= '9'   ? h - '0'
+                            : h >= 'a' && h <= 'f' ? h - 'a' + 10
+                            : h >= 'A' && h <= 'F' ? h - 'A' + 10
+                                                   : -1;
+                    if (d < 0)
+                        return fz_fail(why, n, "json_str output has a bad \\u escape");
+                    u = u * 16 + (unsigned)d;
+                }
+                if (u == 0 || u >= 0x80)
+                    return fz_fail(why, n, "json_str wrote \\u%04x", u);
+                c = (unsigned char)u;
+                break;
+            }
+            default: return fz_fail(why, n, "json_str output has a bad escape '\\%c'", e);
+            }
+        }
+        if (k >= wn || (unsigned char)want[k] != c)
+            return fz_fail(why, n, "json_str output decodes to other bytes (at byte %zu)", k);
+        k++;
+    }
+    if (k != wn)
+        return fz_fail(why, n, "json_str output decodes to %zu of %zu bytes", k, wn);
+    *pp = p;
+    return 0;
+}
+
+/* Input layout: byte 0 picks how many floats (low nibble) and doubles (high
+ * nibble) follow; then the floats (4 bytes each) and doubles (8 bytes), and
+ * the rest, up to its first NUL, as a string. All are written into one
+ * array (long inputs make a long string: the writer's buffer flushes), whose
+ * text must be exactly the values' own texts joined by commas; each number
+ * must read back bit for bit in the shortest form and the string (also used
+ * as a key) must decode back to its bytes. */
+static inline int fz_json_out(const uint8_t *data, size_t size, char *why, size_t n)
+{
+    if (size == 0)
+        return 0;
+    size_t nf = data[0] & 15, nd = data[0] >> 4, off = 1;
+    if (off + 4 * nf > size)
+        nf = (size - off) / 4;
+    float fv[16];
+    memcpy(fv, data + off, 4 * nf);
+    off += 4 * nf;
+    if (off + 8 * nd > size)
+        nd = (size - off) / 8;
+    double dv[16];
+    memcpy(dv, data + off, 8 * nd);
+    off += 8 * nd;
+    size_t sl = 0;
+    while (off + sl < size && data[off + sl])
+        sl++;
+    char *str = malloc(sl + 1);
+    if (!str)
+        return 0;
+    memcpy(str, data + off, sl);
+    str[sl] = 0;
+
+    int bad = 0;
+    for (size_t i = 0; i < nf && !bad; i++)
+        bad = fz_check_float(fv[i], why, n);
+    for (size_t i = 0; i < nd && !bad; i++)
+        bad = fz_check_double(dv[i], why, n);
+    if (bad) {
+        free(str);
+        return bad;
+    }
+
+    /* The whole document: [f..., d..., {"<str>": "<str>"}]. */
+    fz_buf doc = {0};
+    json_out j;
+    json_init(&j, fz_buf_write, &doc, 0);
+    json_arr_begin(&j);
+    for (size_t i = 0; i < nf; i++)
+        json_float(&j, fv[i]);
+    for (size_t i = 0; i < nd; i++)
+        json_num(&j, dv[i]);
+    json_obj_begin(&j);
+    json_key(&j, str);
+    json_str(&j, str);
+    json_obj_end(&j);
+    json_arr_end(&j);
+    if (json_finish(&j) || doc.oom) {
+        free(doc.p);
+        free(str);
+        return doc.oom ? 0 : fz_fail(why, n, "json_finish failed");
+    }
+    fz_buf_write(&doc, "", 1);
+    const char *p = (const char *)doc.p;
+    if (*p++ != '[')
+        bad = fz_fail(why, n, "document does not start with '['");
+    for (size_t i = 0; i < nf + nd && !bad; i++) {
+        json_out one;
+        fz_text t = {{0}, 0};
+        json_init(&one, fz_text_write, &t, 0);
+        if (i < nf)
+            json_float(&one, fv[i]);
+        else
+            json_num(&one, dv[i - nf]);
+        json_finish(&one);
+        if (strncmp(p, t.s, t.len) || p[t.len] != ',')
+            bad = fz_fail(why, n, "value %zu: document text differs from '%s,'", i, t.s);
+        p += t.len + 1;
+    }
+    if (!bad && *p++ != '{')
+        bad = fz_fail(why, n, "document: no '{' before the string");
+    if (!bad)
+        bad = fz_check_string_text(&p, str, sl, why, n);
+    if (!bad && *p++ != ':')
+        bad = fz_fail(why, n, "document: no ':' after the key");
+    if (!bad)
+        bad = fz_check_string_text(&p, str, sl, why, n);
+    if (!bad && strcmp(p, "}]"))
+        bad = fz_fail(why, n, "document ends with '%.20s', not '}]'", p);
+    free(doc.p);
+    free(str);
+    return bad;
 }
 
 #endif

@@ -5,7 +5,8 @@
  * tiny generated meshes (core/gen.h) written as OBJ, PLY (ASCII and both
  * binary byte orders, several property types), STL (ASCII, binary) and OFF;
  * trees built over them and written by bvh_write_json / bvh_write_binary;
- * number tokens; job-parameter bodies. Each FIXTURE file is copied to the
+ * number tokens; job-parameter bodies; floats, doubles and strings for the
+ * JSON writer. Each FIXTURE file is copied to the
  * directory of its extension's loader and to the auto-detection one.
  * Deterministic (fixed seeds): the same files on every run. */
 #include <errno.h>
@@ -26,7 +27,8 @@ static const char *outdir;
 
 static const char *const HARNESSES[] = {"fuzz_obj",      "fuzz_ply",       "fuzz_stl",
                                         "fuzz_off",      "fuzz_mesh_auto", "fuzz_bvh_read",
-                                        "fuzz_parse_num", "fuzz_job_params", NULL};
+                                        "fuzz_parse_num", "fuzz_job_params", "fuzz_json_out",
+                                        NULL};
 
 static void die(const char *what)
 {
@@ -359,6 +361,45 @@ static void job_seeds(void)
     }
 }
 
+/* Writer inputs: a count byte (floats low nibble, doubles high), the values,
+ * then a string. */
+static void json_out_seeds(void)
+{
+    static const float F[] = {0.0f, -0.0f, 1.0f, 0.1f, 3.4028235e38f, 1.4e-45f, 16777217.0f,
+                              1e-38f, 123456.7f, -2.5e-7f};
+    static const double D[] = {0.0,     -0.0,    0.1,       1e15, 123456789012345.6,
+                               5e-324,  1.7976931348623157e308, -1e-300, 2.0 / 3.0, 1e22};
+    static const char *const S[] = {"",
+                                    "plain",
+                                    "quote\" and \\ back",
+                                    "tab\tnl\ncr\r\x01\x1f",
+                                    "utf8 \xc3\xa9 \xe2\x82\xac",
+                                    "bad utf8 \xff\xfe\x80",
+                                    "/slash/ and \x7f"};
+    char name[32];
+    for (int i = 0; i < 10; i++) {
+        sbuf b = {0};
+        size_t nf = (size_t)(i % 5) + 1, nd = (size_t)((i * 3) % 6);
+        sb_u8(&b, (unsigned)(nf | nd << 4));
+        for (size_t k = 0; k < nf; k++)
+            sb_put(&b, &F[(i + k) % 10], 4);
+        for (size_t k = 0; k < nd; k++)
+            sb_put(&b, &D[(i + k) % 10], 8);
+        const char *str = S[i % 7];
+        sb_put(&b, str, strlen(str));
+        snprintf(name, sizeof name, "values_%02d", i);
+        save("fuzz_json_out", name, b.p, b.len);
+        free(b.p);
+    }
+    /* A long string: the writer's 4 KiB buffer flushes inside it. */
+    sbuf b = {0};
+    sb_u8(&b, 0);
+    for (int i = 0; i < 700; i++)
+        sb_put(&b, i % 9 ? "ab\"c" : "\n", i % 9 ? 4 : 1);
+    save("fuzz_json_out", "long_string", b.p, b.len);
+    free(b.p);
+}
+
 /* ---- fixtures ---------------------------------------------------------------------- */
 
 static void copy_fixture(const char *path)
@@ -411,6 +452,7 @@ int main(int argc, char **argv)
         mesh_seeds(SCENES[i].kind, SCENES[i].tris, 1000 + i);
     number_seeds();
     job_seeds();
+    json_out_seeds();
     for (int i = 2; i < argc; i++)
         copy_fixture(argv[i]);
     return 0;

@@ -54,6 +54,7 @@ for h in "$@"; do
     if [ $rc -ne 0 ]; then
         echo "FAIL $line: exit $rc (see $log)"
         grep -E 'ERROR|SUMMARY|check failed|Test unit written' "$log" | head -10
+        echo "   keep the input: copy it from $FUZZ_DIR/crash/ to $reg/ once fixed"
         status=1
         summary="$summary
 FAIL $line"

@@ -15,15 +15,28 @@ info:
       a malformed id is simply not found (404).
     - With `--token T` (or BVHOPT_TOKEN) every route but /healthz needs
       `Authorization: Bearer T` (401 otherwise; compared in constant time).
-    - Unknown query parameters are rejected (400 unknown_parameter).
+    - Unknown query parameters are rejected (400 unknown_parameter), and so is a parameter
+      given twice (400 duplicate_parameter).
+    - JSON bodies are strict: besides the checks of each field, NUL (`\u0000`), raw control
+      characters and control bytes between tokens are malformed JSON (400 invalid_json).
     - Lists are oldest first and paginated with `limit` and the cursor `after` (the `next`
       member of the previous page).
     - Server caps are daemon flags (`bvhoptd --help`) and are reported in every job (`limits`).
     - Jobs that were running when the daemon stopped or died are marked `interrupted`
       (never re-queued); queued jobs stay queued across restarts.
-    - Requests over the body caps are refused with 413 before the body is read when they
-      announce a Content-Length; a chunked body is read and dropped until its end (or the
-      connection is closed 16 MiB past the cap).
+    - Requests over the body caps are refused with 413 before the body is read when the
+      client sends `Expect: 100-continue` or announces a Content-Length over 16 MiB; smaller
+      bodies are read and dropped, then answered (closing a connection while a body still
+      arrives makes the kernel reset it, which can destroy the answer); a chunked body is
+      read and dropped until its end (or the connection is closed 16 MiB past the cap).
+    - Storage failures are 5xx: 507 insufficient_storage when the disk holding the data
+      directory is full, 500 storage (read-only, I/O error) otherwise; 503 database_busy
+      with Retry-After when the database stays locked.
+    - Connections (`--conn-timeout S`, default 30): a request's headers must arrive within S
+      seconds of the connection's start or of its previous request; a body must keep
+      arriving at 1 KiB/s or more per S-second window; idle connections close after S
+      seconds; near `--max-connections` the connection idle longest is closed. Headers over
+      the per-connection memory (128 KiB) get 431.
 servers:
   - url: http://127.0.0.1:8080
 components:
@@ -155,6 +168,16 @@ paths:
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
+        "500":
+          description: the upload cannot be stored (storage, with the reason) or a database error
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+        "507":
+          description: the disk holding the data directory is full (insufficient_storage); nothing was stored
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
     get:
       summary: list meshes
       parameters:
@@ -260,6 +283,11 @@ paths:
               schema: {$ref: "./error.schema.json"}
         "503":
           description: shutting down or database busy (Retry-After)
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+        "507":
+          description: the disk holding the data directory is full (insufficient_storage); nothing was stored
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}

@@ -20,6 +20,7 @@ struct db_conn {
         sqlite3_stmt *st;
     } cache[STMT_CACHE];
     db_conn *prev, *next;
+    int last_fail; /* see db_take_failure */
 };
 
 const int db_schema_version = 1;
@@ -214,6 +215,7 @@ static int step_done(db_conn *c, const char *sql)
     int rc = sqlite3_step(st);
     sqlite3_reset(st);
     if (rc != SQLITE_DONE) {
+        c->last_fail = sqlite3_extended_errcode(c->db);
         util_log("db: %s: %s", sql, sqlite3_errmsg(c->db));
         return -1;
     }
@@ -224,8 +226,27 @@ int db_begin(db_conn *c) { return step_done(c, SQL_BEGIN); }
 int db_commit(db_conn *c) { return step_done(c, SQL_COMMIT); }
 void db_rollback(db_conn *c)
 {
-    if (!sqlite3_get_autocommit(c->db))
+    /* the statement that made the caller give up was the last call: keep its code */
+    int rc = sqlite3_errcode(c->db);
+    if (rc != SQLITE_OK && rc != SQLITE_ROW && rc != SQLITE_DONE)
+        c->last_fail = sqlite3_extended_errcode(c->db);
+    if (!sqlite3_get_autocommit(c->db)) {
+        int keep = c->last_fail;
         step_done(c, SQL_ROLLBACK);
+        c->last_fail = keep;
+    }
+}
+
+int db_take_failure(db_conn *c)
+{
+    int rc = c->last_fail;
+    c->last_fail = SQLITE_OK;
+    if (rc == SQLITE_OK) {
+        int now = sqlite3_errcode(c->db);
+        if (now != SQLITE_ROW && now != SQLITE_DONE)
+            rc = sqlite3_extended_errcode(c->db);
+    }
+    return rc;
 }
 
 sqlite3 *db_handle(db_conn *c) { return c->db; }

@@ -36,6 +36,12 @@ int db_begin(db_conn *c);
 int db_commit(db_conn *c);
 void db_rollback(db_conn *c);
 
+/* The SQLite result code of this connection's last failure - a failed
+ * BEGIN / COMMIT, or the statement error a rollback followed - and forgets
+ * it; SQLITE_OK when none was recorded. For the HTTP status of a failure:
+ * SQLITE_FULL (disk full) is not the same answer as SQLITE_BUSY. */
+int db_take_failure(db_conn *c);
+
 /* The raw handle (for sqlite3_errmsg, sqlite3_changes). */
 sqlite3 *db_handle(db_conn *c);
 

@@ -13,6 +13,7 @@
  * the database and files; workers (worker.c) do the jobs. */
 #include "http.h"
 
+#include <errno.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -20,12 +21,14 @@
 #include <strings.h>
 #include <unistd.h>
 
+#include "connguard.h"
 #include "meshfmt.h"
 #include "metrics.h"
 #include "util.h"
 
 #define PP_BUFFER 65536
 #define DISCARD_MAX (16u << 20)
+#define DISCARD_MAX_UNAUTH (64u << 10) /* an unauthenticated body is drained only if small */
 
 /* ---------- responses ---------- */
 
@@ -66,8 +69,10 @@ void http_send(req_t *r, unsigned status, struct MHD_Response *resp)
             return;
         MHD_add_response_header(resp, "Content-Type", "application/json");
     }
-    if (MHD_queue_response(r->conn, status, resp) == MHD_YES)
+    if (MHD_queue_response(r->conn, status, resp) == MHD_YES) {
         r->status = status;
+        connguard_answered(r->s->guard, r->conn);
+    }
     MHD_destroy_response(resp);
 }
 
@@ -86,9 +91,16 @@ cJSON *http_error_body(const char *code, const char *field, const char *msg)
     }
     cJSON_AddItemToObject(root, "error", e);
     cJSON_AddStringToObject(e, "code", code);
-    cJSON_AddStringToObject(e, "message", msg);
-    if (field)
-        cJSON_AddStringToObject(e, "field", field);
+    /* messages and fields may echo request bytes (an unknown key, a path):
+     * the answer must stay valid UTF-8 */
+    cJSON *m = cJSON_AddStringToObject(e, "message", msg);
+    if (m && m->valuestring)
+        util_utf8_clean(m->valuestring);
+    if (field) {
+        cJSON *f = cJSON_AddStringToObject(e, "field", field);
+        if (f && f->valuestring)
+            util_utf8_clean(f->valuestring);
+    }
     return root;
 }
 
@@ -211,24 +223,66 @@ static void send_set_error(req_t *r)
 typedef struct qcheck {
     const char *allowed;
     const char *bad;
+    int dup;       /* bad is a repeated (known) parameter */
+    unsigned seen; /* bit k: the k-th allowed parameter was given */
 } qcheck;
 
+/* Every query parameter must be one the route accepts, each at most once
+ * (?limit=1&limit=2 is ambiguous: refused rather than guessed). */
 static enum MHD_Result query_iter(void *cls, enum MHD_ValueKind kind, const char *key,
                                   const char *value)
 {
     (void)kind, (void)value;
     qcheck *q = cls;
     size_t n = strlen(key);
-    for (const char *a = q->allowed; *a;) {
+    unsigned k = 0;
+    for (const char *a = q->allowed; *a; k++) {
         size_t m = strcspn(a, ",");
-        if (m == n && !strncmp(a, key, n))
+        if (m == n && !strncmp(a, key, n)) {
+            if (k < 32 && (q->seen & (1u << k))) {
+                q->bad = key;
+                q->dup = 1;
+                return MHD_NO;
+            }
+            if (k < 32)
+                q->seen |= 1u << k;
             return MHD_YES;
+        }
         a += m;
         if (*a == ',')
             a++;
     }
     q->bad = key;
     return MHD_NO;
+}
+
+static int hexval(char c)
+{
+    return c >= '0' && c <= '9'   ? c - '0'
+           : c >= 'a' && c <= 'f' ? c - 'a' + 10
+           : c >= 'A' && c <= 'F' ? c - 'A' + 10
+                                  : -1;
+}
+
+/* MHD_OPTION_UNESCAPE_CALLBACK for the path and the query: %HH decoding as
+ * libmicrohttpd's own, except that %00 stays as the three characters "%00".
+ * Decoded, it would cut the C string the handlers see, so
+ * /v1/jobs/<id>%00anything would look up <id>; kept, it makes the id invalid. */
+static size_t unescape(void *cls, struct MHD_Connection *c, char *s)
+{
+    (void)cls, (void)c;
+    char *w = s;
+    for (const char *p = s; *p;) {
+        int hi, lo;
+        if (p[0] == '%' && (hi = hexval(p[1])) >= 0 && (lo = hexval(p[2])) >= 0 && (hi | lo)) {
+            *w++ = (char)(hi * 16 + lo);
+            p += 3;
+        } else {
+            *w++ = *p++;
+        }
+    }
+    *w = 0;
+    return (size_t)(w - s);
 }
 
 /* ---------- bodies ---------- */
@@ -259,9 +313,13 @@ static void upload_state_error(req_t *r, int st, const char *field)
         set_error(r, 413, "payload_too_large", field,
                   "the mesh exceeds the upload cap of %llu bytes (--max-upload-bytes)",
                   (unsigned long long)r->up.cap);
+    else if (st == UP_IOERR && (r->up.err == ENOSPC || r->up.err == EDQUOT))
+        set_error(r, 507, "insufficient_storage", NULL,
+                  "the disk holding the data directory is full (%s): the upload was not stored",
+                  strerror(r->up.err));
     else if (st == UP_IOERR)
-        set_error(r, 500, "storage", NULL,
-                  "cannot write the upload to the data directory");
+        set_error(r, 500, "storage", NULL, "cannot write the upload to the data directory: %s",
+                  strerror(r->up.err));
 }
 
 static enum MHD_Result post_iter(void *cls, enum MHD_ValueKind kind, const char *key,
@@ -281,8 +339,10 @@ static enum MHD_Result post_iter(void *cls, enum MHD_ValueKind kind, const char 
         }
         if (!r->have_mesh) {
             r->have_mesh = 1;
-            if (filename)
+            if (filename) { /* stored and shown in mesh listings: valid UTF-8 only */
                 snprintf(r->up.filename, sizeof r->up.filename, "%s", filename);
+                util_utf8_clean(r->up.filename);
+            }
             if (content_type)
                 snprintf(r->up.ctype, sizeof r->up.ctype, "%s", content_type);
         }
@@ -411,18 +471,46 @@ static void body_end(req_t *r)
 
 /* ---------- the access handler ---------- */
 
+/* Authorization: Bearer <token>, the scheme case-insensitive (RFC 7235).
+ * The value is taken with its real length (a NUL inside it must not cut it
+ * short: "Bearer T\0junk" is not "Bearer T") and compared in constant time
+ * (util_ct_equal: the time depends only on the configured token's length). */
 static int auth_ok(req_t *r)
 {
     const char *tok = r->s->cfg.token;
     if (!tok[0])
         return 1;
-    const char *h = http_header(r, "Authorization");
-    if (!h || strncasecmp(h, "Bearer ", 7))
+    const char *h = NULL;
+    size_t n = 0;
+    if (MHD_lookup_connection_value_n(r->conn, MHD_HEADER_KIND, "Authorization", 13, &h, &n) !=
+            MHD_YES ||
+        !h || n < 7 || strncasecmp(h, "Bearer ", 7))
         return 0;
-    h += 7;
-    while (*h == ' ')
-        h++;
-    return util_ct_equal(h, strlen(h), tok, strlen(tok));
+    h += 7, n -= 7;
+    while (n && *h == ' ')
+        h++, n--;
+    return util_ct_equal(h, n, tok, strlen(tok));
+}
+
+/* An error is known from the headers and a body follows: answer now, before
+ * reading it, or read and drop the body and answer at its end? Answering at
+ * once means closing the connection with the body still arriving, and a
+ * close with unread data makes the kernel send a reset, which can destroy
+ * the answer before the client reads it (seen in about 1 of 100 uploads of
+ * 250 KB over the cap). So the body is drained when it is small enough
+ * (Content-Length up to DISCARD_MAX, or DISCARD_MAX_UNAUTH for a client
+ * without the token, or chunked: dropped up to DISCARD_MAX, then closed), and
+ * the answer is immediate only when the client waits for it before sending
+ * (Expect: 100-continue, which curl uses for large bodies) or announced a
+ * larger body. */
+static int refuse_now(req_t *r)
+{
+    const char *ex = http_header(r, "Expect");
+    if (ex && strcasestr(ex, "100-continue"))
+        return 1;
+    uint64_t cl = content_length(r);
+    uint64_t cap = r->err_status == 401 ? DISCARD_MAX_UNAUTH : DISCARD_MAX;
+    return cl != UINT64_MAX && cl > cap;
 }
 
 /* 1 if the request announces a body (Content-Length > 0 or chunked). */
@@ -433,9 +521,9 @@ static int has_body(req_t *r)
 }
 
 /* First call (headers only): route, auth, query check, body set-up. Errors
- * are recorded; ahc answers them at once when a body would follow (so it is
- * never read), else after the (empty) request is complete, which keeps the
- * connection alive. */
+ * are recorded; when a body follows, ahc answers them at once (the body is
+ * never read) or after reading and dropping it (see refuse_now), else after
+ * the (empty) request is complete, which keeps the connection alive. */
 static void begin(req_t *r, const char *url, const char *method)
 {
     snprintf(r->method, sizeof r->method, "%s", method);
@@ -472,8 +560,13 @@ static void begin(req_t *r, const char *url, const char *method)
             set_error(r, 404, "not_found", NULL, "no such route: %.200s", url);
         return;
     }
-    qcheck q = {r->route->query, NULL};
+    qcheck q = {r->route->query, NULL, 0, 0};
     MHD_get_connection_values(r->conn, MHD_GET_ARGUMENT_KIND, query_iter, &q);
+    if (q.bad && q.dup) {
+        set_error(r, 400, "duplicate_parameter", q.bad,
+                  "query parameter '%.64s' is given more than once", q.bad);
+        return;
+    }
     if (q.bad) {
         set_error(r, 400, "unknown_parameter", q.bad, "unknown query parameter '%.64s'%s%s",
                   q.bad, r->route->query[0] ? "; accepted: " : "", r->route->query);
@@ -503,8 +596,9 @@ static enum MHD_Result ahc(void *cls, struct MHD_Connection *c, const char *url,
         r->t0 = util_mono();
         r->up.fd = -1;
         *req_cls = r;
+        connguard_request_begin(r->s->guard, c);
         begin(r, url, method);
-        if (r->err_status && has_body(r)) {
+        if (r->err_status && has_body(r) && refuse_now(r)) {
             send_set_error(r); /* refused before the body is read */
             if (!r->status)
                 return MHD_NO;
@@ -516,6 +610,7 @@ static enum MHD_Result ahc(void *cls, struct MHD_Connection *c, const char *url,
         return MHD_YES;
     }
     if (*upload_data_size) {
+        connguard_body(r->s->guard, c, *upload_data_size);
         if (r->err_status) {
             /* libmicrohttpd (0.9.x) can queue a response only before the body
              * or after all of it, so after an error found mid-body (a chunked
@@ -544,12 +639,12 @@ static enum MHD_Result ahc(void *cls, struct MHD_Connection *c, const char *url,
 static void completed(void *cls, struct MHD_Connection *c, void **req_cls,
                       enum MHD_RequestTerminationCode toe)
 {
-    (void)c;
     srv_t *s = cls;
     req_t *r = *req_cls;
     if (!r)
         return;
     *req_cls = NULL;
+    connguard_request_end(s->guard, c);
     double ms = 1e3 * (util_mono() - r->t0);
     if (r->pp)
         MHD_destroy_post_processor(r->pp);
@@ -577,6 +672,9 @@ int http_start(srv_t *s, int listen_fd)
 {
     unsigned base = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_ITC | MHD_USE_ERROR_LOG;
     unsigned flavours[2] = {MHD_USE_EPOLL, MHD_USE_POLL};
+    s->guard = connguard_start(s->lim.conn_timeout_s, s->lim.max_connections);
+    if (!s->guard)
+        return -1;
     for (int k = 0; k < 2 && !s->mhd; k++) {
         s->mhd = MHD_start_daemon(
             base | flavours[k], 0, NULL, NULL, ahc, s, MHD_OPTION_EXTERNAL_LOGGER, mhd_log, s,
@@ -585,9 +683,16 @@ int http_start(srv_t *s, int listen_fd)
             MHD_OPTION_CONNECTION_LIMIT, (unsigned)s->lim.max_connections,
             MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)s->lim.conn_timeout_s,
             MHD_OPTION_CONNECTION_MEMORY_LIMIT, (size_t)(128 * 1024),
-            MHD_OPTION_NOTIFY_COMPLETED, completed, s, MHD_OPTION_END);
+            MHD_OPTION_NOTIFY_COMPLETED, completed, s,
+            MHD_OPTION_NOTIFY_CONNECTION, connguard_notify, s->guard,
+            MHD_OPTION_UNESCAPE_CALLBACK, unescape, NULL, MHD_OPTION_END);
     }
-    return s->mhd ? 0 : -1;
+    if (!s->mhd) {
+        connguard_stop(s->guard);
+        s->guard = NULL;
+        return -1;
+    }
+    return 0;
 }
 
 void http_quiesce(srv_t *s)
@@ -604,4 +709,6 @@ void http_stop(srv_t *s)
     if (s->mhd)
         MHD_stop_daemon(s->mhd);
     s->mhd = NULL;
+    connguard_stop(s->guard);
+    s->guard = NULL;
 }

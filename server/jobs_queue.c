@@ -5,6 +5,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "faultpt.h"
+
 static const char SQL_NEXT[] =
     "SELECT seq, id, mesh_id, params, cancel_requested FROM jobs WHERE status = 'queued' "
     "ORDER BY seq LIMIT 1";
@@ -72,6 +74,7 @@ int queue_claim(db_conn *c, claimed_job *j)
     sqlite3_bind_int64(st, 2, util_now_ms());
     if (step_done(st) || db_commit(c))
         goto fail;
+    faultpt("job_claimed");
     return 1;
 fail:
     db_rollback(c);
@@ -126,7 +129,8 @@ int queue_write_history(db_conn *c, int64_t seq, const opt_progress *rows, size_
         return 0;
     if (db_begin(c))
         return -1;
-    if (insert_rows(c, seq, rows, n) || set_progress(c, seq, &rows[n - 1]) || db_commit(c)) {
+    if (insert_rows(c, seq, rows, n) || set_progress(c, seq, &rows[n - 1]) ||
+        (faultpt("history_tx"), db_commit(c))) {
         db_rollback(c);
         return -1;
     }
@@ -161,7 +165,7 @@ int queue_finish(db_conn *c, int64_t seq, const job_final *f)
     sqlite3_bind_int(st, 7, f->bvh_file);
     sqlite3_bind_int(st, 8, f->image_file);
     sqlite3_bind_int(st, 9, f->heatmap_file);
-    if (step_done(st) || db_commit(c))
+    if (step_done(st) || (faultpt("finish_tx"), db_commit(c)))
         goto fail;
     return 0;
 fail:

@@ -1,5 +1,9 @@
 /* json_util.h - strict JSON parsing on top of cJSON.
  *
+ * Stricter than cJSON alone: control characters outside strings other than
+ * space, tab, LF, CR, raw control characters inside strings and the escape
+ * \u0000 are refused (a NUL would cut a key or id short in C).
+ *
  * cJSON reports the error position through a global, so parsing is
  * serialized by a mutex here (bodies are small and capped, the lock is held
  * for microseconds). The parse fails on trailing garbage; NaN and Infinity

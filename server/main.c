@@ -14,10 +14,12 @@
 #include <string.h>
 #include <sys/file.h>
 #include <sys/socket.h>
+#include <netinet/in.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include "db.h"
+#include "faultpt.h"
 #include "http.h"
 #include "jobs_queue.h"
 #include "meshstore.h"
@@ -35,7 +37,8 @@ static void usage(FILE *f)
     fprintf(f,
             "usage: bvhoptd [options]\n"
             "BVH optimization service (HTTP + JSON); see README.md and schema/openapi.yaml.\n"
-            "  --listen HOST:PORT     address to listen on (default 127.0.0.1:8080; port 0 = any)\n"
+            "  --listen HOST:PORT     address to listen on (default 127.0.0.1:8080, loopback only;\n"
+            "                         :PORT keeps the loopback host; port 0 = any free port)\n"
             "  --data DIR             data directory: database, meshes, results (default ./var)\n"
             "  --workers N            optimization worker threads (default: one per core)\n"
             "  --http-threads N       HTTP threads, each with an epoll loop (default 4)\n"
@@ -53,7 +56,10 @@ static void usage(FILE *f)
             "  --max-job-threads N    threads one job may use (default: cores)\n"
             "  --max-queue N          queued jobs before 429 (default 1000)\n"
             "  --max-connections N    open HTTP connections (default 512)\n"
-            "  --conn-timeout S       idle HTTP connection timeout (default 30)\n");
+            "  --conn-timeout S       HTTP timeout (default 30): idle connections, and the\n"
+            "                         time a client may take to send a request's headers\n"
+            "Tests only: BVHOPTD_CRASH_AT=POINT[:N] kills the daemon at a crash point\n"
+            "(server/faultpt.h).\n");
 }
 
 static int parse_u64(const char *opt, const char *v, uint64_t lo, uint64_t hi, uint64_t *out)
@@ -99,6 +105,10 @@ static int parse_f(const char *opt, const char *v, double lo, double hi, double 
 static int parse_listen(srv_t *s, const char *v)
 {
     const char *colon = strrchr(v, ':');
+    if (colon == v && colon[1]) { /* ":PORT": the default (loopback) host */
+        snprintf(s->cfg.listen_port, sizeof s->cfg.listen_port, "%.15s", colon + 1);
+        return 0;
+    }
     if (!colon || colon == v || !colon[1]) {
         fprintf(stderr, "bvhoptd: --listen: '%s' is not HOST:PORT\n", v);
         return -1;
@@ -268,6 +278,22 @@ static int lock_data_dir(srv_t *s)
     return fd; /* kept open (and locked) until exit */
 }
 
+/* 1 if the socket address is a loopback address (127/8, ::1, ::ffff:127/104). */
+static int is_loopback(const struct sockaddr_storage *ss)
+{
+    if (ss->ss_family == AF_INET) {
+        const struct sockaddr_in *a = (const struct sockaddr_in *)ss;
+        return (ntohl(a->sin_addr.s_addr) >> 24) == 127;
+    }
+    if (ss->ss_family == AF_INET6) {
+        const struct in6_addr *a = &((const struct sockaddr_in6 *)ss)->sin6_addr;
+        if (IN6_IS_ADDR_LOOPBACK(a))
+            return 1;
+        return IN6_IS_ADDR_V4MAPPED(a) && a->s6_addr[12] == 127;
+    }
+    return 0;
+}
+
 static int open_listener(srv_t *s)
 {
     struct addrinfo hints, *res = NULL;
@@ -302,10 +328,13 @@ static int open_listener(srv_t *s)
     struct sockaddr_storage ss;
     socklen_t sl = sizeof ss;
     if (getsockname(fd, (struct sockaddr *)&ss, &sl) == 0) {
-        char host[128], serv[16];
+        char host[64], serv[16];
         if (getnameinfo((struct sockaddr *)&ss, sl, host, sizeof host, serv, sizeof serv,
-                        NI_NUMERICHOST | NI_NUMERICSERV) == 0)
+                        NI_NUMERICHOST | NI_NUMERICSERV) == 0) {
             s->bound_port = (unsigned)atoi(serv);
+            snprintf(s->bound_host, sizeof s->bound_host, "%s", host);
+        }
+        s->loopback = is_loopback(&ss);
     }
     return fd;
 }
@@ -340,7 +369,7 @@ int main(int argc, char **argv)
     sigaddset(&sigs, SIGTERM);
     pthread_sigmask(SIG_BLOCK, &sigs, NULL);
 
-    if (setup_dirs(s) || lock_data_dir(s) < 0)
+    if (faultpt_init() || setup_dirs(s) || lock_data_dir(s) < 0)
         return 1;
     char err[512];
     if (db_init(s, err, sizeof err)) {
@@ -386,9 +415,17 @@ int main(int argc, char **argv)
         worker_stop(s);
         return 1;
     }
-    util_log("bvhoptd %s listening on %s:%u, data %s, %u workers, %u HTTP threads%s",
-             BVHOPTD_VERSION, s->cfg.listen_host, s->bound_port, s->cfg.data_dir,
-             s->cfg.workers, s->cfg.http_threads, s->cfg.token[0] ? ", bearer token required" : "");
+    util_log("bvhoptd %s listening on %s:%u (%s), data %s, %u workers, %u HTTP threads%s",
+             BVHOPTD_VERSION, s->bound_host[0] ? s->bound_host : s->cfg.listen_host,
+             s->bound_port,
+             s->loopback ? "loopback only, not reachable from other hosts"
+                         : "NOT loopback: reachable from the network",
+             s->cfg.data_dir, s->cfg.workers, s->cfg.http_threads,
+             s->cfg.token[0] ? ", bearer token required" : ", no token");
+    if (!s->loopback && !s->cfg.token[0])
+        util_log("WARNING: listening beyond loopback without --token: anyone who can reach "
+                 "%s:%u can submit jobs and read results",
+                 s->cfg.listen_host, s->bound_port);
 
     int sig = 0;
     while (sigwait(&sigs, &sig) != 0) {

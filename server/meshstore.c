@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "err.h"
+#include "faultpt.h"
 #include "mesh.h"
 #include "meshfmt.h"
 #include "metrics.h"
@@ -24,6 +25,10 @@ static int serr(store_err *e, unsigned status, const char *code, const char *fie
 static int serr(store_err *e, unsigned status, const char *code, const char *field,
                 const char *fmt, ...)
 {
+    if (status == 500 && !strcmp(code, "storage") && (errno == ENOSPC || errno == EDQUOT)) {
+        status = 507; /* disk full: the errno of the failed call is still set */
+        code = "insufficient_storage";
+    }
     e->status = status;
     snprintf(e->code, sizeof e->code, "%s", code);
     snprintf(e->field, sizeof e->field, "%s", field ? field : "");
@@ -227,9 +232,11 @@ int meshstore_commit(srv_t *s, db_conn *c, upload_t *u, mesh_info *mi, int *exis
     if (fsync(u->fd) || rename(u->path, path) || util_fsync_dir(s->mesh_dir)) {
         int en = errno;
         unlink(path);
+        errno = en;
         return serr(e, 500, "storage", NULL, "cannot store the mesh: %s", strerror(en));
     }
     upload_release(u);
+    faultpt("mesh_renamed");
     st = db_prep(c, SQL_INSERT);
     if (!st) {
         unlink(path);
@@ -253,6 +260,9 @@ int meshstore_commit(srv_t *s, db_conn *c, upload_t *u, mesh_info *mi, int *exis
     sqlite3_reset(st);
     if (rc != SQLITE_DONE) {
         unlink(path);
+        if ((rc & 0xff) == SQLITE_FULL)
+            return serr(e, 507, "insufficient_storage", NULL,
+                        "the disk holding the data directory is full: nothing was stored");
         return serr(e, 500, "database", NULL, "database error: %s", sqlite3_errmsg(db_handle(c)));
     }
     return 0;
@@ -283,7 +293,9 @@ cJSON *meshstore_json(const mesh_info *mi)
     return o;
 }
 
-/* 1 if name is "<mesh id>.<ext>" for a row in the table. */
+/* 1 if name is "<mesh id>.<ext>" for a row in the table, 0 if not, -1 when
+ * the database could not tell (then the file is kept: a lookup error must
+ * never delete stored data). */
 static int referenced(db_conn *c, const char *name)
 {
     char id[ID_BUF];
@@ -294,8 +306,9 @@ static int referenced(db_conn *c, const char *name)
     if (!util_id_valid('m', id))
         return 0;
     mesh_info mi;
-    if (meshstore_get(c, id, &mi) != 1)
-        return 0;
+    int rc = meshstore_get(c, id, &mi);
+    if (rc != 1)
+        return rc;
     return !strcmp(name + ID_LEN + 1, mi.format);
 }
 
@@ -317,7 +330,7 @@ void meshstore_gc(srv_t *s, db_conn *c)
     struct dirent *de;
     int removed = 0;
     while ((de = readdir(d))) {
-        if (de->d_name[0] == '.' || referenced(c, de->d_name))
+        if (de->d_name[0] == '.' || referenced(c, de->d_name) != 0)
             continue;
         if (snprintf(path, sizeof path, "%s/%s", s->mesh_dir, de->d_name) < (int)sizeof path &&
             unlink(path) == 0)

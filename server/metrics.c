@@ -7,14 +7,15 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "connguard.h"
 #include "db.h"
 #include "http.h"
 #include "running.h"
 #include "util.h"
 
 #define MAX_ROUTES 32
-static const unsigned CODES[] = {200, 201, 202, 204, 400, 401, 404, 405,
-                                 409, 413, 415, 422, 429, 500, 503, 0 /* other */};
+static const unsigned CODES[] = {200, 201, 202, 204, 400, 401, 404, 405, 409,
+                                 413, 415, 422, 429, 500, 503, 507, 0 /* other */};
 #define NCODES (sizeof CODES / sizeof CODES[0])
 
 static atomic_ullong req_count[MAX_ROUTES + 1][NCODES];
@@ -166,6 +167,22 @@ char *metrics_render(srv_t *s, size_t *len)
     put(&b, "# HELP bvhoptd_upload_bytes_total Bytes of accepted mesh uploads.\n"
             "# TYPE bvhoptd_upload_bytes_total counter\nbvhoptd_upload_bytes_total %llu\n",
         atomic_load(&upload_bytes));
+    if (s->guard) {
+        connguard_stats g;
+        connguard_get_stats(s->guard, &g);
+        put(&b, "# HELP bvhoptd_http_connections Open HTTP connections.\n"
+                "# TYPE bvhoptd_http_connections gauge\nbvhoptd_http_connections %u\n",
+            g.open);
+        put(&b, "# HELP bvhoptd_http_connections_closed_total Connections the daemon closed: "
+                "headers not complete within --conn-timeout, request body too slow, evicted "
+                "near the connection limit while waiting for a request.\n"
+                "# TYPE bvhoptd_http_connections_closed_total counter\n"
+                "bvhoptd_http_connections_closed_total{reason=\"header_deadline\"} %llu\n"
+                "bvhoptd_http_connections_closed_total{reason=\"slow_body\"} %llu\n"
+                "bvhoptd_http_connections_closed_total{reason=\"evicted\"} %llu\n",
+            (unsigned long long)g.header_deadline, (unsigned long long)g.slow_body,
+            (unsigned long long)g.evicted);
+    }
     put(&b, "# HELP bvhoptd_uptime_seconds Seconds since the daemon started.\n"
             "# TYPE bvhoptd_uptime_seconds gauge\nbvhoptd_uptime_seconds %.3f\n",
         util_mono() - start_mono);

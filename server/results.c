@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "bvh_io.h"
+#include "faultpt.h"
 #include "jobstore.h"
 #include "png_out.h"
 #include "util.h"
@@ -47,7 +48,12 @@ static int write_file(srv_t *s, const char *id, int kind, write_body_fn body, co
         snprintf(err, errlen, "fdopen: %s", strerror(errno));
         return -1;
     }
+    errno = 0;
     int rc = body(f, arg, err, errlen);
+    if (rc && errno) { /* say why the write failed: "No space left on device" */
+        size_t n = strlen(err);
+        snprintf(err + n, errlen - n, ": %s", strerror(errno));
+    }
     if (!rc && fflush(f)) {
         snprintf(err, errlen, "write: %s", strerror(errno));
         rc = -1;
@@ -60,10 +66,14 @@ static int write_file(srv_t *s, const char *id, int kind, write_body_fn body, co
         snprintf(err, errlen, "close: %s", strerror(errno));
         rc = -1;
     }
+    if (!rc)
+        faultpt("result_written");
     if (!rc && rename(tmp, final)) {
         snprintf(err, errlen, "rename: %s", strerror(errno));
         rc = -1;
     }
+    if (!rc)
+        faultpt("result_renamed");
     if (rc)
         unlink(tmp);
     return rc;
@@ -108,7 +118,8 @@ void results_unlink(srv_t *s, const char *id)
             unlink(p);
 }
 
-/* Is `name` a result file that its job row claims? */
+/* Is `name` a result file that its job row claims? 1 yes, 0 no, -1 the
+ * database could not tell (the file is kept). */
 static int claimed(db_conn *c, const char *name)
 {
     char id[ID_BUF];
@@ -119,8 +130,9 @@ static int claimed(db_conn *c, const char *name)
     if (!util_id_valid('j', id))
         return 0;
     job_row j;
-    if (jobstore_get(c, id, &j) != 1)
-        return 0;
+    int rc = jobstore_get(c, id, &j);
+    if (rc != 1)
+        return rc;
     const char *ext = name + ID_LEN;
     int ok = (!strcmp(ext, EXT[RES_BVH]) && j.bvh_file) ||
              (!strcmp(ext, EXT[RES_PNG]) && j.image_file) ||
@@ -138,7 +150,7 @@ void results_gc(srv_t *s, db_conn *c)
     int removed = 0;
     char p[SRV_PATH_MAX];
     while ((de = readdir(d))) {
-        if (de->d_name[0] == '.' || claimed(c, de->d_name))
+        if (de->d_name[0] == '.' || claimed(c, de->d_name) != 0)
             continue;
         if (snprintf(p, sizeof p, "%s/%s", s->result_dir, de->d_name) < (int)sizeof p &&
             unlink(p) == 0)

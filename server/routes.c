@@ -3,6 +3,7 @@
 
 #include <errno.h>
 #include <stdlib.h>
+#include <string.h>
 
 const route_t srv_routes[] = {
     {"GET", "/healthz", "", BODY_NONE, h_healthz},
@@ -33,7 +34,35 @@ db_conn *route_db(req_t *r)
 
 void route_db_error(req_t *r)
 {
-    http_error(r, 500, "database", NULL, "database error");
+    db_conn *c = db_get(r->s);
+    int rc = c ? db_take_failure(c) : SQLITE_CANTOPEN;
+    switch (rc & 0xff) {
+    case SQLITE_FULL:
+        http_error(r, 507, "insufficient_storage", NULL,
+                   "the disk holding the data directory is full: nothing was stored");
+        return;
+    case SQLITE_BUSY:
+    case SQLITE_LOCKED:
+        http_error_retry(r, 503, "database_busy", 1, "the database is busy; retry");
+        return;
+    case SQLITE_READONLY:
+    case SQLITE_IOERR:
+    case SQLITE_CANTOPEN:
+    case SQLITE_PERM:
+        http_error(r, 500, "storage", NULL, "the database cannot be written: %s",
+                   sqlite3_errstr(rc));
+        return;
+    default:
+        http_error(r, 500, "database", NULL, "database error");
+    }
+}
+
+void route_storage_error(req_t *r, int en, const char *what)
+{
+    if (en == ENOSPC || en == EDQUOT)
+        http_error(r, 507, "insufficient_storage", NULL, "%s: %s", what, strerror(en));
+    else
+        http_error(r, 500, "storage", NULL, "%s: %s", what, strerror(en));
 }
 
 int route_u64(req_t *r, const char *key, uint64_t def, uint64_t *out)

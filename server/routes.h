@@ -39,7 +39,12 @@ int route_limit(req_t *r, int def, int max, int *out);
 /* An unsigned integer query parameter (absent -> def). 0, or -1 after 400. */
 int route_u64(req_t *r, const char *key, uint64_t def, uint64_t *out);
 
-/* Answers 500 for a database failure. */
+/* Answers a database failure after a rollback (db_take_failure): 507 disk
+ * full, 503 + Retry-After busy, 500 storage (read-only, I/O error), else 500. */
 void route_db_error(req_t *r);
+
+/* Answers a file-system failure (errno en while doing `what`): 507 when the
+ * disk is full (ENOSPC, EDQUOT), else 500 storage with the reason. */
+void route_storage_error(req_t *r, int en, const char *what);
 
 #endif

@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "job_params.h"
+#include "faultpt.h"
 #include "jobs_queue.h"
 #include "jobstore.h"
 #include "meshstore.h"
@@ -81,7 +82,7 @@ void h_job_submit(req_t *r)
     }
     if (db_begin(c)) {
         jp_free(&jp);
-        http_error_retry(r, 503, "database_busy", 1, "the database is busy");
+        route_db_error(r);
         return;
     }
     int existed = 1;
@@ -135,6 +136,7 @@ void h_job_submit(req_t *r)
             route_db_error(r);
         return;
     }
+    faultpt("job_committed");
     if (!existed)
         util_log("mesh %s stored: %s, %u triangles, %llu bytes", mi.id, mi.format, mi.triangles,
                  (unsigned long long)mi.bytes);

@@ -3,6 +3,7 @@
 #include <string.h>
 
 #include "jobstore.h"
+#include "faultpt.h"
 #include "meshstore.h"
 #include "routes.h"
 #include "util.h"
@@ -28,7 +29,7 @@ void h_mesh_upload(req_t *r)
     if (!c)
         return;
     if (db_begin(c)) {
-        http_error_retry(r, 503, "database_busy", 1, "the database is busy");
+        route_db_error(r);
         return;
     }
     int existed;
@@ -44,6 +45,7 @@ void h_mesh_upload(req_t *r)
         route_db_error(r);
         return;
     }
+    faultpt("mesh_committed");
     if (!existed)
         util_log("mesh %s stored: %s, %u triangles, %llu bytes", mi.id, mi.format, mi.triangles,
                  (unsigned long long)mi.bytes);
@@ -122,7 +124,7 @@ void h_mesh_delete(req_t *r)
     if (!c)
         return;
     if (db_begin(c)) {
-        http_error_retry(r, 503, "database_busy", 1, "the database is busy");
+        route_db_error(r);
         return;
     }
     mesh_info mi;

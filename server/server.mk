@@ -1,14 +1,16 @@
 # server/server.mk - the daemon bvhoptd (included by the top-level Makefile).
-# Needs libmicrohttpd, cJSON and SQLite (and libpng, already a project dep);
-# the server tests use curl and python3-jsonschema.
+# Needs libmicrohttpd, cJSON, SQLite and nettle (SHA-256; libpng is already a
+# project dep); the server tests use curl, python3-jsonschema and the sqlite3 CLI
+# (PRAGMA integrity_check after kill -9).
 
-SERVER_PCS    := libmicrohttpd libcjson sqlite3
+SERVER_PCS    := libmicrohttpd libcjson sqlite3 nettle
 SERVER_SRC    := $(wildcard server/*.c)
 SERVER_OBJ    := $(SERVER_SRC:%.c=$(BUILD)/%.o)
 SERVER_CFLAGS  = $(shell pkg-config --cflags $(SERVER_PCS) 2>/dev/null)
-SERVER_LIBS    = $(shell pkg-config --libs $(SERVER_PCS) 2>/dev/null || echo -lmicrohttpd -lcjson -lsqlite3)
+SERVER_LIBS    = $(shell pkg-config --libs $(SERVER_PCS) 2>/dev/null || echo -lmicrohttpd -lcjson -lsqlite3 -lnettle)
 
-DEBS += libmicrohttpd-dev libcjson-dev libsqlite3-dev curl python3 python3-jsonschema python3-yaml
+DEBS += libmicrohttpd-dev libcjson-dev libsqlite3-dev nettle-dev curl python3 python3-jsonschema \
+        python3-yaml sqlite3
 PCS  += $(SERVER_PCS)
 
 all: $(BUILD)/bvhoptd

@@ -1,101 +1,31 @@
-/* sha256.c - SHA-256 compression and padding (see sha256.h). */
+/* sha256.c - SHA-256 through nettle, digest as hex (see sha256.h). */
 #include "sha256.h"
 
-#include <string.h>
+#include <stdint.h>
 
-static const uint32_t K[64] = {
-    0x428a2f98, 0x71374491, 0xb5c0fbcf, 0xe9b5dba5, 0x3956c25b, 0x59f111f1, 0x923f82a4,
-    0xab1c5ed5, 0xd807aa98, 0x12835b01, 0x243185be, 0x550c7dc3, 0x72be5d74, 0x80deb1fe,
-    0x9bdc06a7, 0xc19bf174, 0xe49b69c1, 0xefbe4786, 0x0fc19dc6, 0x240ca1cc, 0x2de92c6f,
-    0x4a7484aa, 0x5cb0a9dc, 0x76f988da, 0x983e5152, 0xa831c66d, 0xb00327c8, 0xbf597fc7,
-    0xc6e00bf3, 0xd5a79147, 0x06ca6351, 0x14292967, 0x27b70a85, 0x2e1b2138, 0x4d2c6dfc,
-    0x53380d13, 0x650a7354, 0x766a0abb, 0x81c2c92e, 0x92722c85, 0xa2bfe8a1, 0xa81a664b,
-    0xc24b8b70, 0xc76c51a3, 0xd192e819, 0xd6990624, 0xf40e3585, 0x106aa070, 0x19a4c116,
-    0x1e376c08, 0x2748774c, 0x34b0bcb5, 0x391c0cb3, 0x4ed8aa4a, 0x5b9cca4f, 0x682e6ff3,
-    0x748f82ee, 0x78a5636f, 0x84c87814, 0x8cc70208, 0x90befffa, 0xa4506ceb, 0xbef9a3f7,
-    0xc67178f2};
+void srv_sha256_init(srv_sha256 *c) { sha256_init(&c->ctx); }
 
-static uint32_t ror(uint32_t x, int n) { return (x >> n) | (x << (32 - n)); }
-
-static void compress(uint32_t h[8], const unsigned char *p)
+void srv_sha256_update(srv_sha256 *c, const void *data, size_t len)
 {
-    uint32_t w[64];
-    for (int i = 0; i < 16; i++)
-        w[i] = (uint32_t)p[4 * i] << 24 | (uint32_t)p[4 * i + 1] << 16 |
-               (uint32_t)p[4 * i + 2] << 8 | p[4 * i + 3];
-    for (int i = 16; i < 64; i++) {
-        uint32_t s0 = ror(w[i - 15], 7) ^ ror(w[i - 15], 18) ^ (w[i - 15] >> 3);
-        uint32_t s1 = ror(w[i - 2], 17) ^ ror(w[i - 2], 19) ^ (w[i - 2] >> 10);
-        w[i] = w[i - 16] + s0 + w[i - 7] + s1;
+    /* nettle takes a size_t length; feed in pieces anyway so no length type
+     * of any nettle version can overflow */
+    const uint8_t *p = data;
+    while (len) {
+        size_t n = len > ((size_t)1 << 30) ? (size_t)1 << 30 : len;
+        sha256_update(&c->ctx, n, p);
+        p += n;
+        len -= n;
     }
-    uint32_t a = h[0], b = h[1], c = h[2], d = h[3], e = h[4], f = h[5], g = h[6], hh = h[7];
-    for (int i = 0; i < 64; i++) {
-        uint32_t S1 = ror(e, 6) ^ ror(e, 11) ^ ror(e, 25);
-        uint32_t ch = (e & f) ^ (~e & g);
-        uint32_t t1 = hh + S1 + ch + K[i] + w[i];
-        uint32_t S0 = ror(a, 2) ^ ror(a, 13) ^ ror(a, 22);
-        uint32_t mj = (a & b) ^ (a & c) ^ (b & c);
-        uint32_t t2 = S0 + mj;
-        hh = g;
-        g = f;
-        f = e;
-        e = d + t1;
-        d = c;
-        c = b;
-        b = a;
-        a = t1 + t2;
-    }
-    h[0] += a, h[1] += b, h[2] += c, h[3] += d, h[4] += e, h[5] += f, h[6] += g, h[7] += hh;
 }
 
-void sha256_init(sha256_ctx *c)
+void srv_sha256_final_hex(srv_sha256 *c, char out[65])
 {
-    static const uint32_t H0[8] = {0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a,
-                                   0x510e527f, 0x9b05688c, 0x1f83d9ab, 0x5be0cd19};
-    memcpy(c->h, H0, sizeof H0);
-    c->bytes = 0;
-    c->used = 0;
-}
-
-void sha256_update(sha256_ctx *c, const void *data, size_t len)
-{
-    const unsigned char *p = data;
-    c->bytes += len;
-    if (c->used) {
-        size_t take = 64 - c->used < len ? 64 - c->used : len;
-        memcpy(c->block + c->used, p, take);
-        c->used += take;
-        p += take;
-        len -= take;
-        if (c->used < 64)
-            return;
-        compress(c->h, c->block);
-        c->used = 0;
-    }
-    for (; len >= 64; p += 64, len -= 64)
-        compress(c->h, p);
-    memcpy(c->block, p, len);
-    c->used = len;
-}
-
-void sha256_final_hex(sha256_ctx *c, char out[65])
-{
-    uint64_t bits = c->bytes * 8;
-    c->block[c->used++] = 0x80;
-    if (c->used > 56) {
-        memset(c->block + c->used, 0, 64 - c->used);
-        compress(c->h, c->block);
-        c->used = 0;
-    }
-    memset(c->block + c->used, 0, 56 - c->used);
-    for (int i = 0; i < 8; i++)
-        c->block[56 + i] = (unsigned char)(bits >> (56 - 8 * i));
-    compress(c->h, c->block);
+    uint8_t d[SHA256_DIGEST_SIZE];
+    sha256_digest(&c->ctx, sizeof d, d);
     static const char hex[] = "0123456789abcdef";
-    for (int i = 0; i < 32; i++) {
-        unsigned char b = (unsigned char)(c->h[i / 4] >> (24 - 8 * (i % 4)));
-        out[2 * i] = hex[b >> 4];
-        out[2 * i + 1] = hex[b & 15];
+    for (int i = 0; i < SHA256_DIGEST_SIZE; i++) {
+        out[2 * i] = hex[d[i] >> 4];
+        out[2 * i + 1] = hex[d[i] & 15];
     }
-    out[64] = 0;
+    out[2 * SHA256_DIGEST_SIZE] = 0;
 }

@@ -1,7 +1,8 @@
 /* srv.h - the daemon's shared state: configuration, limits, directories and
  * the handles every module needs. One srv_t lives in main(); modules get a
  * pointer to it (no other global state except the per-thread database
- * connections of db.c and the metrics counters of metrics.c). */
+ * connections of db.c, the metrics counters of metrics.c and the crash point
+ * of faultpt.c, read once from the environment before any thread starts). */
 #ifndef BVHOPTD_SRV_H
 #define BVHOPTD_SRV_H
 
@@ -23,7 +24,7 @@ typedef struct srv_limits {
     uint32_t max_threads;      /* --max-job-threads: threads one job may ask for */
     uint32_t max_queue;        /* --max-queue: queued jobs before 429 */
     uint32_t max_connections;  /* --max-connections: open HTTP connections */
-    uint32_t conn_timeout_s;   /* --conn-timeout: idle connection timeout */
+    uint32_t conn_timeout_s;   /* --conn-timeout: idle timeout, header deadline, body rate window */
 } srv_limits;
 
 typedef struct srv_config {
@@ -40,6 +41,7 @@ typedef struct srv_config {
 
 struct running_set; /* worker.c */
 struct MHD_Daemon;
+struct connguard; /* connguard.c */
 
 typedef struct srv {
     srv_config cfg;
@@ -49,7 +51,10 @@ typedef struct srv {
     char result_dir[SRV_PATH_MAX];
     char tmp_dir[SRV_PATH_MAX];
     unsigned bound_port;
+    char bound_host[64];   /* numeric address actually bound */
+    int loopback;          /* 1 when bound to a loopback address */
     struct MHD_Daemon *mhd;
+    struct connguard *guard; /* header deadline, body rate, idle eviction */
 
     /* Job queue signalling (the queue itself is the jobs table). */
     pthread_mutex_t qmu;

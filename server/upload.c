@@ -9,13 +9,14 @@
 #include <unistd.h>
 
 #include "util.h"
+#include "faultpt.h"
 
 void upload_init(upload_t *u, uint64_t cap)
 {
     memset(u, 0, sizeof *u);
     u->fd = -1;
     u->cap = cap;
-    sha256_init(&u->sha);
+    srv_sha256_init(&u->sha);
 }
 
 static int open_tmp(upload_t *u, const char *tmpdir)
@@ -35,31 +36,43 @@ int upload_write(upload_t *u, const char *tmpdir, const void *data, size_t len)
     u->started = 1;
     if (u->state != UP_OK)
         return u->state;
+    /* On failure the temp file goes at once, not when the request ends: the
+     * rest of the body may still be read and dropped for a while, and a
+     * disk that just filled up should get its space back now. */
     if (len > u->cap - u->bytes) {
         u->state = UP_OVER;
+        upload_discard(u);
         return u->state;
     }
     if (u->fd < 0 && open_tmp(u, tmpdir)) {
+        u->err = errno;
         u->state = UP_IOERR;
         return u->state;
     }
     if (util_write_all(u->fd, data, len)) {
+        u->err = errno;
         u->state = UP_IOERR;
+        upload_discard(u);
         return u->state;
     }
-    sha256_update(&u->sha, data, len);
+    srv_sha256_update(&u->sha, data, len);
     u->bytes += len;
+    faultpt("upload_chunk");
     return UP_OK;
 }
 
 int upload_finish(upload_t *u, const char *tmpdir, char hex[65])
 {
-    if (u->state != UP_OK)
+    if (u->state != UP_OK) {
+        errno = u->err ? u->err : EIO;
         return -1;
-    if (u->fd < 0 && open_tmp(u, tmpdir))
+    }
+    if (u->fd < 0 && open_tmp(u, tmpdir)) {
+        u->err = errno;
         return -1;
-    sha256_ctx c = u->sha;
-    sha256_final_hex(&c, hex);
+    }
+    srv_sha256 c = u->sha;
+    srv_sha256_final_hex(&c, hex);
     return 0;
 }
 

@@ -18,8 +18,9 @@ typedef struct upload {
     int fd;                 /* -1 until the first byte */
     char path[SRV_PATH_MAX];
     uint64_t bytes, cap;
-    sha256_ctx sha;
+    srv_sha256 sha;
     int state;              /* UP_OK, UP_OVER, UP_IOERR (sticky) */
+    int err;                /* UP_IOERR: the errno (ENOSPC: disk full) */
     char filename[256];     /* multipart: the part's filename (display only) */
     char ctype[128];        /* raw: Content-Type; multipart: the part's type */
     int started;            /* a body (or part) was seen, possibly empty */
@@ -27,7 +28,8 @@ typedef struct upload {
 
 void upload_init(upload_t *u, uint64_t cap);
 
-/* Appends data; returns the (sticky) state. Creates the temp file first. */
+/* Appends data; returns the (sticky) state. Creates the temp file first; on
+ * failure (over the cap, write error) removes it at once. */
 int upload_write(upload_t *u, const char *tmpdir, const void *data, size_t len);
 
 /* Makes sure the file exists (an empty body still gets one) and writes the

@@ -115,6 +115,38 @@ int util_fsync_dir(const char *path)
     return rc;
 }
 
+/* Length of the well-formed UTF-8 sequence at p (1..4), or 0. */
+static int utf8_seq(const unsigned char *p)
+{
+    unsigned c = p[0];
+    if (c < 0x80)
+        return 1;
+    int n = c >= 0xc2 && c <= 0xdf ? 2 : c >= 0xe0 && c <= 0xef ? 3 : c >= 0xf0 && c <= 0xf4 ? 4 : 0;
+    if (!n)
+        return 0;
+    for (int i = 1; i < n; i++)
+        if ((p[i] & 0xc0) != 0x80)
+            return 0;
+    if (n == 3 && ((c == 0xe0 && p[1] < 0xa0) || (c == 0xed && p[1] > 0x9f)))
+        return 0; /* overlong, or a surrogate */
+    if (n == 4 && ((c == 0xf0 && p[1] < 0x90) || (c == 0xf4 && p[1] > 0x8f)))
+        return 0; /* overlong, or above U+10FFFF */
+    return n;
+}
+
+char *util_utf8_clean(char *s)
+{
+    unsigned char *p = (unsigned char *)s;
+    while (*p) {
+        int n = utf8_seq(p);
+        if (n)
+            p += n;
+        else
+            *p++ = '?';
+    }
+    return s;
+}
+
 int util_ct_equal(const char *given, size_t given_len, const char *expected, size_t expected_len)
 {
     volatile unsigned char diff = (unsigned char)(given_len != expected_len);

@@ -41,6 +41,13 @@ int util_write_all(int fd, const void *buf, size_t len);
 /* fsync()s the directory at path; 0 or -1. */
 int util_fsync_dir(const char *path);
 
+/* Replaces, in place, every byte that is not part of a well-formed UTF-8
+ * sequence (RFC 3629: no overlong forms, no surrogates, nothing above
+ * U+10FFFF) with '?'. Text taken from a request (a file name, an unknown key
+ * or value echoed in an error) passes through it before it goes into a JSON
+ * answer, which must be valid UTF-8. Returns s. */
+char *util_utf8_clean(char *s);
+
 /* Constant-time comparison of two byte strings: 1 if equal. The time depends
  * only on the length of `expected` (never on where they differ). */
 int util_ct_equal(const char *given, size_t given_len, const char *expected, size_t expected_len);

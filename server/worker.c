@@ -17,6 +17,7 @@
 
 #include "db.h"
 #include "err.h"
+#include "faultpt.h"
 #include "job.h"
 #include "job_params.h"
 #include "jobs_queue.h"
@@ -84,6 +85,41 @@ static int membuf_fn(void *ctx, const void *data, size_t len)
     b->n += len;
     b->p[b->n] = 0;
     return 0;
+}
+
+/* Commits the final state. A failure (disk full, I/O error, a database
+ * locked for longer than busy_timeout) is retried with a growing pause (up
+ * to FINISH_RETRY_MAX_S) for as long as the daemon runs, so the job does not
+ * stay `running` forever once the cause is gone; meanwhile it shows as
+ * running with its last progress. At shutdown it gives up: the job is left
+ * running in the database and becomes `interrupted` at the next start, and
+ * its result files (not claimed by any row) are removed now or by the
+ * start-up clean-up. 0 committed, -1 given up. */
+#define FINISH_RETRY_MAX_S 2.0
+
+static int record_final(srv_t *s, db_conn *c, const claimed_job *cj, const job_final *f)
+{
+    double pause = 0.05;
+    for (int attempt = 1;; attempt++) {
+        if (queue_finish(c, cj->seq, f) == 0) {
+            if (attempt > 1)
+                util_log("job %s: final state recorded after %d attempts", cj->id, attempt);
+            return 0;
+        }
+        if (attempt == 1)
+            util_log("job %s: cannot record the final state yet (%s); retrying", cj->id,
+                     f->status);
+        if (s->stopping)
+            break;
+        struct timespec ts = {(time_t)pause, (long)((pause - (double)(time_t)pause) * 1e9)};
+        nanosleep(&ts, NULL);
+        pause = pause * 2 < FINISH_RETRY_MAX_S ? pause * 2 : FINISH_RETRY_MAX_S;
+    }
+    results_unlink(s, cj->id);
+    util_log("job %s: cannot record the final state (left running; interrupted at the next "
+             "start)",
+             cj->id);
+    return -1;
 }
 
 /* Limits that clamp nothing: stored parameters already had the caps applied. */
@@ -223,15 +259,13 @@ finish:;
         f.error_message = err[0] ? err : "the job failed";
     }
     double busy = util_mono() - t0;
-    if (queue_finish(c, cj->seq, &f)) {
-        results_unlink(s, cj->id);
-        util_log("job %s: cannot record the final state (left running; interrupted at the "
-                 "next start)",
-                 cj->id);
-    }
+    if (record_final(s, c, cj, &f) == 0)
+        faultpt("job_finished");
     metrics_worker_busy(busy);
     metrics_job_finished(f.status);
-    if (have_result)
+    if (have_result && !strcmp(f.status, "failed"))
+        util_log("job %s %s: %s", cj->id, f.status, f.error_message ? f.error_message : "");
+    else if (have_result)
         util_log("job %s %s: cost %.6g -> %.6g (%.2f %% lower), %llu iterations, %s, %.3f s",
                  cj->id, f.status, r.opt.initial_cost, r.final_cost,
                  r.opt.initial_cost > 0

@@ -3,12 +3,12 @@
 # and runs tests/bench/run.sh, which writes tests/bench/out/report.md and the
 # SVG figures next to it and prints the main table.
 #
-# Embree 3, tinyobjloader and g++ are bench-only dependencies: `make bench`
+# Embree 3, tinyobjloader, g++ and wrk are bench-only dependencies: `make bench`
 # installs them like `make deps` does (apt-get when root, otherwise it prints
 # the command); `make`, `make test` and the project itself never need them.
 
 BENCH_DIR   := $(BUILD)/bench
-BENCH_DEBS  := libembree-dev libtinyobjloader-dev g++
+BENCH_DEBS  := libembree-dev libtinyobjloader-dev g++ wrk
 BENCH_UTIL  := $(BENCH_DIR)/bench_util.o
 BENCH_PROGS := $(addprefix $(BENCH_DIR)/,bench_load bench_build bench_opt bench_trace \
   bench_embree bench_tinyobj bench_report)
@@ -27,6 +27,11 @@ bench:
 	  CXX_USED="$(CXX) $(BENCH_CXXFLAGS)" sh tests/bench/run.sh
 
 bench-bins: $(LIB) $(BUILD)/bvhopt $(BENCH_PROGS)
+
+# The service section (tests/bench/bench_service.sh: wrk against the daemon).
+ifneq ($(wildcard server/main.c),)
+bench-bins: $(BUILD)/bvhoptd
+endif
 
 $(BENCH_DIR)/%.o: tests/bench/%.c
 	@mkdir -p $(@D)

@@ -159,3 +159,13 @@ if [ -s "$OUT/errors.txt" ]; then
 fi
 "$BIN/bench_report" "$RAW" "$OUT" || exit 1
 echo "bench: report written to $OUT/report.md ($(elapsed) s)" >&2
+
+# ---- the service section: bvhoptd under wrk (tests/bench/out/service.md) ----
+if command -v wrk >/dev/null 2>&1 && [ -x "$BUILD/bvhoptd" ]; then
+    echo "bench: service section (bvhoptd under wrk, about a minute)" >&2
+    BUILD="$BUILD" OUT="$OUT" QUICK="$QUICK" sh tests/bench/bench_service.sh >/dev/null &&
+        echo "bench: service section written to $OUT/service.md" >&2 ||
+        echo "bench: the service section failed" >&2
+else
+    echo "bench: wrk or $BUILD/bvhoptd missing: service section skipped" >&2
+fi

@@ -5,7 +5,8 @@
 # malformed JSON 400 + position, unknown field / wrong type / out of range /
 # duplicate key / NaN / Infinity 422 naming the field, unknown mesh 404,
 # unsupported format 415, body over the cap 413 (refused before the body is
-# read), mesh over the triangle cap 413, invalid mesh 422 with the loader's
+# read when the client waits for 100-continue, else read and dropped), mesh
+# over the triangle cap 413, invalid mesh 422 with the loader's
 # message, queue full 429 + Retry-After, bearer token 401.
 . "$(dirname "$0")/lib.sh"
 need_tools server_bad_input
@@ -108,6 +109,9 @@ req POST /v1/meshes -H 'Content-Type: application/octet-stream' --data-binary "@
 expect bad_format_undetectable 415 error.schema.json unsupported_format
 req POST /v1/meshes --data-binary "@$T/big.obj"
 expect bad_upload_over_cap 413 error.schema.json payload_too_large
+# a client that waits (Expect: 100-continue) is refused before it sends the body
+req POST /v1/meshes -H 'Expect: 100-continue' --data-binary "@$T/big.obj"
+expect bad_upload_over_cap_expect 413 error.schema.json payload_too_large
 [ "$(header Connection)" = close ] && pass bad_upload_refused_unread || fail bad_upload_refused_unread "no Connection: close"
 req POST /v1/meshes -H 'Transfer-Encoding: chunked' --data-binary "@$T/big.obj"
 expect bad_upload_chunked_over_cap 413 error.schema.json payload_too_large

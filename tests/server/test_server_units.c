@@ -16,10 +16,10 @@
 
 static void sha_hex(const char *s, size_t n, char out[65])
 {
-    sha256_ctx c;
-    sha256_init(&c);
-    sha256_update(&c, s, n);
-    sha256_final_hex(&c, out);
+    srv_sha256 c;
+    srv_sha256_init(&c);
+    srv_sha256_update(&c, s, n);
+    srv_sha256_final_hex(&c, out);
 }
 
 static void t_sha256_vectors(void)
@@ -40,17 +40,17 @@ static void t_sha256_incremental(void)
     char *a = malloc(1000000);
     CHECK(a);
     memset(a, 'a', 1000000);
-    sha256_ctx c;
-    sha256_init(&c);
+    srv_sha256 c;
+    srv_sha256_init(&c);
     size_t off = 0, step = 1;
     while (off < 1000000) {
         size_t n = step < 1000000 - off ? step : 1000000 - off;
-        sha256_update(&c, a + off, n);
+        srv_sha256_update(&c, a + off, n);
         off += n;
         step = step * 3 % 1021 + 1;
     }
     char h[65];
-    sha256_final_hex(&c, h);
+    srv_sha256_final_hex(&c, h);
     free(a);
     CHECK(!strcmp(h, "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0"));
 }

@@ -25,9 +25,9 @@
  * tracer, counting inner nodes and triangle tests (the quantities the SAH
  * cost models) and producing the image and the heat map; then `repeats`
  * timed passes trace the same rays with the selected tracer (default the
- * 4-wide fast path; all tracers return identical hits) and the median is
- * reported. Pixels are split into 16x16 tiles handed out to `threads`
- * threads. */
+ * fast path, trace.h: 8-wide with AVX2, else 4-wide; all tracers return
+ * identical hits) and the median is reported. Pixels are split into 16x16
+ * tiles handed out to `threads` threads. */
 #ifndef BVH_RENDER_H
 #define BVH_RENDER_H
 
@@ -72,7 +72,8 @@ typedef struct render_stats {
     double shadow_nodes_per_ray, shadow_tris_per_ray;
     double sah_cost;                    /* bvh_cost with C_T = C_I = 1 */
     uint32_t threads, repeats;
-    const char *tracer;                 /* "bvh4-sse2", "bvh4-portable" or "bvh2" */
+    const char *tracer;                 /* "bvh8-avx2", "bvh4-sse2", "bvh4-portable" or
+                                           "bvh2" */
 } render_stats;
 
 /* Renders m through tree t. img and heat may be NULL; otherwise they receive

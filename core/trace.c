@@ -3,16 +3,11 @@
  * frame. See trace.h for the guarantees and trace_common.h for why every
  * traversal returns the same hit. */
 #include <math.h>
-#include <stdlib.h>
+#include <stdint.h>
 
 #include "err.h"
 #include "trace.h"
 #include "trace_common.h"
-
-typedef struct stack_ent {
-    uint32_t ref, cnt;
-    float tn;
-} stack_ent;
 
 /* Float offsets of the near and far planes (x, y, z) inside a trace_node2,
  * for this ray's direction signs. */
@@ -49,17 +44,19 @@ TRACE_INLINE int node2_hit(const trace_node2 *n, const unsigned off[6], const tr
     const __m128 ox = _mm_set1_ps(s->o[0]), oy = _mm_set1_ps(s->o[1]), oz = _mm_set1_ps(s->o[2]);
     const __m128 ix = _mm_set1_ps(s->inv[0]), iy = _mm_set1_ps(s->inv[1]),
                  iz = _mm_set1_ps(s->inv[2]);
+    const __m128 jx = _mm_set1_ps(s->invf[0]), jy = _mm_set1_ps(s->invf[1]),
+                 jz = _mm_set1_ps(s->invf[2]);
     __m128 tnx = _mm_mul_ps(_mm_sub_ps(load2(b + off[0]), ox), ix);
     __m128 tny = _mm_mul_ps(_mm_sub_ps(load2(b + off[1]), oy), iy);
     __m128 tnz = _mm_mul_ps(_mm_sub_ps(load2(b + off[2]), oz), iz);
-    __m128 tfx = _mm_mul_ps(_mm_sub_ps(load2(b + off[3]), ox), ix);
-    __m128 tfy = _mm_mul_ps(_mm_sub_ps(load2(b + off[4]), oy), iy);
-    __m128 tfz = _mm_mul_ps(_mm_sub_ps(load2(b + off[5]), oz), iz);
-    const __m128 zero = _mm_setzero_ps(), inf = _mm_set1_ps(INFINITY);
+    __m128 tfx = _mm_mul_ps(_mm_sub_ps(load2(b + off[3]), ox), jx);
+    __m128 tfy = _mm_mul_ps(_mm_sub_ps(load2(b + off[4]), oy), jy);
+    __m128 tfz = _mm_mul_ps(_mm_sub_ps(load2(b + off[5]), oz), jz);
+    const __m128 zero = _mm_setzero_ps();
     /* NaN-ignoring max / min as a pairwise tree: the value of trace_slab's chain */
     __m128 t0 = _mm_max_ps(tnz, _mm_max_ps(_mm_max_ps(tnx, zero), _mm_max_ps(tny, zero)));
-    __m128 t1 = _mm_min_ps(tfz, _mm_min_ps(_mm_min_ps(tfx, inf), _mm_min_ps(tfy, inf)));
-    t1 = _mm_min_ps(_mm_mul_ps(t1, _mm_set1_ps(TRACE_IZE_SCALE)), _mm_set1_ps(tcull));
+    const __m128 tc = _mm_set1_ps(tcull);
+    __m128 t1 = _mm_min_ps(tfz, _mm_min_ps(_mm_min_ps(tfx, tc), _mm_min_ps(tfy, tc)));
     _mm_storel_pi((__m64 *)(void *)tn, t0);
     return _mm_movemask_ps(_mm_cmple_ps(t0, t1)) & 3;
 }
@@ -73,52 +70,130 @@ TRACE_INLINE int node2_hit(const trace_node2 *n, const unsigned off[6], const tr
 }
 #endif
 
-/* Ordered traversal with a fixed stack; needs depth2 - 1 <= TRACE_STACK
- * (the stack holds at most one entry per level above the current node). */
-TRACE_INLINE int trav_stack(const trace_bvh *tb, const trace_rs *s, trace_best *b, int any_hit,
-                            trace_counters *c)
+/* Closest-hit traversal with a fixed stack; needs depth2 - 1 <= TRACE_STACK
+ * (the stack holds at most one entry per level above the current node). The
+ * hit leaf children of a node are tested at the node (the nearer first), then
+ * its hit inner children that still pass at the culling distance are visited
+ * nearer first, the farther pushed. */
+TRACE_INLINE void trav_closest(const trace_bvh *tb, const trace_rs *s, trace_best *b,
+                               trace_counters *c)
+{
+    float tn;
+    if (!trace_box_hit(tb->root_box, s, b->tcull, &tn))
+        return;
+    trace_leaf_consts lk;
+    trace_leaf_consts_init(&lk, s);
+    if (tb->root_ref & TRACE_LEAF) {
+        trace_leaf(tb, s, &lk, tb->root_ref & ~TRACE_LEAF, tb->root_cnt, b, 0, c);
+        return;
+    }
+    unsigned off[6];
+    node2_offsets(s, off);
+    struct {
+        uint32_t ref;
+        float tn;
+    } st[TRACE_STACK];
+    unsigned sp = 0;
+    uint32_t ni = tb->root_ref;
+    for (;;) {
+        const trace_node2 *n = &tb->n2[ni];
+        if (c)
+            c->nodes++;
+        float tn2[2];
+        unsigned mask = (unsigned)node2_hit(n, off, s, b->tcull, tn2);
+        uint32_t r0 = n->ref[0], r1 = n->ref[1];
+        unsigned leaves = (r0 >> 31) | (r1 >> 31) << 1;
+        unsigned lm = mask & leaves, im = mask & ~leaves;
+        unsigned f = tn2[1] < tn2[0]; /* the nearer child */
+        if (lm) {
+            if (lm == 3) {
+                trace_leaf(tb, s, &lk, (f ? r1 : r0) & ~TRACE_LEAF, n->cnt[f], b, 0, c);
+                if (tn2[1 - f] <= b->tcull)
+                    trace_leaf(tb, s, &lk, (f ? r0 : r1) & ~TRACE_LEAF, n->cnt[1 - f], b, 0, c);
+            } else {
+                unsigned j = lm >> 1;
+                trace_leaf(tb, s, &lk, (j ? r1 : r0) & ~TRACE_LEAF, n->cnt[j], b, 0, c);
+            }
+            /* A hit may have moved the culling distance in front of a sibling:
+             * for a box that passed, the slab test at the new distance is
+             * tn <= tcull. */
+            im &= (unsigned)(tn2[0] <= b->tcull) | (unsigned)(tn2[1] <= b->tcull) << 1;
+        }
+        if (im == 3) {
+            st[sp].ref = f ? r0 : r1;
+            st[sp].tn = tn2[1 - f];
+            sp++;
+            ni = f ? r1 : r0;
+            continue;
+        }
+        if (im) {
+            ni = im & 1 ? r0 : r1;
+            continue;
+        }
+        for (;;) {
+            if (!sp)
+                return;
+            sp--;
+            if (st[sp].tn <= b->tcull) {
+                ni = st[sp].ref;
+                break;
+            }
+        }
+    }
+}
+
+/* The node or the first triangle record a child reference names. */
+static inline const void *child_data(const trace_bvh *tb, uint32_t r)
+{
+    return r & TRACE_LEAF ? (const void *)(tb->tv + TRACE_TRI_FLOATS * (size_t)(r & ~TRACE_LEAF))
+                          : (const void *)&tb->n2[r];
+}
+
+/* Any-hit traversal with a fixed stack (same bound), no ordering: the hit
+ * leaf children of a node are tested at the node; of its hit inner children
+ * one is next and the other pushed (written unconditionally, kept when both
+ * are hit). The children's data are prefetched while the node is tested. */
+TRACE_INLINE int trav_any(const trace_bvh *tb, const trace_rs *s, trace_best *b,
+                          trace_counters *c)
 {
     float tn;
     if (!trace_box_hit(tb->root_box, s, b->tcull, &tn))
         return 0;
+    trace_leaf_consts lk;
+    trace_leaf_consts_init(&lk, s);
+    if (tb->root_ref & TRACE_LEAF)
+        return trace_leaf(tb, s, &lk, tb->root_ref & ~TRACE_LEAF, tb->root_cnt, b, 1, c);
     unsigned off[6];
     node2_offsets(s, off);
-    stack_ent st[TRACE_STACK + 1]; /* + 1: the unconditional write above the top */
+    const float tcull = b->tcull; /* fixed until the first hit ends the query */
+    uint32_t st[TRACE_STACK + 1]; /* + 1: the unconditional write above the top */
     unsigned sp = 0;
-    uint32_t ref = tb->root_ref, cnt = tb->root_cnt;
+    uint32_t ni = tb->root_ref;
     for (;;) {
-        if (!(ref & TRACE_LEAF)) {
-            const trace_node2 *n = &tb->n2[ref];
-            if (c)
-                c->nodes++;
-            float tn2[2];
-            int mask = node2_hit(n, off, s, b->tcull, tn2);
-            if (mask) {
-                /* Next: the nearer child when both are hit, else the one hit.
-                 * The other is written to the stack slot unconditionally and
-                 * kept only when both are hit (fewer unpredictable branches). */
-                unsigned both = mask == 3;
-                unsigned f = both ? tn2[1] < tn2[0] : (unsigned)mask >> 1;
-                st[sp].ref = n->ref[1 - f];
-                st[sp].cnt = n->cnt[1 - f];
-                st[sp].tn = tn2[1 - f];
-                sp += both;
-                ref = n->ref[f];
-                cnt = n->cnt[f];
-                continue;
-            }
-        } else if (trace_leaf(tb, s, ref & ~TRACE_LEAF, cnt, b, any_hit, c)) {
-            return 1;
+        const trace_node2 *n = &tb->n2[ni];
+        if (c)
+            c->nodes++;
+        float tn2[2];
+        unsigned mask = (unsigned)node2_hit(n, off, s, tcull, tn2);
+        uint32_t r0 = n->ref[0], r1 = n->ref[1];
+        TRACE_PREFETCH(child_data(tb, r0));
+        TRACE_PREFETCH(child_data(tb, r1));
+        unsigned leaves = (r0 >> 31) | (r1 >> 31) << 1;
+        unsigned lm = mask & leaves, im = mask & ~leaves;
+        if (lm) {
+            if ((lm & 1) && trace_leaf(tb, s, &lk, r0 & ~TRACE_LEAF, n->cnt[0], b, 1, c))
+                return 1;
+            if ((lm & 2) && trace_leaf(tb, s, &lk, r1 & ~TRACE_LEAF, n->cnt[1], b, 1, c))
+                return 1;
         }
-        for (;;) {
+        st[sp] = r1;
+        sp += im == 3;
+        if (im) {
+            ni = im & 1 ? r0 : r1;
+        } else {
             if (!sp)
-                return b->tri != UINT32_MAX;
-            sp--;
-            if (st[sp].tn <= b->tcull) {
-                ref = st[sp].ref;
-                cnt = st[sp].cnt;
-                break;
-            }
+                return 0;
+            ni = st[--sp];
         }
     }
 }
@@ -141,8 +216,10 @@ TRACE_INLINE int trav_stackless(const trace_bvh *tb, const trace_rs *s, trace_be
     float tn;
     if (!trace_box_hit(tb->root_box, s, b->tcull, &tn))
         return 0;
+    trace_leaf_consts lk;
+    trace_leaf_consts_init(&lk, s);
     if (tb->root_ref & TRACE_LEAF)
-        return trace_leaf(tb, s, tb->root_ref & ~TRACE_LEAF, tb->root_cnt, b, any_hit, c) ||
+        return trace_leaf(tb, s, &lk, tb->root_ref & ~TRACE_LEAF, tb->root_cnt, b, any_hit, c) ||
                b->tri != UINT32_MAX;
     unsigned off[6];
     node2_offsets(s, off);
@@ -158,7 +235,7 @@ TRACE_INLINE int trav_stackless(const trace_bvh *tb, const trace_rs *s, trace_be
             phase++;
             if (child_hit(n, k, off, s, b->tcull, &tn)) {
                 if (n->ref[k] & TRACE_LEAF) {
-                    if (trace_leaf(tb, s, n->ref[k] & ~TRACE_LEAF, n->cnt[k], b, any_hit, c))
+                    if (trace_leaf(tb, s, &lk, n->ref[k] & ~TRACE_LEAF, n->cnt[k], b, any_hit, c))
                         return 1;
                 } else {
                     node = n->ref[k];
@@ -197,9 +274,9 @@ int trace_closest(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_c
         else
             trav_stackless(tb, &s, &b, 0, NULL);
     } else if (c) {
-        trav_stack(tb, &s, &b, 0, c);
+        trav_closest(tb, &s, &b, c);
     } else {
-        trav_stack(tb, &s, &b, 0, NULL);
+        trav_closest(tb, &s, &b, NULL);
     }
     return trace_best_out(&b, &s, h);
 }
@@ -219,9 +296,9 @@ int trace_occluded(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_
         else
             trav_stackless(tb, &s, &b, 1, NULL);
     } else if (c) {
-        trav_stack(tb, &s, &b, 1, c);
+        trav_any(tb, &s, &b, c);
     } else {
-        trav_stack(tb, &s, &b, 1, NULL);
+        trav_any(tb, &s, &b, NULL);
     }
     return trace_best_out(&b, &s, h);
 }

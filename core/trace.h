@@ -5,8 +5,9 @@
  *  - ray/triangle: watertight (Woop, Benthin, Wald 2013) including the
  *    double-precision recomputation when an edge function is exactly 0, so
  *    rays through shared edges and vertices of a closed mesh never slip through;
- *  - ray/box: Ize 2013 (far distance scaled by 1 + 2*gamma(3), NaN-ignoring
- *    min/max), correct for axis-parallel rays and zero-thickness boxes;
+ *  - ray/box: Ize 2013 (far distance scaled by 1 + 2*gamma(3), folded into the
+ *    inverse direction used for far planes; NaN-ignoring min/max), correct for
+ *    axis-parallel rays and zero-thickness boxes;
  *  - degenerate triangles (mesh_tri_degenerate: zero area as stored in
  *    float) are left out of the layout and so never hit;
  *  - a ray with NaN or Inf in its origin or direction, an all-zero direction,
@@ -19,14 +20,15 @@
  *    layout: the hit is the smallest (t, mesh triangle index) among the
  *    triangles accepted by the watertight test and by the slab test of the
  *    triangle's own bounding box (see trace_common.h), so every tracer here
- *    (binary, stackless, 4-wide, SIMD or portable) returns the same triangle
- *    and bit-identical t, u, v;
+ *    (binary, stackless, 4-wide, 8-wide, SIMD or portable) returns the same
+ *    triangle and bit-identical t, u, v;
  *  - any depth: the binary traversal uses a fixed stack of TRACE_STACK
  *    entries when the tree is shallow enough for it (a traversal stack never
  *    holds more than depth-1 entries) and otherwise a stackless traversal that
- *    walks parent links (O(1) memory, correct at any depth); the 4-wide path
- *    falls back to the binary one when its own stack could overflow (more
- *    than TRACE_STACK4 wide levels). Tested on a 10k-level tree.
+ *    walks parent links (O(1) memory, correct at any depth); the 8-wide path
+ *    falls back to the 4-wide one when its stack could overflow (more than
+ *    TRACE_STACK8 wide levels), the 4-wide to the binary one (more than
+ *    TRACE_STACK4). Tested on a 10k-level tree.
  *
  * Rays and the layout are in the MESH frame (mesh.h: original = stored +
  * m->offset). trace_world_rays converts rays given in the input's frame. */
@@ -41,11 +43,13 @@
 
 /* Fixed traversal stacks: the binary path handles trees of up to TRACE_STACK
  * levels with its stack (deeper ones stacklessly), the 4-wide path up to
- * TRACE_STACK4 wide levels (3 entries each; deeper trees use the binary path).
- * Kept small: a traversal stack of more than a page costs a stack probe per
- * call. */
+ * TRACE_STACK4 wide levels (3 entries each; deeper trees use the binary path),
+ * the 8-wide path up to TRACE_STACK8 levels (7 entries each; deeper trees use
+ * the 4-wide path). Kept small: a traversal stack of more than a page costs a
+ * stack probe per call. */
 #define TRACE_STACK 128
 #define TRACE_STACK4 64
+#define TRACE_STACK8 32
 
 typedef struct trace_ray {
     float o[3], d[3], tmax; /* mesh frame; hits at t in [0, tmax] */
@@ -61,7 +65,7 @@ typedef struct trace_hit {
 typedef struct trace_counters {
     uint64_t rays;  /* queries */
     uint64_t nodes; /* inner nodes visited (binary: inner nodes whose two child
-                       boxes were tested; 4-wide: wide nodes visited) */
+                       boxes were tested; 4- and 8-wide: wide nodes visited) */
     uint64_t tris;  /* ray/triangle tests */
 } trace_counters;
 
@@ -89,15 +93,36 @@ typedef struct trace_node4 {
     uint32_t cnt[4];
 } trace_node4; /* 128 bytes */
 
-/* Four triangles for the 4-wide path's SIMD triangle test: v[vertex][axis]
+/* A stored triangle: its vertices as three rows x, y, z of four floats,
+ * tv[4 * axis + vertex], the fourth of each row 0 (so one aligned 16-byte
+ * load gives one coordinate of all three vertices). */
+#define TRACE_TRI_FLOATS 12
+
+/* 8-wide node (AVX2 path), collapsed from the binary tree like trace_node4;
+ * leaf slots refer to packs of eight triangles (trace_tri8). */
+typedef struct trace_node8 {
+    float lo[3][8], hi[3][8];
+    uint32_t ref[8];
+    uint32_t cnt[8];
+} trace_node8; /* 256 bytes */
+
+/* Four triangles for the wide paths' SIMD triangle test: v[vertex][axis]
  * [lane]. Unused lanes have NaN vertices (never hit) and id UINT32_MAX. */
 typedef struct trace_tri4 {
     float v[3][3][4];
     uint32_t id[4]; /* mesh triangle index */
 } trace_tri4; /* 160 bytes */
 
-/* Subtrees of at most this many triangles become one 4-wide leaf. */
+/* Eight triangles for the 8-wide path's AVX2 triangle test, likewise. */
+typedef struct trace_tri8 {
+    float v[3][3][8];
+    uint32_t id[8];
+} trace_tri8; /* 320 bytes */
+
+/* Subtrees of at most this many triangles become one leaf of the 4-wide
+ * tree (one pack), of the 8-wide tree (one pack of eight). */
 #define TRACE_WIDE_LEAF 4
+#define TRACE_WIDE8_LEAF 8
 
 typedef struct trace_bvh {
     trace_node2 *n2;     /* inner nodes, depth-first order */
@@ -105,31 +130,40 @@ typedef struct trace_bvh {
     uint32_t n2count;
     trace_node4 *n4;     /* 4-wide inner nodes */
     uint32_t n4count;
+    trace_node8 *n8;     /* 8-wide inner nodes; NULL unless the CPU runs the AVX2 path */
+    uint32_t n8count;
     trace_tri4 *p4;      /* triangle packs of the 4-wide leaves */
     uint32_t p4count;
-    float *tv;           /* 9 floats per stored triangle: v0, v1, v2 (leaf order) */
+    trace_tri8 *p8;      /* triangle packs of the 8-wide leaves (with n8) */
+    uint32_t p8count;
+    float *tv;           /* TRACE_TRI_FLOATS per stored triangle (leaf order), see above */
     uint32_t *tid;       /* mesh triangle index per stored triangle */
     uint32_t ntris;      /* stored (non-degenerate) triangles */
     uint32_t degenerate; /* triangles left out */
     float root_box[6];   /* lo xyz, hi xyz of the whole tree */
     uint32_t root_ref, root_cnt;   /* binary root (inner index or TRACE_LEAF | first) */
     uint32_t root4_ref, root4_cnt; /* 4-wide root (inner index or TRACE_LEAF | pack) */
+    uint32_t root8_ref, root8_cnt; /* 8-wide root (inner index or TRACE_LEAF | p8 pack) */
     uint32_t depth2;     /* levels of the binary tree (root alone = 1) */
     uint32_t depth4;     /* levels of 4-wide inner nodes */
+    uint32_t depth8;     /* levels of 8-wide inner nodes (0 without n8) */
 } trace_bvh;
 
 /* Builds the traversal layout of tree t over mesh m: copies triangle vertices
  * in leaf order (dropping degenerate triangles), builds the binary and the
- * 4-wide node arrays. Checks the tree's structure (indices in range, no cycles,
+ * 4-wide node arrays, and the 8-wide ones when trace_cpu_avx2() says the
+ * AVX2 path can run. Checks the tree's structure (indices in range, no cycles,
  * triangle ids < m->ntris); boxes are those of the tree, grown where needed to
  * contain their contents. Returns 0, or an error with *out zeroed. */
 int trace_bvh_build(trace_bvh *out, const bvh_t *t, const mesh_t *m, char *err, size_t errlen);
 void trace_bvh_free(trace_bvh *tb);
 size_t trace_bvh_bytes(const trace_bvh *tb);
 
-/* Robust binary traversal, ordered by child entry distance. Return 1 on a
- * hit (h filled), 0 on a miss (h->tri = UINT32_MAX, h->t = +inf). c may be
- * NULL. trace_occluded stops at the first hit; h may be NULL there. */
+/* Robust binary traversal: closest hit nearer child first (a node's leaf
+ * children tested at the node, SSE2 triangle test when the compiler targets
+ * SSE2); any hit unordered with an early exit. Return 1 on a hit (h filled),
+ * 0 on a miss (h->tri = UINT32_MAX, h->t = +inf). c may be NULL.
+ * trace_occluded stops at the first hit; h may be NULL there. */
 int trace_closest(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
 int trace_occluded(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
 
@@ -140,14 +174,30 @@ int trace_closest_stackless(const trace_bvh *tb, const trace_ray *r, trace_hit *
 int trace_occluded_stackless(const trace_bvh *tb, const trace_ray *r, trace_hit *h,
                              trace_counters *c);
 
-/* Fast path: 4-wide traversal (SSE2 intrinsics when the compiler targets
- * SSE2, a portable scalar fallback otherwise). Same results as trace_closest
- * (bit-identical t, u, v and the same triangle). */
+/* Fast path: the widest traversal this CPU runs - 8-wide with AVX2 when
+ * the CPU has it (runtime check; the layout then has n8), else 4-wide (SSE2
+ * intrinsics when the compiler targets SSE2, a portable scalar fallback
+ * otherwise). Same results as trace_closest (bit-identical t, u, v and the
+ * same triangle). */
 int trace_closest4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
 int trace_occluded4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
 
-/* "bvh4-sse2" or "bvh4-portable": which implementation trace_*4 use. */
+/* The two wide traversals by name (tests, benches). The 8-wide one runs the
+ * 4-wide one when tb has no 8-wide tree (CPU without AVX2, or not x86-64).
+ * Counters: nodes = wide nodes visited. */
+int trace_closest_bvh4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
+int trace_occluded_bvh4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
+int trace_closest_bvh8(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
+int trace_occluded_bvh8(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
+
+/* 1 when this build has the 8-wide AVX2 path and the CPU runs it. */
+int trace_cpu_avx2(void);
+
+/* Which implementation the fast path uses: "bvh8-avx2", "bvh4-sse2" or
+ * "bvh4-portable". trace_wide4_kind: the 4-wide one ("bvh4-sse2" or
+ * "bvh4-portable"). */
 const char *trace_wide_kind(void);
+const char *trace_wide4_kind(void);
 
 /* Casts n rays given in the INPUT's frame: records of 7 floats ox oy oz dx dy
  * dz tmax. Origins are moved into the mesh frame in double (o - m->offset),

@@ -1,9 +1,9 @@
 /* trace_layout.c - builds the compact traversal copy of a bvh_t (trace.h):
  * binary nodes holding their children's boxes (64 bytes), parent links for
- * the stackless fallback, a 4-wide tree collapsed from the binary one (with
- * subtrees of up to TRACE_WIDE_LEAF triangles merged into leaves of SIMD
- * triangle packs), and the triangle vertices copied in leaf order
- * (degenerate triangles left out). */
+ * the stackless fallback, 4-wide and 8-wide trees collapsed from the binary
+ * one (small subtrees merged into leaves of SIMD triangle packs: of four
+ * triangles for the 4-wide tree, eight for the 8-wide one), and the triangle
+ * vertices copied in leaf order (degenerate triangles left out). */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -25,7 +25,9 @@ void trace_bvh_free(trace_bvh *tb)
     free(tb->n2);
     free(tb->parent2);
     free(tb->n4);
+    free(tb->n8);
     free(tb->p4);
+    free(tb->p8);
     free(tb->tv);
     free(tb->tid);
     memset(tb, 0, sizeof *tb);
@@ -34,8 +36,9 @@ void trace_bvh_free(trace_bvh *tb)
 size_t trace_bvh_bytes(const trace_bvh *tb)
 {
     return (size_t)tb->n2count * (sizeof(trace_node2) + sizeof(uint32_t)) +
-           (size_t)tb->n4count * sizeof(trace_node4) + (size_t)tb->p4count * sizeof(trace_tri4) +
-           (size_t)tb->ntris * (9 * sizeof(float) + sizeof(uint32_t));
+           (size_t)tb->n4count * sizeof(trace_node4) + (size_t)tb->n8count * sizeof(trace_node8) +
+           (size_t)tb->p4count * sizeof(trace_tri4) + (size_t)tb->p8count * sizeof(trace_tri8) +
+           (size_t)tb->ntris * (TRACE_TRI_FLOATS * sizeof(float) + sizeof(uint32_t));
 }
 
 static void box_set(float *b, const float lo[3], const float hi[3])
@@ -99,10 +102,13 @@ static void copy_leaf(trace_bvh *tb, const bvh_t *t, const mesh_t *m, const bvh_
             tb->degenerate++;
             continue;
         }
-        float *v = tb->tv + 9 * (size_t)tb->ntris;
-        memcpy(v, p0, 3 * sizeof(float));
-        memcpy(v + 3, p1, 3 * sizeof(float));
-        memcpy(v + 6, p2, 3 * sizeof(float));
+        float *r = tb->tv + TRACE_TRI_FLOATS * (size_t)tb->ntris;
+        for (int k = 0; k < 3; k++) {
+            r[4 * k] = p0[k];
+            r[4 * k + 1] = p1[k];
+            r[4 * k + 2] = p2[k];
+            r[4 * k + 3] = 0.0f;
+        }
         float tbx[6];
         for (int k = 0; k < 3; k++) {
             float lo = p0[k] < p1[k] ? p0[k] : p1[k], hi = p0[k] > p1[k] ? p0[k] : p1[k];
@@ -236,30 +242,39 @@ static double box_area(const float *b)
     return aabb_area(b, b + 3);
 }
 
-/* Copies the stored triangles [first, first + cnt) into packs of four;
- * returns the first pack's index. */
-static uint32_t make_packs(trace_bvh *tb, uint32_t first, uint32_t cnt)
+/* Copies the stored triangles [first, first + cnt) into packs of `lanes`
+ * (4 or 8) triangles; returns the first pack's index. Unused lanes get NaN
+ * vertices (never hit) and id UINT32_MAX. With no pack array yet, only
+ * counts the packs. */
+static uint32_t make_packs(trace_bvh *tb, int lanes, uint32_t first, uint32_t cnt)
 {
-    uint32_t p0 = tb->p4count;
-    for (uint32_t i = 0; i < cnt; i += 4) {
-        trace_tri4 *p = &tb->p4[tb->p4count++];
-        for (uint32_t l = 0; l < 4; l++) {
+    uint32_t p0 = lanes == 8 ? tb->p8count : tb->p4count;
+    if (lanes == 8 ? !tb->p8 : !tb->p4) {
+        uint32_t np = cnt / (uint32_t)lanes + (cnt % (uint32_t)lanes != 0);
+        *(lanes == 8 ? &tb->p8count : &tb->p4count) += np;
+        return p0;
+    }
+    for (uint32_t i = 0; i < cnt; i += (uint32_t)lanes) {
+        float *v0;
+        uint32_t *id;
+        if (lanes == 8) {
+            trace_tri8 *p = &tb->p8[tb->p8count++];
+            v0 = &p->v[0][0][0], id = p->id;
+        } else {
+            trace_tri4 *p = &tb->p4[tb->p4count++];
+            v0 = &p->v[0][0][0], id = p->id;
+        }
+        for (uint32_t l = 0; l < (uint32_t)lanes; l++) {
             int used = i + l < cnt;
-            const float *v = tb->tv + 9 * (size_t)(first + i + l);
+            const float *r = tb->tv + TRACE_TRI_FLOATS * (size_t)(first + i + l);
             for (int j = 0; j < 3; j++)
                 for (int a = 0; a < 3; a++)
-                    p->v[j][a][l] = used ? v[3 * j + a] : NAN;
-            p->id[l] = used ? tb->tid[first + i + l] : UINT32_MAX;
+                    v0[(3 * j + a) * lanes + (int)l] = used ? r[4 * a + j] : NAN;
+            id[l] = used ? tb->tid[first + i + l] : UINT32_MAX;
         }
     }
     return p0;
 }
-
-typedef struct wide_item {
-    uint32_t bin;   /* binary inner node */
-    uint32_t widx;  /* its wide index */
-    uint32_t depth; /* wide depth, root = 1 */
-} wide_item;
 
 /* An entry while opening a binary subtree into a wide node. */
 typedef struct wide_ent {
@@ -268,128 +283,276 @@ typedef struct wide_ent {
     uint32_t first, num; /* its stored triangle range */
 } wide_ent;
 
-static int wide_is_leaf(const wide_ent *e)
+/* How one wide tree is made: its width, the largest subtree that becomes one
+ * leaf, the triangles per pack. */
+typedef struct wide_kind {
+    int width;
+    uint32_t max_leaf;
+    int lanes;
+} wide_kind;
+
+static int wide_is_leaf(const wide_ent *e, const wide_kind *wk)
 {
-    return (e->ref & TRACE_LEAF) || e->num <= TRACE_WIDE_LEAF;
+    return (e->ref & TRACE_LEAF) || e->num <= wk->max_leaf;
 }
 
-static int build_wide(trace_bvh *tb, char *err, size_t errlen)
+/* Slot k of binary inner node bin as an entry; sub holds (first, count) of
+ * every inner node's triangles. */
+static wide_ent wide_child(const trace_bvh *tb, const uint32_t *sub, uint32_t bin, int k)
 {
-    uint32_t n = tb->n2count;
-    uint32_t *sub = malloc(2 * (size_t)(n ? n : 1) * sizeof *sub); /* first, count per inner node */
+    const trace_node2 *b = &tb->n2[bin];
+    wide_ent e;
+    slot_get(b, k, e.box);
+    e.ref = b->ref[k];
+    e.cnt = b->cnt[k];
+    int leaf = (b->ref[k] & TRACE_LEAF) != 0;
+    e.first = leaf ? b->ref[k] & ~TRACE_LEAF : sub[2 * b->ref[k]];
+    e.num = leaf ? b->cnt[k] : sub[2 * b->ref[k] + 1];
+    return e;
+}
+
+static wide_ent wide_root(const trace_bvh *tb, const uint32_t *sub)
+{
+    wide_ent e;
+    memcpy(e.box, tb->root_box, sizeof e.box);
+    e.ref = tb->root_ref;
+    e.cnt = tb->root_cnt;
+    e.first = (e.ref & TRACE_LEAF) ? e.ref & ~TRACE_LEAF : sub[2 * e.ref];
+    e.num = (e.ref & TRACE_LEAF) ? e.cnt : sub[2 * e.ref + 1];
+    return e;
+}
+
+/* The work arrays of the wide builds. */
+typedef struct wide_ctx {
+    uint32_t *sub;    /* first, count per binary inner node */
+    uint32_t *packof; /* first pack of the wide leaf starting at a stored triangle */
+} wide_ctx;
+
+typedef struct wide_item {
+    uint32_t bin;   /* binary inner node */
+    uint32_t widx;  /* its wide index */
+    uint32_t depth; /* wide depth, root = 1 */
+} wide_item;
+
+/* Writes slot k of wide node widx (width 4 or 8); box NULL: an empty slot. */
+static void wide_set(trace_bvh *tb, int width, uint32_t widx, int k, const float *box,
+                     uint32_t ref, uint32_t cnt)
+{
+    float *lo, *hi;
+    uint32_t *r, *c;
+    if (width == 8) {
+        trace_node8 *w = &tb->n8[widx];
+        lo = &w->lo[0][k], hi = &w->hi[0][k], r = &w->ref[k], c = &w->cnt[k];
+    } else {
+        trace_node4 *w = &tb->n4[widx];
+        lo = &w->lo[0][k], hi = &w->hi[0][k], r = &w->ref[k], c = &w->cnt[k];
+    }
+    for (int a = 0; a < 3; a++) {
+        lo[a * width] = box ? box[a] : INFINITY;
+        hi[a * width] = box ? box[3 + a] : -INFINITY;
+    }
+    *r = ref;
+    *c = cnt;
+}
+
+static uint32_t leaf_ref(const wide_ctx *wc, const wide_ent *e)
+{
+    return TRACE_LEAF | (e->num ? wc->packof[e->first] : 0);
+}
+
+/* Finds the wide leaves (maximal subtrees that are leaves for wk) in
+ * depth-first order and makes their packs; counts them. */
+static int make_wide_packs(trace_bvh *tb, wide_ctx *wc, const wide_kind *wk, uint32_t *nleaves,
+                           char *err, size_t errlen)
+{
     size_t cap = 64, sp = 0;
-    wide_item *st = malloc(cap * sizeof *st);
-    if (!sub || !st) {
-        free(sub);
-        free(st);
-        return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the 4-wide layout");
-    }
-    /* Each subtree's triangles are contiguous (depth-first leaf order). */
-    for (uint32_t i = n; i-- > 0;) {
-        const trace_node2 *p = &tb->n2[i];
-        uint32_t f[2], c[2];
-        for (int k = 0; k < 2; k++) {
-            int leaf = (p->ref[k] & TRACE_LEAF) != 0;
-            f[k] = leaf ? p->ref[k] & ~TRACE_LEAF : sub[2 * p->ref[k]];
-            c[k] = leaf ? p->cnt[k] : sub[2 * p->ref[k] + 1];
+    wide_ent *st = malloc(cap * sizeof *st);
+    if (!st)
+        return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
+    *nleaves = 0;
+    st[sp++] = wide_root(tb, wc->sub);
+    while (sp) {
+        wide_ent e = st[--sp];
+        if (wide_is_leaf(&e, wk)) {
+            ++*nleaves;
+            if (e.num)
+                wc->packof[e.first] = make_packs(tb, wk->lanes, e.first, e.num);
+            continue;
         }
-        sub[2 * i] = f[0];
-        sub[2 * i + 1] = c[0] + c[1];
+        if (sp + 2 > cap) {
+            cap *= 2;
+            wide_ent *ns = realloc(st, cap * sizeof *ns);
+            if (!ns) {
+                free(st);
+                return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
+            }
+            st = ns;
+        }
+        st[sp++] = wide_child(tb, wc->sub, e.ref, 1);
+        st[sp++] = wide_child(tb, wc->sub, e.ref, 0);
     }
-    wide_ent root;
-    memcpy(root.box, tb->root_box, sizeof root.box);
-    root.ref = tb->root_ref;
-    root.cnt = tb->root_cnt;
-    root.first = (root.ref & TRACE_LEAF) ? root.ref & ~TRACE_LEAF : sub[2 * root.ref];
-    root.num = (root.ref & TRACE_LEAF) ? root.cnt : sub[2 * root.ref + 1];
-    tb->depth4 = 1;
-    if (wide_is_leaf(&root)) {
-        tb->root4_ref = TRACE_LEAF | make_packs(tb, root.first, root.num);
-        tb->root4_cnt = root.num;
-        free(sub);
-        free(st);
+    free(st);
+    return BVH_OK;
+}
+
+/* Collapses the binary tree into a wk->width-wide one: each wide node opens
+ * its binary subtree, replacing the entry of largest area that is not a wide
+ * leaf by its two children until there are `width` entries. */
+static int build_wide(trace_bvh *tb, const wide_ctx *wc, const wide_kind *wk, uint32_t *root_ref,
+                      uint32_t *root_cnt, uint32_t *count, uint32_t *depth, char *err,
+                      size_t errlen)
+{
+    const int width = wk->width;
+    wide_ent root = wide_root(tb, wc->sub);
+    *depth = 1;
+    *count = 0;
+    if (wide_is_leaf(&root, wk)) {
+        *root_ref = leaf_ref(wc, &root);
+        *root_cnt = root.num;
         return BVH_OK;
     }
-    tb->root4_ref = 0;
-    tb->root4_cnt = 0;
-    tb->n4count = 1;
+    size_t cap = 64, sp = 0;
+    wide_item *st = malloc(cap * sizeof *st);
+    if (!st)
+        return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
+    *root_ref = 0;
+    *root_cnt = 0;
+    *count = 1;
     st[sp++] = (wide_item){root.ref, 0, 1};
     while (sp) {
         wide_item it = st[--sp];
-        if (it.depth > tb->depth4)
-            tb->depth4 = it.depth;
-        /* Open the binary subtree: replace the largest entry that is not a
-         * wide leaf by its two children until there are four entries. */
-        wide_ent e[4];
-        int ne = 0;
-        uint32_t bin = it.bin;
-        for (int k = 0; k < 2; k++, ne++) {
-            const trace_node2 *b = &tb->n2[bin];
-            slot_get(b, k, e[ne].box);
-            e[ne].ref = b->ref[k];
-            e[ne].cnt = b->cnt[k];
-            int leaf = (b->ref[k] & TRACE_LEAF) != 0;
-            e[ne].first = leaf ? b->ref[k] & ~TRACE_LEAF : sub[2 * b->ref[k]];
-            e[ne].num = leaf ? b->cnt[k] : sub[2 * b->ref[k] + 1];
-        }
-        while (ne < 4) {
+        if (it.depth > *depth)
+            *depth = it.depth;
+        wide_ent e[8];
+        int ne = 2;
+        e[0] = wide_child(tb, wc->sub, it.bin, 0);
+        e[1] = wide_child(tb, wc->sub, it.bin, 1);
+        while (ne < width) {
             int best = -1;
             double ba = -1.0;
             for (int k = 0; k < ne; k++)
-                if (!wide_is_leaf(&e[k]) && box_area(e[k].box) > ba) {
+                if (!wide_is_leaf(&e[k], wk) && box_area(e[k].box) > ba) {
                     ba = box_area(e[k].box);
                     best = k;
                 }
             if (best < 0)
                 break;
-            const trace_node2 *c = &tb->n2[e[best].ref];
-            wide_ent kids[2];
-            for (int k = 0; k < 2; k++) {
-                slot_get(c, k, kids[k].box);
-                kids[k].ref = c->ref[k];
-                kids[k].cnt = c->cnt[k];
-                int leaf = (c->ref[k] & TRACE_LEAF) != 0;
-                kids[k].first = leaf ? c->ref[k] & ~TRACE_LEAF : sub[2 * c->ref[k]];
-                kids[k].num = leaf ? c->cnt[k] : sub[2 * c->ref[k] + 1];
-            }
-            e[best] = kids[0];
-            e[ne++] = kids[1];
+            uint32_t bin = e[best].ref;
+            e[best] = wide_child(tb, wc->sub, bin, 0);
+            e[ne++] = wide_child(tb, wc->sub, bin, 1);
         }
-        if (sp + 4 > cap) {
+        if (sp + (size_t)width > cap) {
             cap *= 2;
             wide_item *ns = realloc(st, cap * sizeof *ns);
             if (!ns) {
-                free(sub);
                 free(st);
-                return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the 4-wide layout");
+                return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
             }
             st = ns;
         }
-        trace_node4 *w = &tb->n4[it.widx];
-        for (int k = 0; k < 4; k++) {
-            for (int a = 0; a < 3; a++) {
-                w->lo[a][k] = k < ne ? e[k].box[a] : INFINITY;
-                w->hi[a][k] = k < ne ? e[k].box[3 + a] : -INFINITY;
-            }
-            w->ref[k] = TRACE_LEAF;
-            w->cnt[k] = 0;
-        }
+        for (int k = 0; k < width; k++)
+            wide_set(tb, width, it.widx, k, NULL, TRACE_LEAF, 0);
         for (int k = 0; k < ne; k++)
-            if (wide_is_leaf(&e[k])) {
-                w->ref[k] = TRACE_LEAF | make_packs(tb, e[k].first, e[k].num);
-                w->cnt[k] = e[k].num;
-            }
+            if (wide_is_leaf(&e[k], wk))
+                wide_set(tb, width, it.widx, k, e[k].box, leaf_ref(wc, &e[k]), e[k].num);
         for (int k = ne; k-- > 0;)
-            if (!wide_is_leaf(&e[k])) {
-                uint32_t wi = tb->n4count++;
+            if (!wide_is_leaf(&e[k], wk)) {
+                uint32_t wi = (*count)++;
                 st[sp++] = (wide_item){e[k].ref, wi, it.depth + 1};
-                w = &tb->n4[it.widx];
-                w->ref[k] = wi;
+                wide_set(tb, width, it.widx, k, e[k].box, wi, 0);
             }
     }
-    free(sub);
     free(st);
     return BVH_OK;
+}
+
+/* A copy of the first n elements of p (size bytes each) in a block of
+ * exactly that size; frees p. NULL when out of memory (p freed too). */
+static void *shrink64(void *p, size_t n, size_t size)
+{
+    void *q = alloc64(n, size);
+    if (q)
+        memcpy(q, p, (n ? n : 1) * size);
+    free(p);
+    return q;
+}
+
+/* One wide tree: packs, nodes (a wide tree has fewer inner nodes than
+ * leaves), blocks trimmed to size. */
+static int build_one_wide(trace_bvh *tb, wide_ctx *wc, const wide_kind *wk, char *err,
+                          size_t errlen)
+{
+    uint32_t nleaves = 0;
+    int w8 = wk->width == 8;
+    int rc = make_wide_packs(tb, wc, wk, &nleaves, err, errlen); /* counts the packs */
+    if (rc)
+        return rc;
+    void *packs = alloc64(w8 ? tb->p8count : tb->p4count,
+                          w8 ? sizeof(trace_tri8) : sizeof(trace_tri4));
+    if (!packs)
+        return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
+    if (w8)
+        tb->p8 = packs, tb->p8count = 0;
+    else
+        tb->p4 = packs, tb->p4count = 0;
+    if ((rc = make_wide_packs(tb, wc, wk, &nleaves, err, errlen)))
+        return rc;
+    void *nodes = alloc64(nleaves, w8 ? sizeof(trace_node8) : sizeof(trace_node4));
+    if (!nodes)
+        return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
+    if (w8)
+        tb->n8 = nodes;
+    else
+        tb->n4 = nodes;
+    if (w8)
+        rc = build_wide(tb, wc, wk, &tb->root8_ref, &tb->root8_cnt, &tb->n8count, &tb->depth8,
+                        err, errlen);
+    else
+        rc = build_wide(tb, wc, wk, &tb->root4_ref, &tb->root4_cnt, &tb->n4count, &tb->depth4,
+                        err, errlen);
+    if (rc)
+        return rc;
+    int ok;
+    if (w8)
+        ok = (tb->n8 = shrink64(tb->n8, tb->n8count, sizeof *tb->n8)) != NULL;
+    else
+        ok = (tb->n4 = shrink64(tb->n4, tb->n4count, sizeof *tb->n4)) != NULL;
+    return ok ? BVH_OK
+              : bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
+}
+
+/* The 4-wide tree, and the 8-wide one when want8. */
+static int build_wides(trace_bvh *tb, int want8, char *err, size_t errlen)
+{
+    wide_ctx wc;
+    uint32_t n = tb->n2count;
+    wc.sub = malloc(2 * (size_t)(n ? n : 1) * sizeof *wc.sub);
+    wc.packof = malloc((size_t)(tb->ntris ? tb->ntris : 1) * sizeof *wc.packof);
+    int rc = BVH_OK;
+    if (!wc.sub || !wc.packof)
+        rc = bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
+    if (!rc) {
+        /* Each subtree's triangles are contiguous (depth-first leaf order). */
+        for (uint32_t i = n; i-- > 0;) {
+            const trace_node2 *p = &tb->n2[i];
+            uint32_t f[2], c[2];
+            for (int k = 0; k < 2; k++) {
+                int leaf = (p->ref[k] & TRACE_LEAF) != 0;
+                f[k] = leaf ? p->ref[k] & ~TRACE_LEAF : wc.sub[2 * p->ref[k]];
+                c[k] = leaf ? p->cnt[k] : wc.sub[2 * p->ref[k] + 1];
+            }
+            wc.sub[2 * i] = f[0];
+            wc.sub[2 * i + 1] = c[0] + c[1];
+        }
+    }
+    const wide_kind k4 = {4, TRACE_WIDE_LEAF, 4}, k8 = {8, TRACE_WIDE8_LEAF, 8};
+    if (!rc)
+        rc = build_one_wide(tb, &wc, &k4, err, errlen);
+    if (!rc && want8)
+        rc = build_one_wide(tb, &wc, &k8, err, errlen);
+    free(wc.sub);
+    free(wc.packof);
+    return rc;
 }
 
 int trace_bvh_build(trace_bvh *out, const bvh_t *t, const mesh_t *m, char *err, size_t errlen)
@@ -402,17 +565,15 @@ int trace_bvh_build(trace_bvh *out, const bvh_t *t, const mesh_t *m, char *err, 
     uint32_t ninner = t->nnodes / 2 + 1; /* a binary tree with L leaves has L - 1 inner nodes */
     out->n2 = alloc64(ninner, sizeof *out->n2);
     out->parent2 = malloc((size_t)ninner * sizeof *out->parent2);
-    out->n4 = alloc64(ninner, sizeof *out->n4);
-    out->p4 = alloc64(m->ntris, sizeof *out->p4);
-    out->tv = malloc((size_t)(m->ntris ? m->ntris : 1) * 9 * sizeof(float));
+    out->tv = alloc64(m->ntris, TRACE_TRI_FLOATS * sizeof(float));
     out->tid = malloc((size_t)(m->ntris ? m->ntris : 1) * sizeof(uint32_t));
-    if (!out->n2 || !out->parent2 || !out->n4 || !out->p4 || !out->tv || !out->tid) {
+    if (!out->n2 || !out->parent2 || !out->tv || !out->tid) {
         trace_bvh_free(out);
         return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory for the trace layout");
     }
     int rc = build_binary(out, t, m, ninner, err, errlen);
     if (!rc)
-        rc = build_wide(out, err, errlen);
+        rc = build_wides(out, trace_cpu_avx2(), err, errlen);
     if (rc)
         trace_bvh_free(out);
     return rc;

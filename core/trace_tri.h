@@ -16,6 +16,7 @@
 #define BVH_TRACE_TRI_H
 
 #include <math.h>
+#include <stddef.h>
 #include <stdint.h>
 
 #include "trace.h"
@@ -37,100 +38,209 @@
  * traversal order and layout (see trace_common.h). */
 #define TRACE_CULL (1.0f + 1.0f / 4096.0f)
 
+/* Ize 2013: far slab distances are scaled by 1 + 2*gamma(3), gamma(n) =
+ * n*u / (1 - n*u), u = 2^-24. 1 + 2*gamma(3) = 1 + 3.58e-7 is not a float;
+ * the next float above it, 1 + 2^-21, keeps the test conservative. The
+ * scaling is applied to the inverse direction used for far planes (invf),
+ * which saves a multiplication per box: fl(fl(f - o) * fl(inv * s)) carries
+ * as many roundings as fl(fl(fl(f - o) * inv) * s), so the bound is the same
+ * (the far distance is at least (1 - u)^4 (1 + 2^-21) times the true one,
+ * the near at most (1 + u)^3 times: (1 + 2^-21) > (1 + u)^3 / (1 - u)^4). */
+#define TRACE_IZE_SCALE (1.0f + 1.0f / 2097152.0f)
+
 /* Per-ray state shared by every traversal. */
 typedef struct trace_rs {
     float o[3];        /* origin */
-    float d[3];        /* direction (possibly rescaled, see tscale) */
-    float inv[3];      /* 1 / d per axis (+-inf for a zero component) */
+    float d[3];        /* direction (possibly rescaled, see texp) */
+    float inv[3];      /* 1 / d per axis (+-inf for a zero component): near planes */
+    float invf[3];     /* inv * TRACE_IZE_SCALE: far planes (see above) */
     int neg[3];        /* 1 where d < 0 (or is -0): the near slab plane is hi */
-    int kx, ky, kz;    /* watertight test: kz the dominant axis of d */
+    unsigned kx, ky, kz; /* watertight test: kz the dominant axis of d */
+    float okx, oky, okz; /* o[kx], o[ky], o[kz] */
     float sx, sy, sz;  /* shear constants */
     float tmax;        /* interval end in internal units */
     int texp;          /* caller's t = ldexpf(internal t, texp); 0 unless rescaled */
 } trace_rs;
 
-/* Rescales an extreme direction by a power of two (trace_tri.c). */
-void trace_rs_rescale(trace_rs *s, float maxabs);
+/* The exponent e (of 2^e) that rescales a direction whose largest component
+ * magnitude is maxabs into [0.5, 1) (trace_tri.c). */
+int trace_rs_rescale_exp(float maxabs);
 
-/* Edge functions in double for the case where one is exactly 0 (trace_tri.c). */
-void trace_tri_edges_double(float ax, float ay, float bx, float by, float cx, float cy, float *u,
-                            float *v, float *w);
+/* The three edge functions of the watertight test. */
+typedef struct trace_edges {
+    float u, v, w;
+} trace_edges;
+
+/* Edge functions in double for the case where one is exactly 0 (trace_tri.c);
+ * returned by value so that callers keep theirs in registers. */
+trace_edges trace_tri_edges_double(float ax, float ay, float bx, float by, float cx, float cy);
+
+#if defined(__GNUC__)
+#define TRACE_UNLIKELY(x) __builtin_expect(!!(x), 0)
+#define TRACE_PREFETCH(p) __builtin_prefetch(p)
+#else
+#define TRACE_UNLIKELY(x) (x)
+#define TRACE_PREFETCH(p) ((void)(p))
+#endif
 
 /* Fills s from r; returns 0 when the ray can hit nothing (NaN/Inf in o or d,
- * zero direction, tmax NaN or negative). */
+ * zero direction, tmax NaN or negative). Written with locals only (no loops
+ * over s) so that the compiler keeps the ray in registers. */
 TRACE_INLINE int trace_rs_init(trace_rs *s, const trace_ray *r)
 {
+    const float ox = r->o[0], oy = r->o[1], oz = r->o[2];
+    float dx = r->d[0], dy = r->d[1], dz = r->d[2], tmax = r->tmax;
     /* x - x is 0 for finite x and NaN for NaN or +-inf */
-    float fin = (r->o[0] - r->o[0]) + (r->o[1] - r->o[1]) + (r->o[2] - r->o[2]) +
-                (r->d[0] - r->d[0]) + (r->d[1] - r->d[1]) + (r->d[2] - r->d[2]);
-    float ax = fabsf(r->d[0]), ay = fabsf(r->d[1]), az = fabsf(r->d[2]);
+    float fin = (ox - ox) + (oy - oy) + (oz - oz) + (dx - dx) + (dy - dy) + (dz - dz);
+    float ax = fabsf(dx), ay = fabsf(dy), az = fabsf(dz);
     float m = ax > ay ? ax : ay;
     m = az > m ? az : m;
-    if (!(fin == 0.0f) || !(m > 0.0f) || !(r->tmax >= 0.0f))
+    if (!(fin == 0.0f) || !(m > 0.0f) || !(tmax >= 0.0f))
         return 0;
-    for (int k = 0; k < 3; k++) {
-        s->o[k] = r->o[k];
-        s->d[k] = r->d[k];
+    int texp = 0;
+    if (TRACE_UNLIKELY(m < 1.0f / 65536.0f || m > 65536.0f)) {
+        /* Scale d by 2^-e so that max |d| lies in [0.5, 1): exact, and keeps
+         * 1/d and the shear constants finite. A hit at internal t is at
+         * caller t * 2^-e. */
+        int e = trace_rs_rescale_exp(m);
+        dx = ldexpf(dx, -e);
+        dy = ldexpf(dy, -e);
+        dz = ldexpf(dz, -e);
+        tmax = ldexpf(tmax, e);
+        texp = -e;
+        ax = fabsf(dx), ay = fabsf(dy), az = fabsf(dz);
     }
-    s->tmax = r->tmax;
-    s->texp = 0;
-    if (m < 1.0f / 65536.0f || m > 65536.0f) {
-        trace_rs_rescale(s, m);
-        ax = fabsf(s->d[0]), ay = fabsf(s->d[1]), az = fabsf(s->d[2]);
-    }
-    for (int k = 0; k < 3; k++) {
-        s->inv[k] = 1.0f / s->d[k];
-        s->neg[k] = s->inv[k] < 0.0f; /* 1 / -0 = -inf */
-    }
-    int kz = ax >= ay ? (ax >= az ? 0 : 2) : (ay >= az ? 1 : 2);
-    int kx = kz == 2 ? 0 : kz + 1;
-    int ky = kx == 2 ? 0 : kx + 1;
-    if (s->d[kz] < 0.0f) {
-        int tmp = kx;
+    const float ix = 1.0f / dx, iy = 1.0f / dy, iz = 1.0f / dz;
+    s->o[0] = ox, s->o[1] = oy, s->o[2] = oz;
+    s->d[0] = dx, s->d[1] = dy, s->d[2] = dz;
+    s->inv[0] = ix, s->inv[1] = iy, s->inv[2] = iz;
+    s->invf[0] = ix * TRACE_IZE_SCALE, s->invf[1] = iy * TRACE_IZE_SCALE;
+    s->invf[2] = iz * TRACE_IZE_SCALE;
+    s->neg[0] = ix < 0.0f, s->neg[1] = iy < 0.0f, s->neg[2] = iz < 0.0f; /* 1 / -0 = -inf */
+    s->tmax = tmax;
+    s->texp = texp;
+    /* kz: the dominant axis; kx, ky the next two in cyclic order, swapped
+     * when d[kz] < 0 (keeps the winding) */
+    unsigned kz = ax >= ay ? (ax >= az ? 0 : 2) : (ay >= az ? 1 : 2);
+    unsigned kx = kz == 2 ? 0 : kz + 1;
+    unsigned ky = kx == 2 ? 0 : kx + 1;
+    float dkz = kz == 0 ? dx : kz == 1 ? dy : dz;
+    float ikz = kz == 0 ? ix : kz == 1 ? iy : iz;
+    if (dkz < 0.0f) {
+        unsigned tmp = kx;
         kx = ky;
         ky = tmp;
     }
+    float dkx = kx == 0 ? dx : kx == 1 ? dy : dz;
+    float dky = ky == 0 ? dx : ky == 1 ? dy : dz;
     s->kx = kx;
     s->ky = ky;
     s->kz = kz;
-    s->sz = s->inv[kz];
-    s->sx = s->d[kx] * s->sz;
-    s->sy = s->d[ky] * s->sz;
+    s->okx = kx == 0 ? ox : kx == 1 ? oy : oz;
+    s->oky = ky == 0 ? ox : ky == 1 ? oy : oz;
+    s->okz = kz == 0 ? ox : kz == 1 ? oy : oz;
+    s->sz = ikz;
+    s->sx = dkx * ikz;
+    s->sy = dky * ikz;
     return 1;
 }
 
-/* Watertight test of the triangle with vertices v[0..8] (no backface culling).
- * On a hit with 0 <= t <= tlim writes t and the barycentrics of v1 (u) and
- * v2 (w) and returns 1. */
-TRACE_INLINE int trace_tri_hit(const trace_rs *s, const float *v, float tlim, float *t, float *u,
+/* Watertight test of the stored triangle r (TRACE_TRI_FLOATS, trace.h; no
+ * backface culling). On a hit with 0 <= t <= tlim writes t and the
+ * barycentrics of vertex 1 (u) and vertex 2 (w) and returns 1. */
+TRACE_INLINE int trace_tri_hit(const trace_rs *s, const float *r, float tlim, float *t, float *u,
                                 float *w)
 {
-    const int kx = s->kx, ky = s->ky, kz = s->kz;
-    const float ax0 = v[kx] - s->o[kx], ay0 = v[ky] - s->o[ky], az0 = v[kz] - s->o[kz];
-    const float bx0 = v[3 + kx] - s->o[kx], by0 = v[3 + ky] - s->o[ky], bz0 = v[3 + kz] - s->o[kz];
-    const float cx0 = v[6 + kx] - s->o[kx], cy0 = v[6 + ky] - s->o[ky], cz0 = v[6 + kz] - s->o[kz];
+    const float *px = r + 4 * (size_t)s->kx, *py = r + 4 * (size_t)s->ky,
+                *pz = r + 4 * (size_t)s->kz;
+    const float ax0 = px[0] - s->okx, ay0 = py[0] - s->oky, az0 = pz[0] - s->okz;
+    const float bx0 = px[1] - s->okx, by0 = py[1] - s->oky, bz0 = pz[1] - s->okz;
+    const float cx0 = px[2] - s->okx, cy0 = py[2] - s->oky, cz0 = pz[2] - s->okz;
     const float ax = ax0 - s->sx * az0, ay = ay0 - s->sy * az0;
     const float bx = bx0 - s->sx * bz0, by = by0 - s->sy * bz0;
     const float cx = cx0 - s->sx * cz0, cy = cy0 - s->sy * cz0;
     float eu = cx * by - cy * bx;
     float ev = ax * cy - ay * cx;
     float ew = bx * ay - by * ax;
-    if (eu == 0.0f || ev == 0.0f || ew == 0.0f)
-        trace_tri_edges_double(ax, ay, bx, by, cx, cy, &eu, &ev, &ew);
-    if ((eu < 0.0f || ev < 0.0f || ew < 0.0f) && (eu > 0.0f || ev > 0.0f || ew > 0.0f))
-        return 0;
+    if (TRACE_UNLIKELY((eu == 0.0f) | (ev == 0.0f) | (ew == 0.0f))) {
+        trace_edges e = trace_tri_edges_double(ax, ay, bx, by, cx, cy);
+        eu = e.u, ev = e.v, ew = e.w;
+    }
+    /* Accepted when the edge functions have one sign (not all zero), det is
+     * not 0 and 0 <= t <= tlim. Evaluated without branches (a miss is the
+     * common case and its reason unpredictable): one branch at the end. */
+    int neg = (eu < 0.0f) | (ev < 0.0f) | (ew < 0.0f);
+    int pos = (eu > 0.0f) | (ev > 0.0f) | (ew > 0.0f);
     const float det = eu + ev + ew;
-    if (det == 0.0f)
-        return 0;
     const float T = eu * (s->sz * az0) + ev * (s->sz * bz0) + ew * (s->sz * cz0);
     const float rcp = 1.0f / det;
     const float tt = T * rcp;
-    if (!(tt >= 0.0f && tt <= tlim))
+    if (!(!(neg & pos) & (det != 0.0f) & (tt >= 0.0f) & (tt <= tlim)))
         return 0;
     *t = tt + 0.0f; /* -0 -> +0 */
     *u = ev * rcp;
     *w = ew * rcp;
     return 1;
 }
+
+#if defined(__SSE2__) && !defined(TRACE_PORTABLE)
+#include <emmintrin.h>
+#define TRACE_TRI_SSE 1
+
+/* Per-ray broadcast constants of trace_tri_hit1. */
+typedef struct trace_tri1_consts {
+    __m128 okx, oky, okz, sx, sy, sz;
+} trace_tri1_consts;
+
+TRACE_INLINE void trace_tri1_init(trace_tri1_consts *k, const trace_rs *s)
+{
+    k->okx = _mm_set1_ps(s->okx);
+    k->oky = _mm_set1_ps(s->oky);
+    k->okz = _mm_set1_ps(s->okz);
+    k->sx = _mm_set1_ps(s->sx);
+    k->sy = _mm_set1_ps(s->sy);
+    k->sz = _mm_set1_ps(s->sz);
+}
+
+/* trace_tri_hit with the three vertices in the lanes of SSE registers: the
+ * same operations on the same operands (the edge functions from lane
+ * rotations: lane 0 = cx by - cy bx, lane 1 = ax cy - ay cx, lane 2 = bx ay -
+ * by ax; det and T summed left to right), so the same answers. An edge
+ * function exactly 0 goes through trace_tri_hit (double recomputation). */
+TRACE_INLINE int trace_tri_hit1(const trace_rs *s, const trace_tri1_consts *k, const float *r,
+                                 float tlim, float *t, float *u, float *w)
+{
+    const __m128 x0 = _mm_sub_ps(_mm_load_ps(r + 4 * (size_t)s->kx), k->okx);
+    const __m128 y0 = _mm_sub_ps(_mm_load_ps(r + 4 * (size_t)s->ky), k->oky);
+    const __m128 z0 = _mm_sub_ps(_mm_load_ps(r + 4 * (size_t)s->kz), k->okz);
+    const __m128 x = _mm_sub_ps(x0, _mm_mul_ps(k->sx, z0)); /* ax bx cx */
+    const __m128 y = _mm_sub_ps(y0, _mm_mul_ps(k->sy, z0)); /* ay by cy */
+    const __m128 x1 = _mm_shuffle_ps(x, x, _MM_SHUFFLE(3, 0, 2, 1)); /* bx cx ax */
+    const __m128 y1 = _mm_shuffle_ps(y, y, _MM_SHUFFLE(3, 0, 2, 1));
+    const __m128 x2 = _mm_shuffle_ps(x, x, _MM_SHUFFLE(3, 1, 0, 2)); /* cx ax bx */
+    const __m128 y2 = _mm_shuffle_ps(y, y, _MM_SHUFFLE(3, 1, 0, 2));
+    const __m128 e = _mm_sub_ps(_mm_mul_ps(x2, y1), _mm_mul_ps(y2, x1)); /* eu ev ew */
+    const __m128 zero = _mm_setzero_ps();
+    if (TRACE_UNLIKELY(_mm_movemask_ps(_mm_cmpeq_ps(e, zero)) & 7))
+        return trace_tri_hit(s, r, tlim, t, u, w);
+    const int neg = _mm_movemask_ps(_mm_cmplt_ps(e, zero)) & 7;
+    const int pos = _mm_movemask_ps(_mm_cmpgt_ps(e, zero)) & 7;
+    const __m128 ev = _mm_shuffle_ps(e, e, _MM_SHUFFLE(3, 3, 3, 1));
+    const __m128 ew = _mm_shuffle_ps(e, e, _MM_SHUFFLE(3, 3, 3, 2));
+    const __m128 det = _mm_add_ss(_mm_add_ss(e, ev), ew);
+    const __m128 p = _mm_mul_ps(e, _mm_mul_ps(k->sz, z0));
+    const __m128 T = _mm_add_ss(_mm_add_ss(p, _mm_shuffle_ps(p, p, _MM_SHUFFLE(3, 3, 3, 1))),
+                                _mm_shuffle_ps(p, p, _MM_SHUFFLE(3, 3, 3, 2)));
+    const __m128 rcp = _mm_div_ss(_mm_set_ss(1.0f), det);
+    const __m128 tt = _mm_mul_ss(T, rcp);
+    const float tv = _mm_cvtss_f32(tt);
+    if (!(!(neg && pos) & (_mm_cvtss_f32(det) != 0.0f) & (tv >= 0.0f) & (tv <= tlim)))
+        return 0;
+    *t = tv + 0.0f; /* -0 -> +0 */
+    *u = _mm_cvtss_f32(_mm_mul_ss(ev, rcp));
+    *w = _mm_cvtss_f32(_mm_mul_ss(ew, rcp));
+    return 1;
+}
+#endif
 
 #endif

@@ -8,200 +8,55 @@
  * min(cand, acc) with SSE's NaN semantics - and leaves hold packs of four
  * triangles tested at once with the operations of trace_tri_hit
  * (trace_tri.h). Results are therefore identical to trace_closest (see
- * trace_common.h). */
+ * trace_common.h). Closest hit visits the hit children nearest first (the
+ * others pushed with their entry distance); any hit keeps (node, children
+ * left) pairs, one per level, and visits children in slot order. */
 #include <math.h>
 
 #include "trace.h"
 #include "trace_common.h"
+#include "trace_pack4.h"
 
-#if defined(__SSE2__) && !defined(TRACE_PORTABLE)
-#include <emmintrin.h>
-typedef __m128 v4;
-typedef __m128 m4;
-#define V4_KIND "bvh4-sse2"
-static inline v4 v4_load(const float *p) { return _mm_load_ps(p); }
-static inline v4 v4_set1(float x) { return _mm_set1_ps(x); }
-static inline v4 v4_add(v4 a, v4 b) { return _mm_add_ps(a, b); }
-static inline v4 v4_sub(v4 a, v4 b) { return _mm_sub_ps(a, b); }
-static inline v4 v4_mul(v4 a, v4 b) { return _mm_mul_ps(a, b); }
-static inline v4 v4_div(v4 a, v4 b) { return _mm_div_ps(a, b); }
-/* maxps/minps return the second operand when either is NaN. */
-static inline v4 v4_max(v4 cand, v4 acc) { return _mm_max_ps(cand, acc); }
-static inline v4 v4_min(v4 cand, v4 acc) { return _mm_min_ps(cand, acc); }
-static inline m4 v4_le(v4 a, v4 b) { return _mm_cmple_ps(a, b); }
-static inline m4 v4_ge(v4 a, v4 b) { return _mm_cmpge_ps(a, b); }
-static inline m4 v4_lt(v4 a, v4 b) { return _mm_cmplt_ps(a, b); }
-static inline m4 v4_gt(v4 a, v4 b) { return _mm_cmpgt_ps(a, b); }
-static inline m4 v4_eq(v4 a, v4 b) { return _mm_cmpeq_ps(a, b); }
-static inline m4 v4_neq(v4 a, v4 b) { return _mm_cmpneq_ps(a, b); }
-static inline m4 m4_or(m4 a, m4 b) { return _mm_or_ps(a, b); }
-static inline m4 m4_and(m4 a, m4 b) { return _mm_and_ps(a, b); }
-static inline m4 m4_andnot(m4 a, m4 b) { return _mm_andnot_ps(a, b); } /* ~a & b */
-static inline int m4_bits(m4 a) { return _mm_movemask_ps(a); }
-static inline void v4_store(float *p, v4 a) { _mm_storeu_ps(p, a); }
-#else
-/* Portable emulation: the same IEEE operations lane by lane. */
-typedef struct v4 {
-    float f[4];
-} v4;
-typedef struct m4 {
-    int m[4];
-} m4;
-#define V4_KIND "bvh4-portable"
-#define V4_MAP(expr)                                                                              \
-    v4 r;                                                                                         \
-    for (int i = 0; i < 4; i++)                                                                   \
-        r.f[i] = (expr);                                                                          \
-    return r
-#define M4_MAP(expr)                                                                              \
-    m4 r;                                                                                         \
-    for (int i = 0; i < 4; i++)                                                                   \
-        r.m[i] = (expr);                                                                          \
-    return r
-static inline v4 v4_load(const float *p) { V4_MAP(p[i]); }
-static inline v4 v4_set1(float x) { V4_MAP(x); }
-static inline v4 v4_add(v4 a, v4 b) { V4_MAP(a.f[i] + b.f[i]); }
-static inline v4 v4_sub(v4 a, v4 b) { V4_MAP(a.f[i] - b.f[i]); }
-static inline v4 v4_mul(v4 a, v4 b) { V4_MAP(a.f[i] * b.f[i]); }
-static inline v4 v4_div(v4 a, v4 b) { V4_MAP(a.f[i] / b.f[i]); }
-static inline v4 v4_max(v4 cand, v4 acc) { V4_MAP(cand.f[i] > acc.f[i] ? cand.f[i] : acc.f[i]); }
-static inline v4 v4_min(v4 cand, v4 acc) { V4_MAP(cand.f[i] < acc.f[i] ? cand.f[i] : acc.f[i]); }
-static inline m4 v4_le(v4 a, v4 b) { M4_MAP(a.f[i] <= b.f[i]); }
-static inline m4 v4_ge(v4 a, v4 b) { M4_MAP(a.f[i] >= b.f[i]); }
-static inline m4 v4_lt(v4 a, v4 b) { M4_MAP(a.f[i] < b.f[i]); }
-static inline m4 v4_gt(v4 a, v4 b) { M4_MAP(a.f[i] > b.f[i]); }
-static inline m4 v4_eq(v4 a, v4 b) { M4_MAP(a.f[i] == b.f[i]); }
-static inline m4 v4_neq(v4 a, v4 b) { M4_MAP(a.f[i] != b.f[i]); }
-static inline m4 m4_or(m4 a, m4 b) { M4_MAP(a.m[i] | b.m[i]); }
-static inline m4 m4_and(m4 a, m4 b) { M4_MAP(a.m[i] & b.m[i]); }
-static inline m4 m4_andnot(m4 a, m4 b) { M4_MAP((!a.m[i]) & b.m[i]); }
-static inline int m4_bits(m4 a) { return a.m[0] | a.m[1] << 1 | a.m[2] << 2 | a.m[3] << 3; }
-static inline void v4_store(float *p, v4 a)
+const char *trace_wide4_kind(void) { return V4_KIND; }
+
+/* The index of the lowest set bit of a non-zero 4-bit mask. */
+static inline int lowest4(unsigned mask)
 {
-    for (int i = 0; i < 4; i++)
-        p[i] = a.f[i];
-}
+#if defined(__GNUC__)
+    return __builtin_ctz(mask);
+#else
+    return mask & 1 ? 0 : mask & 2 ? 1 : mask & 4 ? 2 : 3;
 #endif
-
-const char *trace_wide_kind(void) { return V4_KIND; }
+}
 
 typedef struct stack_ent {
     uint32_t ref, cnt;
     float tn;
 } stack_ent;
 
-/* Per-ray broadcast constants of the SIMD triangle test. */
-typedef struct tri_consts {
-    v4 ox, oy, oz, sx, sy, sz;
-    unsigned fx, fy, fz; /* float offsets of axes kx, ky, kz in a vertex of a pack */
-} tri_consts;
-
-/* The 9 vertex floats of lane l of a pack. */
-static inline void pack_tri(const trace_tri4 *q, int l, float v[9])
-{
-    for (int j = 0; j < 3; j++)
-        for (int a = 0; a < 3; a++)
-            v[3 * j + a] = q->v[j][a][l];
-}
-
-/* The watertight test on four triangles at once, lane by lane the same
- * operations as trace_tri_hit; lanes where an edge function is exactly 0 go
- * through trace_tri_hit itself (for its double-precision recomputation). */
-TRACE_INLINE int leaf4(const trace_bvh *tb, const trace_rs *s, const tri_consts *k,
-                       uint32_t first, uint32_t cnt, trace_best *b, int any_hit,
-                       trace_counters *c)
-{
-    const v4 zero = v4_set1(0.0f), one = v4_set1(1.0f);
-    for (uint32_t p = 0; p < cnt; p += 4) {
-        const trace_tri4 *q = &tb->p4[first + p / 4];
-        const float *f = &q->v[0][0][0];
-        if (c)
-            c->tris += cnt - p < 4 ? cnt - p : 4;
-        v4 ax0 = v4_sub(v4_load(f + k->fx), k->ox), ay0 = v4_sub(v4_load(f + k->fy), k->oy);
-        v4 az0 = v4_sub(v4_load(f + k->fz), k->oz);
-        v4 bx0 = v4_sub(v4_load(f + 12 + k->fx), k->ox), by0 = v4_sub(v4_load(f + 12 + k->fy), k->oy);
-        v4 bz0 = v4_sub(v4_load(f + 12 + k->fz), k->oz);
-        v4 cx0 = v4_sub(v4_load(f + 24 + k->fx), k->ox), cy0 = v4_sub(v4_load(f + 24 + k->fy), k->oy);
-        v4 cz0 = v4_sub(v4_load(f + 24 + k->fz), k->oz);
-        v4 ax = v4_sub(ax0, v4_mul(k->sx, az0)), ay = v4_sub(ay0, v4_mul(k->sy, az0));
-        v4 bx = v4_sub(bx0, v4_mul(k->sx, bz0)), by = v4_sub(by0, v4_mul(k->sy, bz0));
-        v4 cx = v4_sub(cx0, v4_mul(k->sx, cz0)), cy = v4_sub(cy0, v4_mul(k->sy, cz0));
-        v4 eu = v4_sub(v4_mul(cx, by), v4_mul(cy, bx));
-        v4 ev = v4_sub(v4_mul(ax, cy), v4_mul(ay, cx));
-        v4 ew = v4_sub(v4_mul(bx, ay), v4_mul(by, ax));
-        int zbits = m4_bits(m4_or(m4_or(v4_eq(eu, zero), v4_eq(ev, zero)), v4_eq(ew, zero)));
-        m4 neg = m4_or(m4_or(v4_lt(eu, zero), v4_lt(ev, zero)), v4_lt(ew, zero));
-        m4 pos = m4_or(m4_or(v4_gt(eu, zero), v4_gt(ev, zero)), v4_gt(ew, zero));
-        m4 inside = m4_andnot(m4_and(neg, pos), m4_or(neg, pos)); /* one sign, not all zero */
-        if (!(m4_bits(inside) & ~zbits) && !zbits)
-            continue;
-        v4 det = v4_add(v4_add(eu, ev), ew);
-        v4 T = v4_add(v4_add(v4_mul(eu, v4_mul(k->sz, az0)), v4_mul(ev, v4_mul(k->sz, bz0))),
-                      v4_mul(ew, v4_mul(k->sz, cz0)));
-        v4 rcp = v4_div(one, det);
-        v4 t = v4_mul(T, rcp);
-        m4 ok = m4_and(m4_and(inside, v4_neq(det, zero)),
-                       m4_and(v4_ge(t, zero), v4_le(t, v4_set1(b->t))));
-        int bits = m4_bits(ok) & ~zbits;
-        zbits &= (int)(cnt - p >= 4 ? 15u : (1u << (cnt - p)) - 1u);
-        if (!bits && !zbits)
-            continue;
-        float ts[4], us[4], ws[4];
-        v4_store(ts, t);
-        v4_store(us, v4_mul(ev, rcp));
-        v4_store(ws, v4_mul(ew, rcp));
-        for (int l = 0; l < 4; l++) {
-            float v[9], tt, u, w;
-            if (bits >> l & 1) {
-                tt = ts[l] + 0.0f;
-                u = us[l];
-                w = ws[l];
-                if (tt > b->t)
-                    continue;
-                pack_tri(q, l, v);
-            } else if (zbits >> l & 1) {
-                pack_tri(q, l, v);
-                if (!trace_tri_hit(s, v, b->t, &tt, &u, &w))
-                    continue;
-            } else {
-                continue;
-            }
-            if (trace_offer(s, v, q->id[l], tt, u, w, b) && any_hit)
-                return 1;
-        }
-    }
-    return 0;
-}
-
-/* Needs depth4 <= TRACE_STACK4 (at most three pushes per wide level). */
-TRACE_INLINE int trav4(const trace_bvh *tb, const trace_rs *s, trace_best *b, int any_hit,
-                       trace_counters *c)
+/* Closest-hit traversal, nearest child first; needs depth4 <= TRACE_STACK4
+ * (at most three pushes per wide level). */
+TRACE_INLINE void trav4(const trace_bvh *tb, const trace_rs *s, trace_best *b, trace_counters *c)
 {
     float tn;
     if (!trace_box_hit(tb->root_box, s, b->tcull, &tn))
-        return 0;
+        return;
     tri_consts k;
-    k.ox = v4_set1(s->o[s->kx]);
-    k.oy = v4_set1(s->o[s->ky]);
-    k.oz = v4_set1(s->o[s->kz]);
-    k.sx = v4_set1(s->sx);
-    k.sy = v4_set1(s->sy);
-    k.sz = v4_set1(s->sz);
-    k.fx = 4u * (unsigned)s->kx;
-    k.fy = 4u * (unsigned)s->ky;
-    k.fz = 4u * (unsigned)s->kz;
-    if (tb->root4_ref & TRACE_LEAF)
-        return leaf4(tb, s, &k, tb->root4_ref & ~TRACE_LEAF, tb->root4_cnt, b, any_hit, c) ||
-               b->tri != UINT32_MAX;
+    tri_consts_init(&k, s);
+    if (tb->root4_ref & TRACE_LEAF) {
+        leaf4(tb->p4, s, &k, tb->root4_ref & ~TRACE_LEAF, tb->root4_cnt, b, 0, c);
+        return;
+    }
     const v4 ox = v4_set1(s->o[0]), oy = v4_set1(s->o[1]), oz = v4_set1(s->o[2]);
     const v4 ix = v4_set1(s->inv[0]), iy = v4_set1(s->inv[1]), iz = v4_set1(s->inv[2]);
-    const v4 zero = v4_set1(0.0f), inf = v4_set1(INFINITY), scale = v4_set1(TRACE_IZE_SCALE);
+    const v4 jx = v4_set1(s->invf[0]), jy = v4_set1(s->invf[1]), jz = v4_set1(s->invf[2]);
+    const v4 zero = v4_set1(0.0f);
     /* float offsets of the near / far planes inside a node (lo at 0, hi at 12) */
     const unsigned nx = s->neg[0] ? 12 : 0, ny = (s->neg[1] ? 12 : 0) + 4,
                    nz = (s->neg[2] ? 12 : 0) + 8;
     const unsigned fx = s->neg[0] ? 0 : 12, fy = (s->neg[1] ? 0 : 12) + 4,
                    fz = (s->neg[2] ? 0 : 12) + 8;
-    stack_ent st[3 * TRACE_STACK4 + 4]; /* + 4: the unconditional writes above the top */
+    stack_ent st[3 * TRACE_STACK4];
     unsigned sp = 0;
     uint32_t ref = tb->root4_ref, cnt = tb->root4_cnt;
     for (;;) {
@@ -211,38 +66,24 @@ TRACE_INLINE int trav4(const trace_bvh *tb, const trace_rs *s, trace_best *b, in
             if (c)
                 c->nodes++;
             v4 tnx = v4_mul(v4_sub(v4_load(base + nx), ox), ix);
-            v4 tfx = v4_mul(v4_sub(v4_load(base + fx), ox), ix);
+            v4 tfx = v4_mul(v4_sub(v4_load(base + fx), ox), jx);
             v4 tny = v4_mul(v4_sub(v4_load(base + ny), oy), iy);
-            v4 tfy = v4_mul(v4_sub(v4_load(base + fy), oy), iy);
+            v4 tfy = v4_mul(v4_sub(v4_load(base + fy), oy), jy);
             v4 tnz = v4_mul(v4_sub(v4_load(base + nz), oz), iz);
-            v4 tfz = v4_mul(v4_sub(v4_load(base + fz), oz), iz);
+            v4 tfz = v4_mul(v4_sub(v4_load(base + fz), oz), jz);
             /* max / min of the candidates ignoring NaN: a pairwise tree
              * gives exactly the value of trace_slab's chain, with less latency */
             v4 t0 = v4_max(tnz, v4_max(v4_max(tnx, zero), v4_max(tny, zero)));
-            v4 t1 = v4_min(tfz, v4_min(v4_min(tfx, inf), v4_min(tfy, inf)));
-            t1 = v4_min(v4_mul(t1, scale), v4_set1(b->tcull));
+            const v4 tc = v4_set1(b->tcull);
+            v4 t1 = v4_min(tfz, v4_min(v4_min(tfx, tc), v4_min(tfy, tc)));
             int mask = m4_bits(v4_le(t0, t1));
             if (mask) {
                 float tns[4];
                 v4_store(tns, t0);
                 if (!(mask & (mask - 1))) {
-                    int j = mask & 1 ? 0 : mask & 2 ? 1 : mask & 4 ? 2 : 3;
+                    int j = lowest4((unsigned)mask);
                     ref = n->ref[j];
                     cnt = n->cnt[j];
-                    continue;
-                }
-                if (any_hit) {
-                    /* occlusion: any order will do. Every slot is written,
-                     * the stack grows by the hit ones, the last is next. */
-                    for (int j = 0; j < 4; j++) {
-                        st[sp].ref = n->ref[j];
-                        st[sp].cnt = n->cnt[j];
-                        st[sp].tn = tns[j];
-                        sp += (unsigned)(mask >> j) & 1u;
-                    }
-                    sp--;
-                    ref = st[sp].ref;
-                    cnt = st[sp].cnt;
                     continue;
                 }
                 /* Two or more: nearest next, the others pushed farthest first. */
@@ -266,12 +107,12 @@ TRACE_INLINE int trav4(const trace_bvh *tb, const trace_rs *s, trace_best *b, in
                 cnt = n->cnt[ks[0]];
                 continue;
             }
-        } else if (leaf4(tb, s, &k, ref & ~TRACE_LEAF, cnt, b, any_hit, c)) {
-            return 1;
+        } else {
+            leaf4(tb->p4, s, &k, ref & ~TRACE_LEAF, cnt, b, 0, c);
         }
         for (;;) {
             if (!sp)
-                return b->tri != UINT32_MAX;
+                return;
             sp--;
             if (st[sp].tn <= b->tcull) {
                 ref = st[sp].ref;
@@ -282,33 +123,103 @@ TRACE_INLINE int trav4(const trace_bvh *tb, const trace_rs *s, trace_best *b, in
     }
 }
 
-static int run4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c,
-                int any_hit)
+/* Any-hit traversal without ordering: the stack holds (node, children still
+ * to visit) pairs, at most one per level. */
+TRACE_INLINE int trav4_any(const trace_bvh *tb, const trace_rs *s, trace_best *b,
+                           trace_counters *c)
 {
-    trace_rs s;
-    if (c)
-        c->rays++;
-    if (!tb->n2 || !trace_rs_init(&s, r))
-        return trace_miss(h);
-    trace_best b;
-    trace_best_init(&b, &s);
-    if (c)
-        trav4(tb, &s, &b, any_hit, c);
-    else
-        trav4(tb, &s, &b, any_hit, NULL);
-    return trace_best_out(&b, &s, h);
+    float tn;
+    if (!trace_box_hit(tb->root_box, s, b->tcull, &tn))
+        return 0;
+    tri_consts k;
+    tri_consts_init(&k, s);
+    if (tb->root4_ref & TRACE_LEAF)
+        return leaf4(tb->p4, s, &k, tb->root4_ref & ~TRACE_LEAF, tb->root4_cnt, b, 1, c);
+    const v4 ox = v4_set1(s->o[0]), oy = v4_set1(s->o[1]), oz = v4_set1(s->o[2]);
+    const v4 ix = v4_set1(s->inv[0]), iy = v4_set1(s->inv[1]), iz = v4_set1(s->inv[2]);
+    const v4 jx = v4_set1(s->invf[0]), jy = v4_set1(s->invf[1]), jz = v4_set1(s->invf[2]);
+    const v4 zero = v4_set1(0.0f), tc = v4_set1(b->tcull);
+    const unsigned nx = s->neg[0] ? 12 : 0, ny = (s->neg[1] ? 12 : 0) + 4,
+                   nz = (s->neg[2] ? 12 : 0) + 8;
+    const unsigned fx = s->neg[0] ? 0 : 12, fy = (s->neg[1] ? 0 : 12) + 4,
+                   fz = (s->neg[2] ? 0 : 12) + 8;
+    struct {
+        uint32_t node, mask;
+    } st[TRACE_STACK4 + 1];
+    unsigned sp = 0;
+    uint32_t ni = tb->root4_ref;
+    for (;;) {
+        const trace_node4 *n = &tb->n4[ni];
+        const float *base = &n->lo[0][0];
+        if (c)
+            c->nodes++;
+        v4 tnx = v4_mul(v4_sub(v4_load(base + nx), ox), ix);
+        v4 tfx = v4_mul(v4_sub(v4_load(base + fx), ox), jx);
+        v4 tny = v4_mul(v4_sub(v4_load(base + ny), oy), iy);
+        v4 tfy = v4_mul(v4_sub(v4_load(base + fy), oy), jy);
+        v4 tnz = v4_mul(v4_sub(v4_load(base + nz), oz), iz);
+        v4 tfz = v4_mul(v4_sub(v4_load(base + fz), oz), jz);
+        v4 t0 = v4_max(tnz, v4_max(v4_max(tnx, zero), v4_max(tny, zero)));
+        v4 t1 = v4_min(tfz, v4_min(v4_min(tfx, tc), v4_min(tfy, tc)));
+        unsigned mask = (unsigned)m4_bits(v4_le(t0, t1));
+        for (;;) {
+            if (!mask) {
+                if (!sp)
+                    return 0;
+                sp--;
+                ni = st[sp].node;
+                mask = st[sp].mask;
+                n = &tb->n4[ni];
+            }
+            int j = lowest4(mask);
+            mask &= mask - 1;
+            uint32_t ref = n->ref[j];
+            if (!(ref & TRACE_LEAF)) {
+                st[sp].node = ni;
+                st[sp].mask = mask;
+                sp += mask != 0;
+                ni = ref;
+                break;
+            }
+            if (leaf4(tb->p4, s, &k, ref & ~TRACE_LEAF, n->cnt[j], b, 1, c))
+                return 1;
+        }
+    }
 }
 
-int trace_closest4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c)
+/* Entry points specialized at compile time on any_hit and on counting (so
+ * neither is tested in the loops). */
+#define WIDE4_ENTRY(name, any_hit, counted)                                                       \
+    static int name(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c)    \
+    {                                                                                             \
+        trace_rs s;                                                                               \
+        if (counted)                                                                              \
+            c->rays++;                                                                            \
+        if (!tb->n2 || !trace_rs_init(&s, r))                                                     \
+            return trace_miss(h);                                                                 \
+        trace_best b;                                                                             \
+        trace_best_init(&b, &s);                                                                  \
+        if (any_hit)                                                                              \
+            trav4_any(tb, &s, &b, counted ? c : NULL);                                            \
+        else                                                                                      \
+            trav4(tb, &s, &b, counted ? c : NULL);                                                \
+        return trace_best_out(&b, &s, h);                                                         \
+    }
+WIDE4_ENTRY(closest4_plain, 0, 0)
+WIDE4_ENTRY(closest4_counted, 0, 1)
+WIDE4_ENTRY(occluded4_plain, 1, 0)
+WIDE4_ENTRY(occluded4_counted, 1, 1)
+
+int trace_closest_bvh4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c)
 {
     if (tb->depth4 > TRACE_STACK4)
         return trace_closest(tb, r, h, c);
-    return run4(tb, r, h, c, 0);
+    return c ? closest4_counted(tb, r, h, c) : closest4_plain(tb, r, h, c);
 }
 
-int trace_occluded4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c)
+int trace_occluded_bvh4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c)
 {
     if (tb->depth4 > TRACE_STACK4)
         return trace_occluded(tb, r, h, c);
-    return run4(tb, r, h, c, 1);
+    return c ? occluded4_counted(tb, r, h, c) : occluded4_plain(tb, r, h, c);
 }

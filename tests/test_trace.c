@@ -7,6 +7,8 @@
 
 #include "camera.h"
 
+#include <string.h>
+
 static const double ORIGIN[3] = {0, 0, 0};
 
 /* Random rays through a mesh with every builder; returns via CHECKF. */
@@ -325,6 +327,52 @@ static void t_counters(void)
     mesh_free(&m);
 }
 
+/* The 8-wide AVX2 path (skipped on CPUs without AVX2): built, chosen by the
+ * fast path, fewer nodes than the 4-wide one, and the same hits as every
+ * other tracer - on one-triangle leaves and on big leaves that take several
+ * packs of eight (median builder, up to 20 triangles per leaf). */
+static void t_avx2_path(void)
+{
+    if (!trace_cpu_avx2())
+        SKIP("the CPU has no AVX2 (or this build has no AVX2 path)");
+    CHECK(strcmp(trace_wide_kind(), "bvh8-avx2") == 0);
+    mesh_t m;
+    CHECK(mk_soup(&m, 3000, 23, 0.25) == 0);
+    static const struct {
+        bvh_builder b;
+        uint32_t max_leaf;
+    } cfg[3] = {{BVH_BUILD_SAH_BINNED, 1}, {BVH_BUILD_SAH_BINNED, 4}, {BVH_BUILD_MEDIAN, 20}};
+    for (int ci = 0; ci < 3; ci++) {
+        bvh_t t;
+        trace_bvh tb;
+        CHECK(mk_tree(&m, cfg[ci].b, cfg[ci].max_leaf, &t, &tb) == 0);
+        CHECK(tb.n8 != NULL && tb.p8 != NULL && tb.depth8 >= 1 && tb.depth8 <= tb.depth4);
+        trace_counters c4 = {0}, c8 = {0}, o4 = {0}, o8 = {0};
+        cmp_stats cs = {0};
+        uint64_t s = 40 + (uint64_t)ci;
+        int fail = 0;
+        for (int i = 0; i < 1500 && !fail; i++) {
+            trace_ray r;
+            rand_ray(&m, &s, 1.0, &r);
+            trace_hit h;
+            trace_closest_bvh4(&tb, &r, &h, &c4);
+            trace_closest_bvh8(&tb, &r, &h, &c8);
+            trace_occluded_bvh4(&tb, &r, NULL, &o4);
+            trace_occluded_bvh8(&tb, &r, NULL, &o8);
+            fail = check_ray(&m, &tb, &r, 1.0, &cs);
+        }
+        trace_bvh_free(&tb);
+        bvh_free(&t);
+        if (fail)
+            mesh_free(&m);
+        CHECKF(!fail, "config %d: %s", ci, cs.msg);
+        CHECKF(c8.nodes < c4.nodes && o8.nodes <= o4.nodes && c8.rays == 1500,
+               "config %d: 8-wide %llu nodes, 4-wide %llu", ci, (unsigned long long)c8.nodes,
+               (unsigned long long)c4.nodes);
+    }
+    mesh_free(&m);
+}
+
 /* Edge-case rays on a cube [-1, 1]^3 (4 x 4 quads per face). */
 static void t_edge_rays(void)
 {
@@ -504,6 +552,9 @@ static void deep_case(uint32_t ndup, uint32_t nother, int expect_stackless)
     /* the longest chains also exceed the 4-wide stack (binary fallback) */
     CHECKF(nt < 3 * TRACE_STACK || tb.depth4 > TRACE_STACK4, "wide depth %u", tb.depth4);
     CHECKF(nt > TRACE_STACK || tb.depth4 <= TRACE_STACK4, "wide depth %u", tb.depth4);
+    /* and the 8-wide stack (fallback to the 4-wide path) */
+    CHECKF(!tb.n8 || nt < 3 * TRACE_STACK || tb.depth8 > TRACE_STACK8, "8-wide depth %u",
+           tb.depth8);
     cmp_stats cs = {0};
     int fail = 0;
     for (int i = 0; i < 60 && !fail; i++) {
@@ -691,6 +742,7 @@ static const test_case cases[] = {
     {"watertight_cube", t_watertight_cube},
     {"anyhit_equals_closest", t_anyhit},
     {"counters", t_counters},
+    {"avx2_path", t_avx2_path},
     {"edge_rays", t_edge_rays},
     {"degenerate_never_hit", t_degenerate},
     {"deep_10k_duplicates", t_deep_10k_duplicates},

@@ -1,22 +1,22 @@
 /* test_trace_portable.c - the 4-wide tracer's portable (non-SIMD) fallback:
  * core/trace_wide.c compiled a second time here with TRACE_PORTABLE and its
- * public names renamed, and compared with the library's tracers, which must
- * agree bit for bit. */
+ * public names renamed, and compared with the library's tracers (4-wide SIMD,
+ * 8-wide when the CPU has AVX2, binary), which must agree bit for bit. */
 #define TRACE_PORTABLE 1
-#define trace_wide_kind trace_wide_kind_portable
-#define trace_closest4 trace_closest4_portable
-#define trace_occluded4 trace_occluded4_portable
+#define trace_wide4_kind trace_wide4_kind_portable
+#define trace_closest_bvh4 trace_closest4_portable
+#define trace_occluded_bvh4 trace_occluded4_portable
 #include "trace_wide.c"
-#undef trace_wide_kind
-#undef trace_closest4
-#undef trace_occluded4
+#undef trace_wide4_kind
+#undef trace_closest_bvh4
+#undef trace_occluded_bvh4
 
 #include <string.h>
 
 /* the library's (SIMD) versions, whose declarations the renaming hid */
-int trace_closest4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
-int trace_occluded4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
-const char *trace_wide_kind(void);
+int trace_closest_bvh4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
+int trace_occluded_bvh4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
+const char *trace_wide4_kind(void);
 
 #include "test_trace_util.h"
 
@@ -32,14 +32,17 @@ static int compare(const mesh_t *m, uint32_t max_leaf, uint64_t seed, uint32_t n
     for (uint32_t i = 0; i < nrays && !bad; i++) {
         trace_ray r;
         rand_ray(m, &s, sc, &r);
-        trace_hit a, b, c;
-        trace_counters ca = {0}, cb = {0};
+        trace_hit a, b, c, d;
+        trace_counters ca = {0}, cb = {0}, oa = {0}, ob = {0};
         int ha = trace_closest4_portable(&tb, &r, &a, &ca);
-        int hb = trace_closest4(&tb, &r, &b, &cb);
+        int hb = trace_closest_bvh4(&tb, &r, &b, &cb);
         int hc = trace_closest(&tb, &r, &c, NULL);
-        bad = ha != hb || ha != hc || !same_hit(&a, &b) || !same_hit(&a, &c) ||
-              ca.nodes != cb.nodes || ca.tris != cb.tris;
-        bad = bad || trace_occluded4_portable(&tb, &r, NULL, NULL) != ha;
+        int hd = trace_closest4(&tb, &r, &d, NULL); /* the fast path (8-wide with AVX2) */
+        bad = ha != hb || ha != hc || ha != hd || !same_hit(&a, &b) || !same_hit(&a, &c) ||
+              !same_hit(&a, &d) || ca.nodes != cb.nodes || ca.tris != cb.tris;
+        bad = bad || trace_occluded4_portable(&tb, &r, NULL, &oa) != ha ||
+              trace_occluded_bvh4(&tb, &r, NULL, &ob) != ha || oa.nodes != ob.nodes ||
+              oa.tris != ob.tris;
     }
     trace_bvh_free(&tb);
     bvh_free(&t);
@@ -48,8 +51,8 @@ static int compare(const mesh_t *m, uint32_t max_leaf, uint64_t seed, uint32_t n
 
 static void t_portable_equals_simd(void)
 {
-    CHECK(strcmp(trace_wide_kind_portable(), "bvh4-portable") == 0);
-    CHECK(trace_wide_kind() != NULL);
+    CHECK(strcmp(trace_wide4_kind_portable(), "bvh4-portable") == 0);
+    CHECK(trace_wide4_kind() != NULL && trace_wide_kind() != NULL);
     mesh_t m;
     CHECK(mk_soup(&m, 1200, 17, 0.3) == 0);
     CHECK(compare(&m, 1, 1, 3000) == 0);

@@ -281,22 +281,28 @@ static inline int check_ray(const mesh_t *m, const trace_bvh *tb, const trace_ra
                      cmp_stats *cs)
 {
     (void)scale;
-    trace_hit h2, h4, hs, o2, o4, os;
+    trace_hit h2, h4, h8, hf, hs, o2, o4, o8, os;
     int r2 = trace_closest(tb, r, &h2, NULL);
-    int r4 = trace_closest4(tb, r, &h4, NULL);
+    int r4 = trace_closest_bvh4(tb, r, &h4, NULL);
+    int r8 = trace_closest_bvh8(tb, r, &h8, NULL); /* the 4-wide again without AVX2 */
+    int rf = trace_closest4(tb, r, &hf, NULL);     /* the fast path: one of the two */
     int rs = trace_closest_stackless(tb, r, &hs, NULL);
     int a2 = trace_occluded(tb, r, &o2, NULL);
-    int a4 = trace_occluded4(tb, r, &o4, NULL);
+    int a4 = trace_occluded_bvh4(tb, r, &o4, NULL);
+    int a8 = trace_occluded_bvh8(tb, r, &o8, NULL);
+    int af = trace_occluded4(tb, r, NULL, NULL);
     int as = trace_occluded_stackless(tb, r, &os, NULL);
     cs->rays++;
-    if (!same_hit(&h2, &h4) || !same_hit(&h2, &hs) || r2 != r4 || r2 != rs) {
+    if (!same_hit(&h2, &h4) || !same_hit(&h2, &h8) || !same_hit(&h2, &hf) ||
+        !same_hit(&h2, &hs) || r2 != r4 || r2 != r8 || r2 != rf || r2 != rs) {
         snprintf(cs->msg, sizeof cs->msg,
-                 "tracers differ: binary %u t=%.9g, wide %u t=%.9g, stackless %u t=%.9g", h2.tri,
-                 h2.t, h4.tri, h4.t, hs.tri, hs.t);
+                 "tracers differ: binary %u t=%.9g, 4-wide %u t=%.9g, 8-wide %u t=%.9g, "
+                 "stackless %u t=%.9g", h2.tri, h2.t, h4.tri, h4.t, h8.tri, h8.t, hs.tri, hs.t);
         return -1;
     }
-    if (a2 != r2 || a4 != r2 || as != r2) {
-        snprintf(cs->msg, sizeof cs->msg, "any-hit %d/%d/%d but closest %d", a2, a4, as, r2);
+    if (a2 != r2 || a4 != r2 || a8 != r2 || af != r2 || as != r2) {
+        snprintf(cs->msg, sizeof cs->msg, "any-hit %d/%d/%d/%d/%d but closest %d", a2, a4, a8,
+                 af, as, r2);
         return -1;
     }
     if (r2 != (h2.tri != UINT32_MAX) || (!r2 && !isinf(h2.t))) {

@@ -5,10 +5,12 @@
  *     writes the bench ray set (bench_rays.h: camera rays of a W x H image
  *     and the shadow rays of their hits) for FILE.
  *   bench_trace run FILE RAYS REPS WORK EMBREE_HITS|-
- *     times our robust (binary) and fast (4-wide) paths on two trees: the
+ *     times our robust (binary) and fast (8-wide AVX2 when the CPU has it,
+ *     else 4-wide; `kind` in trace_work says which) paths on two trees: the
  *     binned SAH tree with one triangle per leaf (what the optimizer works on)
  *     and the same tree collapsed to leaves of up to 4 triangles where SAH
- *     says so. Then checks a sample of rays (evenly strided over all rays; as
+ *     says so. When the fast path is the 8-wide one, the 4-wide SSE2 path
+ *     (what CPUs without AVX2 run) is timed too, as path=fast4. Then checks a sample of rays (evenly strided over all rays; as
  *     many as WORK brute-force ray/triangle tests allow, at least 50) against
  *     bench_brute_ray, for each of our four and for Embree's hits file.
  *
@@ -93,6 +95,58 @@ static void check(const char *scene, const char *who, const ref_sample *s, const
               who, s->n, hitmiss, tdiff, ties);
 }
 
+/* The 4-wide path by name (path=fast4): bench_trace_set / bench_trace_timed
+ * for trace_closest_bvh4 / trace_occluded_bvh4. */
+static void set4(const trace_bvh *tb, const bench_rays *rs, int count, int32_t *tri, float *t,
+                 bench_trace_res *out)
+{
+    memset(out, 0, sizeof *out);
+    double t0 = bench_now();
+    for (size_t i = 0; i < rs->nprimary; i++) {
+        const float *r = rs->r + 7 * i;
+        trace_ray ray = {{r[0], r[1], r[2]}, {r[3], r[4], r[5]}, r[6]};
+        trace_hit h;
+        int got = trace_closest_bvh4(tb, &ray, &h, count ? &out->prim : NULL);
+        out->hits += (size_t)got;
+        if (tri) {
+            tri[i] = got ? (int32_t)h.tri : -1;
+            t[i] = got ? h.t : INFINITY;
+        }
+    }
+    out->prim_sec = bench_now() - t0;
+    t0 = bench_now();
+    for (size_t i = rs->nprimary; i < rs->n; i++) {
+        const float *r = rs->r + 7 * i;
+        trace_ray ray = {{r[0], r[1], r[2]}, {r[3], r[4], r[5]}, r[6]};
+        int got = trace_occluded_bvh4(tb, &ray, NULL, count ? &out->shadow : NULL);
+        out->occluded += (size_t)got;
+        if (tri) {
+            tri[i] = got ? 0 : -1;
+            t[i] = got ? 0.0f : INFINITY;
+        }
+    }
+    out->shadow_sec = bench_now() - t0;
+}
+
+static void timed4(const trace_bvh *tb, const bench_rays *rs, bench_trace_res *out)
+{
+    bench_trace_res acc, one;
+    memset(&acc, 0, sizeof acc);
+    int k = 0;
+    do {
+        set4(tb, rs, 0, NULL, NULL, &one);
+        acc.prim_sec += one.prim_sec;
+        acc.shadow_sec += one.shadow_sec;
+        acc.hits = one.hits;
+        acc.occluded = one.occluded;
+        k++;
+    } while (acc.prim_sec + acc.shadow_sec < BENCH_MIN_SAMPLE && k < 1000000);
+    acc.prim_sec /= k;
+    acc.shadow_sec /= k;
+    acc.loops = k;
+    *out = acc;
+}
+
 static int cmd_run(const char *path, const char *rays_path, int reps, double work,
                    const char *embree_hits)
 {
@@ -152,22 +206,32 @@ static int cmd_run(const char *path, const char *rays_path, int reps, double wor
             fprintf(stderr, "bench_trace: %s: %s\n", path, err);
             goto out;
         }
-        for (int p = 0; p < 2; p++) {
-            const char *pname = p ? "fast" : "robust";
+        int npaths = tb.n8 ? 3 : 2; /* fast4: the 4-wide path when the fast one is 8-wide */
+        for (int p = 0; p < npaths; p++) {
+            const char *pname = p == 2 ? "fast4" : p ? "fast" : "robust";
             bench_trace_res res;
             for (int r = 0; r < reps; r++) {
-                bench_trace_timed(&tb, &rs, (bench_path)p, BENCH_MIN_SAMPLE, &res);
+                if (p == 2)
+                    timed4(&tb, &rs, &res);
+                else
+                    bench_trace_timed(&tb, &rs, (bench_path)p, BENCH_MIN_SAMPLE, &res);
                 bench_rec("trace", "scene=%s tris=%u tree=%s path=%s rep=%d primary=%zu "
                           "shadow=%zu prim_sec=%.9g shadow_sec=%.9g hits=%zu occluded=%zu "
                           "loops=%d", name, m.ntris, tree_names[ti], pname, r, rs.nprimary,
                           rs.n - rs.nprimary, res.prim_sec, res.shadow_sec, res.hits,
                           res.occluded, res.loops);
             }
-            bench_trace_set(&tb, &rs, (bench_path)p, 0, tri, tt, &res);
+            if (p == 2)
+                set4(&tb, &rs, 0, tri, tt, &res);
+            else
+                bench_trace_set(&tb, &rs, (bench_path)p, 0, tri, tt, &res);
             char who[64];
             snprintf(who, sizeof who, "%s/%s", pname, tree_names[ti]);
             check(name, who, &s, &rs, tri, tt);
-            bench_trace_set(&tb, &rs, (bench_path)p, 1, NULL, NULL, &res);
+            if (p == 2)
+                set4(&tb, &rs, 1, NULL, NULL, &res);
+            else
+                bench_trace_set(&tb, &rs, (bench_path)p, 1, NULL, NULL, &res);
             bench_rec("trace_work", "scene=%s tree=%s path=%s prim_nodes=%.6g prim_tris=%.6g "
                       "shadow_nodes=%.6g shadow_tris=%.6g sah=%.9g leaves=%u kind=%s",
                       name, tree_names[ti], pname,
@@ -176,7 +240,7 @@ static int cmd_run(const char *path, const char *rays_path, int reps, double wor
                       res.shadow.rays ? (double)res.shadow.nodes / (double)res.shadow.rays : 0,
                       res.shadow.rays ? (double)res.shadow.tris / (double)res.shadow.rays : 0,
                       bvh_cost(&trees[ti], BVH_COST_DEFAULT), bvh_leaves(&trees[ti]),
-                      p ? trace_wide_kind() : "bvh2");
+                      p == 2 ? trace_wide4_kind() : p ? trace_wide_kind() : "bvh2");
         }
         trace_bvh_free(&tb);
     }

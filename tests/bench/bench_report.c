@@ -68,7 +68,7 @@ static void header(FILE *f, const db *d)
         {"cxx", "C++ compiler and flags (tinyobjloader harness)"},
         {"embree", "Embree"},
         {"tinyobj", "tinyobjloader"},
-        {"simd", "our 4-wide tracer"},
+        {"simd", "our wide tracer"},
         {"mode", "mode"},
         {"threads", "threads"},
         {"cost_model", "cost model"},

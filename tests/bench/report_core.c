@@ -100,7 +100,7 @@ void rep_table4(FILE *f, const db *d)
                "Mrays/s = rays / median of %s timing samples (each the mean of passes over >= 50 "
                "ms; Embree timed the same way). Ours: *robust* = binary BVH (`trace_closest` / "
                "`trace_occluded`: 64-byte nodes holding both child boxes, watertight triangles, Ize "
-               "boxes); *fast* = 4-wide BVH collapsed from the binary one (`trace_closest4` / "
+               "boxes); *fast* = the wide BVH collapsed from the binary one: 8-wide AVX2 when the CPU has it, else 4-wide SSE2 (`trace_closest4` / "
                "`trace_occluded4`, implementation `%s`). Trees: *leaf1* = binned SAH with one "
                "triangle per leaf, *c4* = the same collapsed to leaves of up to 4 triangles where "
                "SAH says so. Embree: `rtcIntersect1` / `rtcOccluded1` on its own BVH (commit "
@@ -130,7 +130,7 @@ void rep_table4(FILE *f, const db *d)
         }
     }
     fprintf(f, "\nWork per ray (robust path: inner nodes whose child boxes were tested, triangles "
-               "tested; fast path: 4-wide nodes visited).\n\n"
+               "tested; fast path: wide nodes visited).\n\n"
                "| scene | tree | SAH cost | primary nodes (robust) | primary tris | shadow nodes "
                "| shadow tris | primary nodes (fast) |\n|---|---|---:|---:|---:|---:|---:|---:|\n");
     static const char *trees[2] = {"binned_leaf1", "binned_collapse4"};

@@ -61,7 +61,7 @@ void rep_table1(FILE *f, const db *d)
                "median [min, max] of the runs counted in *n*. Render-time improvement = (before - "
                "after) / before of the wall time of the bench rays (primary + shadow) on the tree "
                "before and after optimization, median [min, max] over %s sample pairs taken "
-               "back to back (each sample the mean of passes over >= 50 ms), robust (binary) / fast (4-wide) "
+               "back to back (each sample the mean of passes over >= 50 ms), robust (binary) / fast (8-wide AVX2, else 4-wide) "
                "path; "
                "nodes and triangles per ray from the robust path (noise-free).\n\n",
             strcmp(db_meta(d, "opt_cap", "0"), "0")
@@ -412,7 +412,7 @@ void rep_table6(FILE *f, const db *d)
     fprintf(f, "Generated scenes, insertion from binned SAH with the defaults%s; seconds are "
                "medians of the runs of Table 1. Bytes per triangle of each structure: the mesh "
                "(float positions + 32-bit indices), the editable tree (%s-byte nodes, "
-               "allocated capacity), the traversal layout (binary + 4-wide nodes + triangle "
+               "allocated capacity), the traversal layout (binary + wide nodes + triangle "
                "copies) and the optimizer's peak scratch memory. The exponent b fits time = a n^b "
                "(least squares on logs) for the build, the whole optimization (meaningful only "
                "when the runs stopped by convergence, not by a time limit) and one iteration "

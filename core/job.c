@@ -112,7 +112,10 @@ int job_run(const mesh_t *m, const job_params *p, job_result *r, char *err, size
         if (r->before.seconds > 0)
             r->improvement_pct = 100.0 * (r->before.seconds - r->after.seconds) / r->before.seconds;
     }
-    {
+    /* The traversal layout's size is measured only when the job renders (the
+     * render needs the layout anyway); building it just to count its bytes
+     * would raise the job's peak memory by more than the tree itself. */
+    if (r->rendered) {
         trace_bvh tb;
         if (trace_bvh_build(&tb, &r->tree, m, NULL, 0) == 0) {
             r->trace_bytes = trace_bvh_bytes(&tb);
@@ -291,7 +294,11 @@ void job_write_json(json_out *j, const mesh_t *m, const job_params *p, const job
     json_key(j, "mesh_bytes_per_triangle"), json_num(j, (double)mesh_bytes(m) / nt);
     json_key(j, "tree_bytes_per_node"), json_num(j, (double)sizeof(bvh_node));
     json_key(j, "tree_bytes_per_triangle"), json_num(j, (double)bvh_bytes(&r->tree) / nt);
-    json_key(j, "trace_bytes_per_triangle"), json_num(j, (double)r->trace_bytes / nt);
+    json_key(j, "trace_bytes_per_triangle");
+    if (r->trace_bytes)
+        json_num(j, (double)r->trace_bytes / nt);
+    else
+        json_null(j); /* not measured: the job did not render */
     json_obj_end(j);
 
     json_obj_end(j);

@@ -43,7 +43,7 @@ typedef struct job_result {
     int rendered;
     render_stats before, after;
     double improvement_pct;  /* wall time of the same rays, before vs after */
-    size_t trace_bytes;      /* traversal layout of the final tree */
+    size_t trace_bytes;      /* traversal layout of the final tree (0 unless rendered) */
     uint32_t final_depth;
     double final_cost;
     bvh_t tree;              /* the final tree */

@@ -7,7 +7,6 @@
 #include <time.h>
 
 #include "err.h"
-#include "trace.h"
 
 static double now_s(void)
 {
@@ -112,16 +111,11 @@ int job_run(const mesh_t *m, const job_params *p, job_result *r, char *err, size
         if (r->before.seconds > 0)
             r->improvement_pct = 100.0 * (r->before.seconds - r->after.seconds) / r->before.seconds;
     }
-    /* The traversal layout's size is measured only when the job renders (the
-     * render needs the layout anyway); building it just to count its bytes
-     * would raise the job's peak memory by more than the tree itself. */
-    if (r->rendered) {
-        trace_bvh tb;
-        if (trace_bvh_build(&tb, &r->tree, m, NULL, 0) == 0) {
-            r->trace_bytes = trace_bvh_bytes(&tb);
-            trace_bvh_free(&tb);
-        }
-    }
+    /* The layout's size comes from the final render, which built it anyway;
+     * without a render it is not measured (building it only to count its bytes
+     * would raise the job's peak memory by more than the tree itself). */
+    if (r->rendered)
+        r->trace_bytes = r->after.trace_bytes;
     return BVH_OK;
 fail:
     job_result_free(r);

@@ -279,6 +279,7 @@ int render_run(const mesh_t *m, const bvh_t *t, const render_params *p, render_s
     }
     if ((rc = trace_bvh_build(&tb, t, m, err, errlen)))
         goto out;
+    st->trace_bytes = trace_bvh_bytes(&tb);
     if (img && (rc = image_init(img, p->width, p->height, err, errlen)))
         goto out;
     if (heat) {

@@ -72,6 +72,7 @@ typedef struct render_stats {
     double shadow_nodes_per_ray, shadow_tris_per_ray;
     double sah_cost;                    /* bvh_cost with C_T = C_I = 1 */
     uint32_t threads, repeats;
+    size_t trace_bytes;                 /* traversal layout the render used */
     const char *tracer;                 /* "bvh8-avx2", "bvh4-sse2", "bvh4-portable" or
                                            "bvh2" */
 } render_stats;

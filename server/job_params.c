@@ -74,19 +74,31 @@ static const cJSON *member(const cJSON *obj, const char *key)
     return v && !cJSON_IsNull(v) ? v : NULL;
 }
 
-static int get_object(ctx *c, const cJSON *obj, const char *key, const char *path,
-                      const cJSON **out)
+/* Looks up member `key` of obj (absent or null: *out = NULL, 0). A present
+ * member must pass is(), else the error says the field `must be <want>`.
+ * f receives the field's full name for later messages. */
+static int member_typed(ctx *c, const cJSON *obj, const char *key, const char *path,
+                        cJSON_bool (*is)(const cJSON *), const char *want, char f[128],
+                        const cJSON **out, int *present)
 {
     const cJSON *v = member(obj, key);
     *out = NULL;
+    if (present)
+        *present = v != NULL;
     if (!v)
         return 0;
-    char f[128];
-    join(f, sizeof f, path, key);
-    if (!cJSON_IsObject(v))
-        return fail(c, "invalid_type", f, "'%s' must be an object", f);
+    join(f, 128, path, key);
+    if (!is(v))
+        return fail(c, "invalid_type", f, "'%s' must be %s", f, want);
     *out = v;
     return 0;
+}
+
+static int get_object(ctx *c, const cJSON *obj, const char *key, const char *path,
+                      const cJSON **out)
+{
+    char f[128];
+    return member_typed(c, obj, key, path, cJSON_IsObject, "an object", f, out, NULL);
 }
 
 /* A finite number in [lo, hi] (lo exclusive when lo_open). *present = 0
@@ -94,15 +106,12 @@ static int get_object(ctx *c, const cJSON *obj, const char *key, const char *pat
 static int get_num(ctx *c, const cJSON *obj, const char *key, const char *path, double lo,
                    int lo_open, double hi, int hi_open, double *out, int *present)
 {
-    const cJSON *v = member(obj, key);
-    if (present)
-        *present = v != NULL;
+    char f[128];
+    const cJSON *v;
+    if (member_typed(c, obj, key, path, cJSON_IsNumber, "a number", f, &v, present))
+        return -1;
     if (!v)
         return 0;
-    char f[128];
-    join(f, sizeof f, path, key);
-    if (!cJSON_IsNumber(v))
-        return fail(c, "invalid_type", f, "'%s' must be a number", f);
     double x = v->valuedouble;
     if (!isfinite(x))
         return fail(c, "out_of_range", f, "'%s' must be a finite number", f);
@@ -112,19 +121,15 @@ static int get_num(ctx *c, const cJSON *obj, const char *key, const char *path, 
     *out = x;
     return 0;
 }
-
 static int get_uint(ctx *c, const cJSON *obj, const char *key, const char *path, double lo,
                     double hi, uint64_t *out, int *present)
 {
-    const cJSON *v = member(obj, key);
-    if (present)
-        *present = v != NULL;
+    char f[128];
+    const cJSON *v;
+    if (member_typed(c, obj, key, path, cJSON_IsNumber, "an integer", f, &v, present))
+        return -1;
     if (!v)
         return 0;
-    char f[128];
-    join(f, sizeof f, path, key);
-    if (!cJSON_IsNumber(v))
-        return fail(c, "invalid_type", f, "'%s' must be an integer", f);
     double x = v->valuedouble;
     if (!isfinite(x) || x != floor(x))
         return fail(c, "invalid_type", f, "'%s' must be an integer", f);
@@ -152,15 +157,12 @@ static int get_u32(ctx *c, const cJSON *obj, const char *key, const char *path, 
 static int get_bool(ctx *c, const cJSON *obj, const char *key, const char *path, int *out,
                     int *present)
 {
-    const cJSON *v = member(obj, key);
-    if (present)
-        *present = v != NULL;
+    char f[128];
+    const cJSON *v;
+    if (member_typed(c, obj, key, path, cJSON_IsBool, "true or false", f, &v, present))
+        return -1;
     if (!v)
         return 0;
-    char f[128];
-    join(f, sizeof f, path, key);
-    if (!cJSON_IsBool(v))
-        return fail(c, "invalid_type", f, "'%s' must be true or false", f);
     *out = cJSON_IsTrue(v);
     return 0;
 }
@@ -168,28 +170,26 @@ static int get_bool(ctx *c, const cJSON *obj, const char *key, const char *path,
 static int get_str(ctx *c, const cJSON *obj, const char *key, const char *path,
                    const char **out)
 {
-    const cJSON *v = member(obj, key);
-    *out = NULL;
-    if (!v)
-        return 0;
     char f[128];
-    join(f, sizeof f, path, key);
-    if (!cJSON_IsString(v))
-        return fail(c, "invalid_type", f, "'%s' must be a string", f);
-    *out = v->valuestring;
+    const cJSON *v;
+    *out = NULL;
+    if (member_typed(c, obj, key, path, cJSON_IsString, "a string", f, &v, NULL))
+        return -1;
+    if (v)
+        *out = v->valuestring;
     return 0;
 }
 
 static int get_vec3(ctx *c, const cJSON *obj, const char *key, const char *path, double out[3],
                     int *present)
 {
-    const cJSON *v = member(obj, key);
-    *present = v != NULL;
+    char f[128];
+    const cJSON *v;
+    if (member_typed(c, obj, key, path, cJSON_IsArray, "an array of 3 numbers", f, &v, present))
+        return -1;
     if (!v)
         return 0;
-    char f[128];
-    join(f, sizeof f, path, key);
-    if (!cJSON_IsArray(v) || cJSON_GetArraySize(v) != 3)
+    if (cJSON_GetArraySize(v) != 3)
         return fail(c, "invalid_type", f, "'%s' must be an array of 3 numbers", f);
     int k = 0;
     for (const cJSON *it = v->child; it; it = it->next, k++) {

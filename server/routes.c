@@ -5,6 +5,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "util.h"
+
 const route_t srv_routes[] = {
     {"GET", "/healthz", "", BODY_NONE, h_healthz},
     {"GET", "/metrics", "", BODY_NONE, h_metrics},
@@ -81,6 +83,38 @@ int route_u64(req_t *r, const char *key, uint64_t def, uint64_t *out)
     }
     *out = x;
     return 0;
+}
+
+int route_after(req_t *r, db_conn *c, char kind, int64_t (*seq)(db_conn *, const char *),
+                int64_t *out)
+{
+    *out = 0;
+    const char *a = http_query(r, "after");
+    if (!a)
+        return 0;
+    int64_t v = util_id_valid(kind, a) ? seq(c, a) : 0;
+    if (v < 0) {
+        route_db_error(r);
+        return -1;
+    }
+    if (v == 0) {
+        http_error(r, 400, "invalid_parameter", "after", "'after' is not a known %s id",
+                   kind == 'j' ? "job" : "mesh");
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
+void route_send_page(req_t *r, cJSON *o, cJSON *arr, int more)
+{
+    cJSON *last = cJSON_GetArrayItem(arr, cJSON_GetArraySize(arr) - 1);
+    if (more && last)
+        cJSON_AddStringToObject(o, "next",
+                                cJSON_GetObjectItemCaseSensitive(last, "id")->valuestring);
+    else
+        cJSON_AddNullToObject(o, "next");
+    http_send_json(r, 200, o);
 }
 
 int route_limit(req_t *r, int def, int max, int *out)

@@ -36,6 +36,16 @@ db_conn *route_db(req_t *r);
 /* ?limit= (default def, 1..max). 0, or -1 after answering 400. */
 int route_limit(req_t *r, int def, int max, int *out);
 
+/* ?after= cursor of a list: the sequence number of the id it names (kind 'm'
+ * or 'j', looked up with seq), 0 when absent. 0, or -1 after answering 400
+ * (unknown id) or the database error. */
+int route_after(req_t *r, db_conn *c, char kind, int64_t (*seq)(db_conn *, const char *),
+                int64_t *out);
+
+/* Answers 200 with page object o whose array arr was filled by a store's list
+ * call: adds "next" (the last item's id when more follow, else null). */
+void route_send_page(req_t *r, cJSON *o, cJSON *arr, int more);
+
 /* An unsigned integer query parameter (absent -> def). 0, or -1 after 400. */
 int route_u64(req_t *r, const char *key, uint64_t def, uint64_t *out);
 

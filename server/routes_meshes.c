@@ -69,19 +69,9 @@ void h_mesh_list(req_t *r)
     db_conn *c = route_db(r);
     if (!c)
         return;
-    int64_t after = 0;
-    const char *a = http_query(r, "after");
-    if (a) {
-        after = util_id_valid('m', a) ? meshstore_seq(c, a) : 0;
-        if (after < 0) {
-            route_db_error(r);
-            return;
-        }
-        if (after == 0) {
-            http_error(r, 400, "invalid_parameter", "after", "'after' is not a known mesh id");
-            return;
-        }
-    }
+    int64_t after;
+    if (route_after(r, c, 'm', meshstore_seq, &after))
+        return;
     cJSON *o = cJSON_CreateObject();
     cJSON *arr = cJSON_AddArrayToObject(o, "meshes");
     int more;
@@ -90,13 +80,7 @@ void h_mesh_list(req_t *r)
         route_db_error(r);
         return;
     }
-    cJSON *last = cJSON_GetArrayItem(arr, cJSON_GetArraySize(arr) - 1);
-    if (more && last)
-        cJSON_AddStringToObject(o, "next",
-                                cJSON_GetObjectItemCaseSensitive(last, "id")->valuestring);
-    else
-        cJSON_AddNullToObject(o, "next");
-    http_send_json(r, 200, o);
+    route_send_page(r, o, arr, more);
 }
 
 /* Looks the mesh up; answers 404 / 500 itself. 1 found. */

@@ -43,7 +43,22 @@
  * all within noise, on city_composite (30 s CPU) every 50 / 20 / 10 batches
  * gave 53.64 / 53.50-53.59 / 53.48-53.63, hence 20.
  * Keeping cost-raising steps beats undoing them (armadillo 26.96 vs 27.28,
- * oa_thor 28.63 vs 28.70 after 1500 batches). */
+ * oa_thor 28.63 vs 28.70 after 1500 batches).
+ * Measured and not kept (5 s CPU, seeds 1-3 of the default run give oa_thor
+ * 28.57-28.60 and armadillo 26.83-26.90, so differences below ~0.03 are
+ * noise): reinserting a selected node's child as one subtree (Meister &
+ * Bittner 2018) for half the picks, 28.58-28.59 / 26.85-26.89, and on
+ * city_composite at 20 s CPU 53.64 vs 53.54; only whole-subtree moves 28.80;
+ * the best of four moves per pick (children, node whole, either child whole)
+ * 28.69 / 27.19; accepting cost-raising steps with a Metropolis probability
+ * at temperature 0.03-3 times the average node share, 28.64-28.67 /
+ * 26.96-27.14 (the more steps accepted the better: all is best); exact
+ * 12-leaf treelets on the nodes above 0.5 % of the root area every 20 or 100
+ * batches, 28.57-28.59 / 26.88-27.00. A one-off exact 14-leaf pass over every
+ * node above 0.1 % of the root area of a converged tree gains 0.1 % (oa_thor
+ * 28.598 -> 28.574 in 4 s), and the lowest cost passed inside batches is
+ * 0.02 % below the best batch end: the trees are close to optimal for these
+ * neighbourhoods. */
 #define DEF_RANDOM_MIX 0.5
 #define DEF_STALL_MIX 1.0
 #define DEF_STALL_BATCHES 5

@@ -20,7 +20,9 @@ typedef struct opt_undo {
 } opt_undo;
 
 typedef struct opt_heap_item {
-    double cost;
+    double cost;         /* lower bound of placing I at the node or below it */
+    double ind;          /* induced cost of the node's children: the area the
+                            node and its ancestors gain if I goes below it */
     uint32_t node;
 } opt_heap_item;
 

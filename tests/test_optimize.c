@@ -849,43 +849,64 @@ static void test_rotation_and_annealing(void)
 
 /* ---- the pieces against brute force ---- */
 
+/* Brute force over every node of the tree (leaves included). The search prunes
+ * with two bounds (a queued node's own cost, and its induced cost plus SA(I)
+ * for what lies below), so the boxes range from far smaller to far larger
+ * than the tree's nodes, and the trees include many identical boxes. */
+static void search_vs_brute(const char *what, const bvh_t *t, uint64_t seed)
+{
+    opt_params p = quiet(OPT_INSERTION, 1);
+    opt_ctx c;
+    memset(&c, 0, sizeof c);
+    c.t = (bvh_t *)t;
+    c.p = &p;
+    const bvh_node *root = &t->nodes[t->root];
+    uint64_t st = seed;
+    for (int trial = 0; trial < 80; trial++) {
+        float lo[3], hi[3];
+        double wscale = trial % 4 == 0 ? 2.0 : trial % 4 == 1 ? 1e-3 : 0.3;
+        for (int k = 0; k < 3; k++) {
+            double ext = (double)root->hi[k] - root->lo[k];
+            float a = (float)(root->lo[k] + ext * test_randf(&st));
+            float w = (float)(wscale * ext * test_randf(&st) * test_randf(&st));
+            lo[k] = a;
+            hi[k] = trial % 8 == 7 ? a : a + w; /* some flat boxes */
+        }
+        uint32_t got = opt_search(&c, lo, hi);
+        double best = INFINITY, gotc = 0;
+        for (uint32_t n = 0; n < t->nnodes; n++) {
+            double cost = aabb_union_area(t->nodes[n].lo, t->nodes[n].hi, lo, hi);
+            for (uint32_t a = t->nodes[n].parent; a != BVH_NONE; a = t->nodes[a].parent)
+                cost += aabb_union_area(t->nodes[a].lo, t->nodes[a].hi, lo, hi) -
+                        aabb_area(t->nodes[a].lo, t->nodes[a].hi);
+            if (cost < best)
+                best = cost;
+            if (n == got)
+                gotc = cost;
+        }
+        CHECKF(gotc <= best * (1 + 1e-12), "%s trial %d: search %.17g, brute force %.17g", what,
+               trial, gotc, best);
+    }
+    opt_search_free(&c);
+}
+
 static void test_search_is_exact(void)
 {
     mesh_t m;
     CHECK(make_soup(&m, 600, 81, 0.1, 0) == 0);
     bvh_t t;
     CHECK(build(&m, BVH_BUILD_MEDIAN, 1, &t) == 0);
-    opt_params p = quiet(OPT_INSERTION, 1);
-    opt_ctx c;
-    memset(&c, 0, sizeof c);
-    c.t = &t;
-    c.p = &p;
-    uint64_t st = 5;
-    for (int trial = 0; trial < 60; trial++) {
-        float lo[3], hi[3];
-        for (int k = 0; k < 3; k++) {
-            float a = (float)test_randf(&st), w = (float)(0.3 * test_randf(&st) * test_randf(&st));
-            lo[k] = a;
-            hi[k] = a + w;
-        }
-        uint32_t got = opt_search(&c, lo, hi);
-        double best = INFINITY, gotc = 0;
-        for (uint32_t n = 0; n < t.nnodes; n++) {
-            double cost = aabb_union_area(t.nodes[n].lo, t.nodes[n].hi, lo, hi);
-            for (uint32_t a = t.nodes[n].parent; a != BVH_NONE; a = t.nodes[a].parent)
-                cost += aabb_union_area(t.nodes[a].lo, t.nodes[a].hi, lo, hi) -
-                        aabb_area(t.nodes[a].lo, t.nodes[a].hi);
-            if (cost < best)
-                best = cost;
-            if (n == got)
-                gotc = cost;
-        }
-        CHECKF(gotc <= best * (1 + 1e-12), "trial %d: search %.17g, brute force %.17g", trial, gotc,
-               best);
-    }
-    opt_search_free(&c);
+    search_vs_brute("soup", &t, 5);
     bvh_free(&t);
     mesh_free(&m);
+    const char *kinds[] = {"duplicates", "multiscale", "slivers", "degenerate"};
+    for (int i = 0; i < 4; i++) {
+        CHECK(make_hard(&m, kinds[i], 83 + (uint64_t)i) == 0);
+        CHECK(build(&m, BVH_BUILD_SAH_BINNED, 1, &t) == 0);
+        search_vs_brute(kinds[i], &t, 7 + (uint64_t)i);
+        bvh_free(&t);
+        mesh_free(&m);
+    }
 }
 
 static int cmp_desc(const void *a, const void *b)

@@ -10,6 +10,7 @@
 BENCH_DIR   := $(BUILD)/bench
 BENCH_DEBS  := libembree-dev libtinyobjloader-dev g++ wrk
 BENCH_UTIL  := $(BENCH_DIR)/bench_util.o
+BENCH_MESH  := $(BENCH_DIR)/bench_mesh.o
 BENCH_PROGS := $(addprefix $(BENCH_DIR)/,bench_load bench_build bench_opt bench_trace \
   bench_embree bench_tinyobj bench_report)
 CXX         ?= g++
@@ -37,22 +38,24 @@ $(BENCH_DIR)/%.o: tests/bench/%.c
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -Icore -Itests/bench -MMD -MP -c $< -o $@
 
-$(addprefix $(BENCH_DIR)/,bench_load bench_build): $(BENCH_DIR)/%: $(BENCH_DIR)/%.o \
-  $(BENCH_UTIL) $(LIB)
+$(BENCH_DIR)/bench_load: $(BENCH_DIR)/bench_load.o $(BENCH_UTIL) $(LIB)
+	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
+$(BENCH_DIR)/bench_build: $(BENCH_DIR)/bench_build.o $(BENCH_MESH) $(BENCH_UTIL) $(LIB)
 	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
 # The optimizer and tracer harnesses share the bench's rays (bench_rays.c).
 $(addprefix $(BENCH_DIR)/,bench_opt bench_trace): $(BENCH_DIR)/%: $(BENCH_DIR)/%.o \
-  $(BENCH_DIR)/bench_rays.o $(BENCH_UTIL) $(LIB)
+  $(BENCH_DIR)/bench_rays.o $(BENCH_MESH) $(BENCH_UTIL) $(LIB)
 	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
 # The report writer and its SVG plotting need libc and libm only.
 BENCH_REPORT_OBJ := $(addprefix $(BENCH_DIR)/,bench_report.o report_db.o report_opt.o \
-  report_core.o svg.o)
+  report_core.o report_scale.o svg.o)
 $(BENCH_DIR)/bench_report: $(BENCH_REPORT_OBJ)
 	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
-$(BENCH_DIR)/bench_embree: $(BENCH_DIR)/bench_embree.o $(BENCH_UTIL) $(LIB)
+$(BENCH_DIR)/bench_embree: $(BENCH_DIR)/bench_embree.o $(BENCH_MESH) $(BENCH_UTIL) $(LIB)
 	$(CC) $(LDFLAGS) -o $@ $^ -lembree3 $(LDLIBS)
 
 $(BENCH_DIR)/bench_tinyobj: tests/bench/bench_tinyobj.cpp $(BENCH_UTIL) tests/bench/bench_util.h

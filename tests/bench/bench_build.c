@@ -3,8 +3,9 @@
  *
  *   bench_build FILE REPS
  * prints per builder and repetition:
- *   build scene=S tris=T builder=B rep=R sec=X cost=C nodes=N depth=D
- * (the cost is bvh_cost of the tree just built; it is the same every rep).
+ *   build scene=S tris=T builder=B rep=R sec=X wall=W cost=C nodes=N depth=D
+ * (sec: process CPU seconds of bvh_build, wall: its wall seconds;
+ * the cost is bvh_cost of the tree just built; it is the same every rep).
  * After the timed runs, each builder's tree is checked once: bvh_validate, and
  * the cost recomputed here from boxes refitted to the triangles (so a builder
  * cannot look better by storing boxes that are too small):
@@ -13,8 +14,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 
-#include "bench_util.h"
 #include "aabb.h"
+#include "bench_mesh.h"
+#include "bench_util.h"
 #include "build.h"
 #include "bvh.h"
 #include "mesh.h"
@@ -23,7 +25,7 @@
  * nodes are visited children-first with an explicit stack. NAN on failure. */
 static double recount_cost(const bvh_t *t, const mesh_t *m)
 {
-    float (*box)[6] = malloc((size_t)t->nnodes * sizeof *box);
+    float(*box)[6] = malloc((size_t)t->nnodes * sizeof *box);
     uint32_t *st = malloc(2 * (size_t)t->nnodes * sizeof *st);
     double inner = 0, leaf = 0, cost = NAN;
     if (!box || !st)
@@ -69,12 +71,9 @@ int main(int argc, char **argv)
     const char *path = argv[1];
     int reps = atoi(argv[2]) > 0 ? atoi(argv[2]) : 5;
     char name[256], err[512];
-    bench_scene_name(path, name, sizeof name);
     mesh_t m;
-    if (mesh_load_file(path, MESH_FMT_AUTO, NULL, &m, err, sizeof err)) {
-        fprintf(stderr, "bench_build: %s: %s\n", path, err);
+    if (bench_load_mesh("bench_build", path, &m, name, sizeof name))
         return 1;
-    }
     static const bvh_builder builders[] = {BVH_BUILD_MEDIAN, BVH_BUILD_SAH_BINNED,
                                            BVH_BUILD_SAH_SWEEP};
     int status = 0;
@@ -86,16 +85,19 @@ int main(int argc, char **argv)
         o.cost = BVH_COST_DEFAULT;
         for (int r = 0; r < reps; r++) {
             bvh_t t;
-            double t0 = bench_now();
+            double t0 = bench_cpu_process(), w0 = bench_now();
             if (bvh_build(&m, &o, &t, err, sizeof err)) {
-                fprintf(stderr, "bench_build: %s: %s: %s\n", path, bvh_builder_name(o.builder), err);
+                fprintf(stderr, "bench_build: %s: %s: %s\n", path, bvh_builder_name(o.builder),
+                        err);
                 status = 1;
                 break;
             }
-            double sec = bench_now() - t0;
-            bench_rec("build", "scene=%s tris=%u builder=%s bins=%u rep=%d sec=%.9g cost=%.9g "
-                      "nodes=%u depth=%u", name, m.ntris, bvh_builder_name(o.builder), o.bins, r,
-                      sec, bvh_cost(&t, BVH_COST_DEFAULT), t.nnodes, bvh_depth(&t));
+            double sec = bench_cpu_process() - t0, wall = bench_now() - w0;
+            bench_rec("build",
+                      "scene=%s tris=%u builder=%s bins=%u rep=%d sec=%.9g wall=%.9g "
+                      "cost=%.9g nodes=%u depth=%u",
+                      name, m.ntris, bvh_builder_name(o.builder), o.bins, r, sec, wall,
+                      bvh_cost(&t, BVH_COST_DEFAULT), t.nnodes, bvh_depth(&t));
             if (r == reps - 1) {
                 int valid = bvh_validate(&t, &m, err, sizeof err) == 0;
                 if (!valid)

@@ -6,6 +6,7 @@
  * runs in its own process and never next to our code.
  *
  *   bench_embree build FILE REPS
+ *     (times: sec = process CPU seconds, wall = wall seconds)
  *     embree_commit: rtcCommitScene of a triangle geometry, quality MEDIUM
  *     embree_bvh:    rtcBuildBVH (MEDIUM, binary, leaf size 1) into our own
  *                    user nodes, then its SAH cost by OUR definition
@@ -13,7 +14,8 @@
  *   bench_embree trace FILE RAYS REPS HITS
  *     embree_trace:  rtcIntersect1 on the primary rays, rtcOccluded1 on the
  *                    shadow rays of the bench ray file (each sample the mean of
- *                    passes over at least 50 ms); hits written to HITS. */
+ *                    passes over at least 50 ms of thread CPU time, as our
+ *                    tracer's); hits written to HITS. */
 #include <embree3/rtcore.h>
 #include <math.h>
 #include <stdio.h>
@@ -21,6 +23,7 @@
 #include <string.h>
 
 #include "aabb.h"
+#include "bench_mesh.h"
 #include "bench_util.h"
 #include "mesh.h"
 
@@ -34,16 +37,18 @@ static RTCDevice new_device(void)
 {
     RTCDevice dev = rtcNewDevice("threads=1");
     if (!dev) {
-        fprintf(stderr, "bench_embree: rtcNewDevice failed (error %d)\n", (int)rtcGetDeviceError(NULL));
+        fprintf(stderr, "bench_embree: rtcNewDevice failed (error %d)\n",
+                (int)rtcGetDeviceError(NULL));
         return NULL;
     }
     rtcSetDeviceErrorFunction(dev, on_error, NULL);
     return dev;
 }
 
-/* A committed scene with one triangle geometry; *commit_s gets the time of
- * rtcCommitScene alone (buffer copies are not timed). */
-static RTCScene make_scene(RTCDevice dev, const mesh_t *m, double *commit_s)
+/* A committed scene with one triangle geometry; *commit_s gets the process
+ * CPU time of rtcCommitScene alone (buffer copies are not timed), *commit_wall
+ * its wall time. */
+static RTCScene make_scene(RTCDevice dev, const mesh_t *m, double *commit_s, double *commit_wall)
 {
     RTCScene sc = rtcNewScene(dev);
     rtcSetSceneBuildQuality(sc, RTC_BUILD_QUALITY_MEDIUM);
@@ -63,9 +68,10 @@ static RTCScene make_scene(RTCDevice dev, const mesh_t *m, double *commit_s)
     rtcCommitGeometry(g);
     rtcAttachGeometryByID(sc, g, 0);
     rtcReleaseGeometry(g);
-    double t0 = bench_now();
+    double t0 = bench_cpu_process(), w0 = bench_now();
     rtcCommitScene(sc);
-    *commit_s = bench_now() - t0;
+    *commit_s = bench_cpu_process() - t0;
+    *commit_wall = bench_now() - w0;
     return sc;
 }
 
@@ -102,8 +108,8 @@ static void cb_set_bounds(void *node, const struct RTCBounds **b, unsigned n, vo
     (void)user; /* boxes are recomputed bottom-up from the leaves below */
 }
 
-static void *cb_create_leaf(RTCThreadLocalAllocator a, const struct RTCBuildPrimitive *p,
-                            size_t n, void *user)
+static void *cb_create_leaf(RTCThreadLocalAllocator a, const struct RTCBuildPrimitive *p, size_t n,
+                            void *user)
 {
     (void)user;
     unode *u = rtcThreadLocalAlloc(a, sizeof(unode), 16);
@@ -123,7 +129,11 @@ static void *cb_create_leaf(RTCThreadLocalAllocator a, const struct RTCBuildPrim
 static double user_tree_cost(unode *root, size_t *nodes, unsigned *depth_out)
 {
     size_t cap = 1024, len = 0;
-    struct item { unode *n; unsigned depth; int state; } *st = malloc(cap * sizeof *st);
+    struct item {
+        unode *n;
+        unsigned depth;
+        int state;
+    } *st = malloc(cap * sizeof *st);
     double inner = 0, leaf = 0;
     unsigned maxd = 0;
     *nodes = 0;
@@ -172,8 +182,8 @@ static double user_tree_cost(unode *root, size_t *nodes, unsigned *depth_out)
     return sa > 0 ? (inner + leaf) / sa : (double)root->nprims;
 }
 
-static int run_build_bvh(RTCDevice dev, const mesh_t *m, double *sec, double *cost, size_t *nodes,
-                         unsigned *depth)
+static int run_build_bvh(RTCDevice dev, const mesh_t *m, double *sec, double *wall, double *cost,
+                         size_t *nodes, unsigned *depth)
 {
     struct RTCBuildPrimitive *prims = malloc((size_t)m->ntris * sizeof *prims);
     if (!prims)
@@ -199,9 +209,10 @@ static int run_build_bvh(RTCDevice dev, const mesh_t *m, double *sec, double *co
     a.setNodeChildren = cb_set_children;
     a.setNodeBounds = cb_set_bounds;
     a.createLeaf = cb_create_leaf;
-    double t0 = bench_now();
+    double t0 = bench_cpu_process(), w0 = bench_now();
     unode *root = rtcBuildBVH(&a);
-    *sec = bench_now() - t0;
+    *sec = bench_cpu_process() - t0;
+    *wall = bench_now() - w0;
     int rc = -1;
     if (root) {
         *cost = user_tree_cost(root, nodes, depth);
@@ -214,13 +225,10 @@ static int run_build_bvh(RTCDevice dev, const mesh_t *m, double *sec, double *co
 
 static int cmd_build(const char *path, int reps)
 {
-    char err[512], name[256];
+    char name[256];
     mesh_t m;
-    if (mesh_load_file(path, MESH_FMT_AUTO, NULL, &m, err, sizeof err)) {
-        fprintf(stderr, "bench_embree: %s: %s\n", path, err);
+    if (bench_load_mesh("bench_embree", path, &m, name, sizeof name))
         return 1;
-    }
-    bench_scene_name(path, name, sizeof name);
     RTCDevice dev = new_device();
     if (!dev) {
         mesh_free(&m);
@@ -228,26 +236,29 @@ static int cmd_build(const char *path, int reps)
     }
     int status = 0;
     for (int r = 0; r < reps; r++) {
-        double s = 0;
-        RTCScene sc = make_scene(dev, &m, &s);
+        double s = 0, w = 0;
+        RTCScene sc = make_scene(dev, &m, &s, &w);
         if (!sc) {
             status = 1;
             break;
         }
         rtcReleaseScene(sc);
-        bench_rec("embree_commit", "scene=%s tris=%u rep=%d sec=%.9g", name, m.ntris, r, s);
+        bench_rec("embree_commit", "scene=%s tris=%u rep=%d sec=%.9g wall=%.9g", name, m.ntris, r,
+                  s, w);
     }
     for (int r = 0; r < reps && !status; r++) {
-        double s = 0, cost = 0;
+        double s = 0, w = 0, cost = 0;
         size_t nodes = 0;
         unsigned depth = 0;
-        if (run_build_bvh(dev, &m, &s, &cost, &nodes, &depth)) {
+        if (run_build_bvh(dev, &m, &s, &w, &cost, &nodes, &depth)) {
             fprintf(stderr, "bench_embree: rtcBuildBVH failed on %s\n", path);
             status = 1;
             break;
         }
-        bench_rec("embree_bvh", "scene=%s tris=%u rep=%d sec=%.9g cost=%.9g nodes=%zu depth=%u",
-                  name, m.ntris, r, s, cost, nodes, depth);
+        bench_rec("embree_bvh",
+                  "scene=%s tris=%u rep=%d sec=%.9g wall=%.9g cost=%.9g nodes=%zu "
+                  "depth=%u",
+                  name, m.ntris, r, s, w, cost, nodes, depth);
     }
     rtcReleaseDevice(dev);
     mesh_free(&m);
@@ -256,13 +267,25 @@ static int cmd_build(const char *path, int reps)
 
 /* One pass over the ray set: rtcIntersect1 on the primary rays, rtcOccluded1
  * on the shadow rays; seconds of each loop, results into tri / tt. */
-static void trace_pass(RTCScene sc, const bench_rays *rs, int32_t *tri, float *tt, double *tp_out,
-                       double *ts_out, size_t *hits_out, size_t *occl_out)
+typedef struct pass_ctx {
+    RTCScene sc;
+    const bench_rays *rs;
+    int32_t *tri;
+    float *tt;
+    size_t hits, occl;
+} pass_ctx;
+
+static void trace_pass(void *pc, double *tp_out, double *ts_out)
 {
+    pass_ctx *c = pc;
+    RTCScene sc = c->sc;
+    const bench_rays *rs = c->rs;
+    int32_t *tri = c->tri;
+    float *tt = c->tt;
     struct RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
     size_t hits = 0, occl = 0;
-    double t0 = bench_now();
+    double t0 = bench_cpu_now();
     for (size_t i = 0; i < rs->nprimary; i++) {
         const float *q = rs->r + 7 * i;
         struct RTCRayHit rh;
@@ -282,8 +305,8 @@ static void trace_pass(RTCScene sc, const bench_rays *rs, int32_t *tri, float *t
         tt[i] = h ? rh.ray.tfar : INFINITY;
         hits += (size_t)h;
     }
-    *tp_out = bench_now() - t0;
-    t0 = bench_now();
+    *tp_out = bench_cpu_now() - t0;
+    t0 = bench_cpu_now();
     for (size_t i = rs->nprimary; i < rs->n; i++) {
         const float *q = rs->r + 7 * i;
         struct RTCRay ray;
@@ -301,50 +324,41 @@ static void trace_pass(RTCScene sc, const bench_rays *rs, int32_t *tri, float *t
         tt[i] = h ? 0.0f : INFINITY;
         occl += (size_t)h;
     }
-    *ts_out = bench_now() - t0;
-    *hits_out = hits;
-    *occl_out = occl;
+    *ts_out = bench_cpu_now() - t0;
+    c->hits = hits;
+    c->occl = occl;
 }
 
 static int cmd_trace(const char *path, const char *rays_path, int reps, const char *hits_path)
 {
-    char err[512], name[256];
+    char name[256];
     mesh_t m;
     bench_rays rs;
-    if (mesh_load_file(path, MESH_FMT_AUTO, NULL, &m, err, sizeof err)) {
-        fprintf(stderr, "bench_embree: %s: %s\n", path, err);
+    if (bench_load_mesh("bench_embree", path, &m, name, sizeof name))
         return 1;
-    }
     if (bench_rays_read(rays_path, &rs)) {
         fprintf(stderr, "bench_embree: cannot read rays %s\n", rays_path);
         mesh_free(&m);
         return 1;
     }
-    bench_scene_name(path, name, sizeof name);
     RTCDevice dev = new_device();
-    double commit = 0;
-    RTCScene sc = dev ? make_scene(dev, &m, &commit) : NULL;
+    double commit = 0, commit_wall = 0;
+    RTCScene sc = dev ? make_scene(dev, &m, &commit, &commit_wall) : NULL;
     int32_t *tri = malloc((rs.n ? rs.n : 1) * sizeof *tri);
     float *tt = malloc((rs.n ? rs.n : 1) * sizeof *tt);
     int status = 1;
     if (!sc || !tri || !tt)
         goto out;
+    pass_ctx pc = {sc, &rs, tri, tt, 0, 0};
     for (int r = 0; r < reps; r++) {
         /* One sample: mean of passes over at least 50 ms (as our tracer's). */
-        double tp = 0, ts = 0;
-        size_t hits = 0, occl = 0;
-        int loops = 0;
-        do {
-            double a, b;
-            trace_pass(sc, &rs, tri, tt, &a, &b, &hits, &occl);
-            tp += a;
-            ts += b;
-            loops++;
-        } while (tp + ts < 0.05);
-        bench_rec("embree_trace", "scene=%s tris=%u rep=%d primary=%zu shadow=%zu prim_sec=%.9g "
+        double tp, ts;
+        int loops = bench_repeat(trace_pass, &pc, 0.05, &tp, &ts);
+        bench_rec("embree_trace",
+                  "scene=%s tris=%u rep=%d primary=%zu shadow=%zu prim_sec=%.9g "
                   "shadow_sec=%.9g hits=%zu occluded=%zu loops=%d",
-                  name, m.ntris, r, rs.nprimary, rs.n - rs.nprimary, tp / loops, ts / loops, hits,
-                  occl, loops);
+                  name, m.ntris, r, rs.nprimary, rs.n - rs.nprimary, tp, ts, pc.hits, pc.occl,
+                  loops);
     }
     status = bench_hits_write(hits_path, rs.n, tri, tt) ? 1 : 0;
     if (status)

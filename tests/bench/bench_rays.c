@@ -2,12 +2,22 @@
  * cast a ray set through our tracer. See bench_rays.h. */
 #include "bench_rays.h"
 
+#include "build.h"
+#include "bvh.h"
 #include "camera.h"
 #include "render.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+/* Ray i of a set as the tracer takes it. */
+static void ray_at(const bench_rays *rs, size_t i, trace_ray *ray)
+{
+    const float *r = rs->r + 7 * i;
+    *ray = (trace_ray){{r[0], r[1], r[2]}, {r[3], r[4], r[5]}, r[6]};
+}
 
 int bench_make_rays(const mesh_t *m, const trace_bvh *tb, int w, int h, bench_rays *out)
 {
@@ -46,8 +56,8 @@ int bench_make_rays(const mesh_t *m, const trace_bvh *tb, int w, int h, bench_ra
             q[6] = ray.tmax;
         }
     for (size_t i = 0; i < np; i++) { /* shadow rays of the robust tracer's hits */
-        const float *q = out->r + 7 * i;
-        trace_ray ray = {{q[0], q[1], q[2]}, {q[3], q[4], q[5]}, q[6]};
+        trace_ray ray;
+        ray_at(out, i, &ray);
         trace_hit hit;
         if (!trace_closest(tb, &ray, &hit, NULL))
             continue;
@@ -63,58 +73,98 @@ int bench_make_rays(const mesh_t *m, const trace_bvh *tb, int w, int h, bench_ra
     return 0;
 }
 
+int bench_make_rays_default(const mesh_t *m, int w, int h, bench_rays *out, char *err,
+                            size_t errlen)
+{
+    memset(out, 0, sizeof *out);
+    bvh_build_opts bo;
+    bvh_build_opts_default(&bo);
+    bvh_t t;
+    trace_bvh tb;
+    int rc = -1;
+    if (bvh_build(m, &bo, &t, err, errlen) == 0) {
+        if (trace_bvh_build(&tb, &t, m, err, errlen) == 0) {
+            rc = bench_make_rays(m, &tb, w, h, out);
+            if (rc)
+                snprintf(err, errlen, "out of memory making the rays");
+            trace_bvh_free(&tb);
+        }
+        bvh_free(&t);
+    }
+    return rc;
+}
+
+const char *bench_path_name(bench_path path)
+{
+    return path == BENCH_FAST4 ? "fast4" : path == BENCH_FAST ? "fast" : "robust";
+}
+
+typedef int (*trace_fn)(const trace_bvh *, const trace_ray *, trace_hit *, trace_counters *);
+
 void bench_trace_set(const trace_bvh *tb, const bench_rays *rs, bench_path path, int count,
                      int32_t *tri, float *t, bench_trace_res *out)
 {
+    static const trace_fn closest[3] = {trace_closest, trace_closest4, trace_closest_bvh4};
+    static const trace_fn occluded[3] = {trace_occluded, trace_occluded4, trace_occluded_bvh4};
+    trace_fn cl = closest[path], oc = occluded[path];
     memset(out, 0, sizeof *out);
-    int (*closest)(const trace_bvh *, const trace_ray *, trace_hit *, trace_counters *) =
-        path == BENCH_FAST ? trace_closest4 : trace_closest;
-    int (*occluded)(const trace_bvh *, const trace_ray *, trace_hit *, trace_counters *) =
-        path == BENCH_FAST ? trace_occluded4 : trace_occluded;
-    double t0 = bench_now();
+    double t0 = bench_cpu_now();
     for (size_t i = 0; i < rs->nprimary; i++) {
-        const float *r = rs->r + 7 * i;
-        trace_ray ray = {{r[0], r[1], r[2]}, {r[3], r[4], r[5]}, r[6]};
+        trace_ray ray;
         trace_hit h;
-        int got = closest(tb, &ray, &h, count ? &out->prim : NULL);
+        ray_at(rs, i, &ray);
+        int got = cl(tb, &ray, &h, count ? &out->prim : NULL);
         out->hits += (size_t)got;
         if (tri) {
             tri[i] = got ? (int32_t)h.tri : -1;
             t[i] = got ? h.t : INFINITY;
         }
     }
-    out->prim_sec = bench_now() - t0;
-    t0 = bench_now();
+    out->prim_sec = bench_cpu_now() - t0;
+    t0 = bench_cpu_now();
     for (size_t i = rs->nprimary; i < rs->n; i++) {
-        const float *r = rs->r + 7 * i;
-        trace_ray ray = {{r[0], r[1], r[2]}, {r[3], r[4], r[5]}, r[6]};
+        trace_ray ray;
         trace_hit h;
-        int got = occluded(tb, &ray, &h, count ? &out->shadow : NULL);
+        ray_at(rs, i, &ray);
+        int got = oc(tb, &ray, &h, count ? &out->shadow : NULL);
         out->occluded += (size_t)got;
         if (tri) {
             tri[i] = got ? 0 : -1;
             t[i] = got ? 0.0f : INFINITY;
         }
     }
-    out->shadow_sec = bench_now() - t0;
+    out->shadow_sec = bench_cpu_now() - t0;
+}
+
+typedef struct timed_ctx {
+    const trace_bvh *tb;
+    const bench_rays *rs;
+    bench_path path;
+    bench_trace_res last;
+} timed_ctx;
+
+static void timed_pass(void *ctx, double *prim_sec, double *shadow_sec)
+{
+    timed_ctx *c = ctx;
+    bench_trace_set(c->tb, c->rs, c->path, 0, NULL, NULL, &c->last);
+    *prim_sec = c->last.prim_sec;
+    *shadow_sec = c->last.shadow_sec;
 }
 
 void bench_trace_timed(const trace_bvh *tb, const bench_rays *rs, bench_path path, double min_sec,
                        bench_trace_res *out)
 {
-    bench_trace_res acc, one;
-    memset(&acc, 0, sizeof acc);
-    int k = 0;
-    do {
-        bench_trace_set(tb, rs, path, 0, NULL, NULL, &one);
-        acc.prim_sec += one.prim_sec;
-        acc.shadow_sec += one.shadow_sec;
-        acc.hits = one.hits;
-        acc.occluded = one.occluded;
-        k++;
-    } while (acc.prim_sec + acc.shadow_sec < min_sec && k < 1000000);
-    acc.prim_sec /= k;
-    acc.shadow_sec /= k;
-    acc.loops = k;
-    *out = acc;
+    timed_ctx c;
+    memset(&c, 0, sizeof c);
+    c.tb = tb;
+    c.rs = rs;
+    c.path = path;
+    double a, b;
+    int k = bench_repeat(timed_pass, &c, min_sec, &a, &b);
+    memset(out, 0, sizeof *out);
+    out->prim_sec = a;
+    out->shadow_sec = b;
+    out->hits = c.last.hits;
+    out->occluded = c.last.occluded;
+    out->loops = k;
 }

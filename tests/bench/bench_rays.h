@@ -18,26 +18,40 @@
  * (traced with trace_closest on tb). Returns 0 or -1 (out of memory). */
 int bench_make_rays(const mesh_t *m, const trace_bvh *tb, int w, int h, bench_rays *out);
 
-/* Which of our traversals a loop uses. */
-typedef enum { BENCH_ROBUST = 0, BENCH_FAST = 1 } bench_path;
+/* The same rays for the tree every harness starts from: builds the default
+ * binned SAH tree and its traversal layout, makes the rays, frees both.
+ * Returns 0, or -1 with a message in err. */
+int bench_make_rays_default(const mesh_t *m, int w, int h, bench_rays *out, char *err,
+                            size_t errlen);
+
+/* Which of our traversals a loop uses: the binary robust path
+ * (trace_closest / trace_occluded), the fast wide path the CPU picks
+ * (trace_closest4 / trace_occluded4: 8-wide AVX2 or 4-wide), and the 4-wide
+ * path by name (trace_closest_bvh4 / trace_occluded_bvh4, what CPUs without
+ * AVX2 run). */
+typedef enum { BENCH_ROBUST = 0, BENCH_FAST = 1, BENCH_FAST4 = 2 } bench_path;
+
+/* Record name of a path: "robust", "fast", "fast4". */
+const char *bench_path_name(bench_path path);
 
 typedef struct bench_trace_res {
-    double prim_sec, shadow_sec;   /* wall time of the primary / shadow loop */
-    trace_counters prim, shadow;   /* work counters of each loop */
+    double prim_sec, shadow_sec; /* CPU seconds (this thread) of the primary / shadow loop */
+    trace_counters prim, shadow; /* work counters of each loop */
     size_t hits, occluded;
-    int loops;                     /* bench_trace_timed: passes averaged */
+    int loops; /* bench_trace_timed: passes averaged */
 } bench_trace_res;
 
 /* Casts every ray of rs through tb (closest hit for the primary rays, any hit
- * for the shadow rays) on one thread and times each loop. With count the work
+ * for the shadow rays) on one thread and times each loop (thread CPU time). With count the work
  * counters are filled (time a run without them). tri/t may be NULL; otherwise
  * they get per ray the triangle (-1 miss; shadow rays 0 / -1) and t. */
 void bench_trace_set(const trace_bvh *tb, const bench_rays *rs, bench_path path, int count,
                      int32_t *tri, float *t, bench_trace_res *out);
 
 /* One timing sample: casts the whole set (no counters) again and again until
- * at least min_sec have passed, and reports the mean seconds per pass, so a
- * sample is long enough to rise above the noise of a shared machine. */
+ * at least min_sec have passed (bench_repeat), and reports the mean seconds
+ * per pass, so a sample is long enough to rise above the noise of a shared
+ * machine. */
 void bench_trace_timed(const trace_bvh *tb, const bench_rays *rs, bench_path path, double min_sec,
                        bench_trace_res *out);
 

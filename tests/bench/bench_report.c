@@ -49,13 +49,24 @@ void rep_na(FILE *f, const db *d, const char *section)
     fprintf(f, "_Not available in this run: %s._\n\n", db_meta(d, key, "no measurements recorded"));
 }
 
+size_t rep_section(FILE *f, const db *d, const char *title, const char *type, const char *skip,
+                   const char **sc)
+{
+    size_t ns = db_distinct(d, type, "scene", sc, REP_MAXS);
+    fprintf(f, "## %s\n\n", title);
+    if (!ns)
+        rep_na(f, d, skip);
+    return ns;
+}
+
 static void header(FILE *f, const db *d)
 {
-    fprintf(f, "# bvhopt benchmark report\n\n"
-               "Written by `make bench%s` (tests/bench/run.sh); every number below comes from the "
-               "run that wrote this file (raw records: `raw.txt` next to it). The machine is "
-               "shared and noisy: read medians, the [min, max] spread and the ratios, not single "
-               "digits.\n\n",
+    fprintf(f,
+            "# bvhopt benchmark report\n\n"
+            "Written by `make bench%s` (tests/bench/run.sh); every number below comes from the "
+            "run that wrote this file (raw records: `raw.txt` next to it). The machine is "
+            "shared and noisy: read medians, the [min, max] spread and the ratios, not single "
+            "digits.\n\n",
             strcmp(db_meta(d, "quick", "0"), "0") ? " QUICK=1" : "");
     static const char *const keys[][2] = {
         {"date", "date"},
@@ -72,12 +83,17 @@ static void header(FILE *f, const db *d)
         {"mode", "mode"},
         {"threads", "threads"},
         {"cost_model", "cost model"},
-        {"reps", "timing runs per measurement"},
+        {"reps", "timing runs per measurement (builds, traces, Table 6)"},
+        {"opt_reps", "runs of insertion per scene (Table 1; render sample pairs)"},
         {"load_reps", "load processes per loader and file"},
         {"rays", "bench image (primary rays)"},
         {"opt_cap", "optimizer time cap (0 = none)"},
+        {"budget", "fixed optimizer budget (Table 2), s"},
+        {"scale_batches", "batches of the fixed-work scaling runs (Table 6)"},
         {"scenes", "scenes"},
-        {"elapsed", "bench wall time"},
+        {"predicted", "predicted duration"},
+        {"section_times", "time per section"},
+        {"elapsed", "bench wall time (harnesses, without the service section)"},
     };
     fprintf(f, "| | |\n|---|---|\n");
     for (size_t i = 0; i < sizeof keys / sizeof *keys; i++) {

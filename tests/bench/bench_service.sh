@@ -10,7 +10,8 @@
 #     besides explicit 429 (queue full) / 503;
 #  2. memory: daemon RSS after warm-up, after 100 jobs + >= 10,000 requests,
 #     and after another 100 jobs + >= 10,000 requests (growth in the second
-#     round = no leak; the first round fills the documented caches);
+#     round = no leak; the first round fills the documented caches); QUICK
+#     runs rounds of 40 jobs + 4,000 requests (SERVICE_MEM_JOBS/_REQUESTS);
 #  3. while every worker is busy (2 long jobs, --workers 2 = the cores):
 #     p50 / p99 of GET /v1/jobs/{id} of a running job and of GET /healthz;
 #  4. overhead: the same job (100k-triangle sphere, same parameters and
@@ -28,7 +29,10 @@ OUT=${OUT:-tests/bench/out}
 QUICK=${QUICK:-0}
 RUNS=${SERVICE_RUNS:-5}
 DUR=${SERVICE_SECONDS:-8}
-[ "$QUICK" = 1 ] && { RUNS=${SERVICE_RUNS:-3}; DUR=${SERVICE_SECONDS:-4}; }
+MEM_JOBS=${SERVICE_MEM_JOBS:-100}
+MEM_REQS=${SERVICE_MEM_REQUESTS:-10000}
+[ "$QUICK" = 1 ] && { RUNS=${SERVICE_RUNS:-3}; DUR=${SERVICE_SECONDS:-4};
+    MEM_JOBS=${SERVICE_MEM_JOBS:-40}; MEM_REQS=${SERVICE_MEM_REQUESTS:-4000}; }
 D=$BUILD/bvhoptd
 CLI=$BUILD/bvhopt
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
@@ -135,7 +139,11 @@ cmd = sys.argv[2]
 if cmd == "seed":  # one mesh and one finished job for the status routes
     _, mid = upload("seed")
     _, jid = submit(mid, 10)
-    while status(jid)["status"] != "done":
+    while True:
+        st = status(jid)
+        if st["status"] == "done": break
+        if st["status"] not in ("queued", "running"):
+            sys.exit("seed job %s ended %s: %s" % (jid, st["status"], st.get("error")))
         time.sleep(0.02)
     print(mid, jid)
 elif cmd == "load":  # uploads and submissions for N seconds; prints the status counts
@@ -223,9 +231,13 @@ svc() { "$PY" "$W/svc.py" "$ROOT" "$@"; }
 # ---------- 1. load ----------
 log "load: wrk on status and list routes for ${DUR}s while uploads and jobs run"
 daemon load --workers 2 --max-queue 20
-set -- $(svc seed "$PORT")
-MID=$1
-JID=$2
+seed() { # one mesh and one finished job; sets MID and JID or ends the section
+    set -- $(svc seed "$PORT")
+    [ $# = 2 ] || { log "the seed job did not finish: $(tail -1 "$W/$n.log")"; exit 1; }
+    MID=$1
+    JID=$2
+}
+seed
 svc load "$PORT" "$DUR" "$MID" > "$W/load.out" &
 LPID=$!
 WL=$(wrk_mix "$DUR" 8 "/v1/jobs/$JID" "/v1/jobs?limit=20" "/v1/meshes?limit=20" /healthz)
@@ -236,17 +248,15 @@ echo "loadgen $LOADGEN" >> "$RAW"
 stop_daemon
 
 # ---------- 2. memory ----------
-log "memory: RSS after warm-up, after 100 jobs + 10,000 requests, after another round"
+log "memory: RSS after warm-up, after $MEM_JOBS jobs + $MEM_REQS requests, after another round"
 daemon mem --workers 2
-set -- $(svc seed "$PORT")
-MID=$1
-JID=$2
+seed
 wrk_mix 1 4 "/v1/jobs/$JID" "/v1/jobs?limit=50" /v1/meshes >/dev/null
 R0=$(rss)
 mem_round() {
-    svc jobs "$PORT" 100 "$MID" >/dev/null
+    svc jobs "$PORT" "$MEM_JOBS" "$MID" >/dev/null
     total=0
-    while [ $total -lt 10000 ]; do
+    while [ $total -lt "$MEM_REQS" ]; do
         l=$(wrk_mix 2 4 "/v1/jobs/$JID" "/v1/jobs?limit=50" "/v1/jobs/$JID/history" /v1/meshes)
         total=$((total + $(field "$l" requests)))
     done
@@ -256,7 +266,7 @@ N1=$(mem_round)
 R1=$(rss)
 N2=$(mem_round)
 R2=$(rss)
-echo "memory rss_kb_start=$R0 rss_kb_round1=$R1 rss_kb_round2=$R2 requests1=$N1 requests2=$N2 jobs_per_round=100" >> "$RAW"
+echo "memory rss_kb_start=$R0 rss_kb_round1=$R1 rss_kb_round2=$R2 requests1=$N1 requests2=$N2 jobs_per_round=$MEM_JOBS" >> "$RAW"
 stop_daemon
 
 # ---------- 3. status latency while all workers are busy ----------
@@ -309,8 +319,8 @@ LGBAD=$(echo "$LOADGEN" | tr ' ' '\n' | grep -vE ':(200|201|202|429|503)=' | tr 
     echo "| load: uploads and submissions meanwhile | $LOADGEN |"
     echo "| load: errors besides 429/503 | $( [ -z "$(bad_status "$LST")$LGBAD" ] && [ "$errs" = 0/0/0/0 ] && echo none || echo "**$(bad_status "$LST") $LGBAD $errs**") |"
     echo "| memory: RSS after warm-up | $R0 kB |"
-    echo "| memory: after 100 jobs + $N1 requests | $R1 kB |"
-    echo "| memory: after another 100 jobs + $N2 requests | $R2 kB (round 2 growth $((R2 - R1)) kB) |"
+    echo "| memory: after $MEM_JOBS jobs + $N1 requests | $R1 kB |"
+    echo "| memory: after another $MEM_JOBS jobs + $N2 requests | $R2 kB (round 2 growth $((R2 - R1)) kB) |"
     echo "| all workers busy: GET /v1/jobs/{id} of a running job | $(ms "$WJ" rps) req/s, p50 $(ms "$WJ" p50_ms) ms, p99 $(ms "$WJ" p99_ms) ms |"
     echo "| all workers busy: GET /healthz | $(ms "$WH" rps) req/s, p50 $(ms "$WH" p50_ms) ms, p99 $(ms "$WH" p99_ms) ms |"
     echo "| overhead: \`bvhopt run\` vs daemon, sphere 100k, $ITERS iterations, seed 1 (median of $(ms "$OV" runs)) | CLI $(ms "$OV" cli_s) s (process start to exit), daemon $(ms "$OV" daemon_s) s (POST to seen done, polled every 20 ms; the job itself $(ms "$OV" daemon_job_s) s): +$(ms "$OV" overhead_s) s ($(ms "$OV" overhead_pct) %); optimizer alone $(ms "$OV" cli_opt_s) s vs $(ms "$OV" daemon_opt_s) s; same final cost: $(ms "$OV" same_cost) |"

@@ -3,7 +3,8 @@
  *
  *   bench_tinyobj FILE
  * One load per process, so the peak RSS (getrusage ru_maxrss) is this load's:
- *   load loader=tinyobj scene=S bytes=B tris=T sec=X rss=R rss0=R0
+ *   load loader=tinyobj scene=S bytes=B tris=T sec=X wall=W rss=R rss0=R0
+ * sec is process CPU seconds (user + system) of the load, wall its wall time;
  * rss0 is the peak before loading (the process's own baseline). */
 #include <tiny_obj_loader.h>
 
@@ -27,9 +28,9 @@ int main(int argc, char **argv)
     std::vector<tinyobj::shape_t> shapes;
     std::vector<tinyobj::material_t> materials;
     std::string warn, err;
-    double t0 = bench_now();
+    double t0 = bench_cpu_process(), w0 = bench_now();
     bool ok = tinyobj::LoadObj(&attrib, &shapes, &materials, &warn, &err, path, NULL, true);
-    double sec = bench_now() - t0;
+    double sec = bench_cpu_process() - t0, wall = bench_now() - w0;
     if (!ok) {
         std::fprintf(stderr, "bench_tinyobj: %s: %s\n", path, err.c_str());
         return 1;
@@ -37,7 +38,7 @@ int main(int argc, char **argv)
     size_t tris = 0;
     for (size_t i = 0; i < shapes.size(); i++)
         tris += shapes[i].mesh.num_face_vertices.size();
-    bench_rec("load", "loader=tinyobj scene=%s bytes=%zu tris=%zu sec=%.9g rss=%zu rss0=%zu", name,
-              bench_file_size(path), tris, sec, bench_peak_rss(), rss0);
+    bench_rec("load", "loader=tinyobj scene=%s bytes=%zu tris=%zu sec=%.9g wall=%.9g rss=%zu "
+              "rss0=%zu", name, bench_file_size(path), tris, sec, wall, bench_peak_rss(), rss0);
     return 0;
 }

@@ -10,9 +10,11 @@
  *     binned SAH tree with one triangle per leaf (what the optimizer works on)
  *     and the same tree collapsed to leaves of up to 4 triangles where SAH
  *     says so. When the fast path is the 8-wide one, the 4-wide SSE2 path
- *     (what CPUs without AVX2 run) is timed too, as path=fast4. Then checks a sample of rays (evenly strided over all rays; as
- *     many as WORK brute-force ray/triangle tests allow, at least 50) against
- *     bench_brute_ray, for each of our four and for Embree's hits file.
+ *     (what CPUs without AVX2 run) is timed too, as path=fast4. Then checks
+ *     a sample of rays (evenly strided over all rays; as many as WORK
+ *     brute-force ray/triangle tests allow, at least 50) against
+ *     bench_brute_ray, for each of our paths and for Embree's hits file.
+ *     Timings are CPU seconds of the tracing thread.
  *
  * Records: trace (REPS timing samples per tree and path, each the mean of
  * passes over at least BENCH_MIN_SAMPLE seconds), trace_work (nodes and
@@ -24,6 +26,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "bench_mesh.h"
 #include "bench_rays.h"
 #include "bench_util.h"
 #include "build.h"
@@ -33,31 +36,17 @@
 
 static int cmd_rays(const char *path, int w, int h, const char *out)
 {
-    char err[512];
+    char err[512], name[256];
     mesh_t m;
-    if (mesh_load_file(path, MESH_FMT_AUTO, NULL, &m, err, sizeof err)) {
-        fprintf(stderr, "bench_trace: %s: %s\n", path, err);
-        return 1;
-    }
-    bvh_build_opts bo;
-    bvh_build_opts_default(&bo);
-    bvh_t t;
-    trace_bvh tb;
     bench_rays rs;
-    int rc = 1;
-    if (bvh_build(&m, &bo, &t, err, sizeof err) == 0) {
-        if (trace_bvh_build(&tb, &t, &m, err, sizeof err) == 0) {
-            if (bench_make_rays(&m, &tb, w, h, &rs) == 0) {
-                rc = bench_rays_write(out, &rs) ? 1 : 0;
-                if (rc)
-                    snprintf(err, sizeof err, "cannot write %s", out);
-                bench_rays_free(&rs);
-            } else {
-                snprintf(err, sizeof err, "out of memory");
-            }
-            trace_bvh_free(&tb);
-        }
-        bvh_free(&t);
+    if (bench_load_mesh("bench_trace", path, &m, name, sizeof name))
+        return 1;
+    int rc = bench_make_rays_default(&m, w, h, &rs, err, sizeof err) ? 1 : 0;
+    if (!rc) {
+        rc = bench_rays_write(out, &rs) ? 1 : 0;
+        if (rc)
+            snprintf(err, sizeof err, "cannot write %s", out);
+        bench_rays_free(&rs);
     }
     if (rc)
         fprintf(stderr, "bench_trace: %s: %s\n", path, err);
@@ -95,74 +84,19 @@ static void check(const char *scene, const char *who, const ref_sample *s, const
               who, s->n, hitmiss, tdiff, ties);
 }
 
-/* The 4-wide path by name (path=fast4): bench_trace_set / bench_trace_timed
- * for trace_closest_bvh4 / trace_occluded_bvh4. */
-static void set4(const trace_bvh *tb, const bench_rays *rs, int count, int32_t *tri, float *t,
-                 bench_trace_res *out)
-{
-    memset(out, 0, sizeof *out);
-    double t0 = bench_now();
-    for (size_t i = 0; i < rs->nprimary; i++) {
-        const float *r = rs->r + 7 * i;
-        trace_ray ray = {{r[0], r[1], r[2]}, {r[3], r[4], r[5]}, r[6]};
-        trace_hit h;
-        int got = trace_closest_bvh4(tb, &ray, &h, count ? &out->prim : NULL);
-        out->hits += (size_t)got;
-        if (tri) {
-            tri[i] = got ? (int32_t)h.tri : -1;
-            t[i] = got ? h.t : INFINITY;
-        }
-    }
-    out->prim_sec = bench_now() - t0;
-    t0 = bench_now();
-    for (size_t i = rs->nprimary; i < rs->n; i++) {
-        const float *r = rs->r + 7 * i;
-        trace_ray ray = {{r[0], r[1], r[2]}, {r[3], r[4], r[5]}, r[6]};
-        int got = trace_occluded_bvh4(tb, &ray, NULL, count ? &out->shadow : NULL);
-        out->occluded += (size_t)got;
-        if (tri) {
-            tri[i] = got ? 0 : -1;
-            t[i] = got ? 0.0f : INFINITY;
-        }
-    }
-    out->shadow_sec = bench_now() - t0;
-}
-
-static void timed4(const trace_bvh *tb, const bench_rays *rs, bench_trace_res *out)
-{
-    bench_trace_res acc, one;
-    memset(&acc, 0, sizeof acc);
-    int k = 0;
-    do {
-        set4(tb, rs, 0, NULL, NULL, &one);
-        acc.prim_sec += one.prim_sec;
-        acc.shadow_sec += one.shadow_sec;
-        acc.hits = one.hits;
-        acc.occluded = one.occluded;
-        k++;
-    } while (acc.prim_sec + acc.shadow_sec < BENCH_MIN_SAMPLE && k < 1000000);
-    acc.prim_sec /= k;
-    acc.shadow_sec /= k;
-    acc.loops = k;
-    *out = acc;
-}
-
 static int cmd_run(const char *path, const char *rays_path, int reps, double work,
                    const char *embree_hits)
 {
     char err[512], name[256];
     mesh_t m;
     bench_rays rs;
-    if (mesh_load_file(path, MESH_FMT_AUTO, NULL, &m, err, sizeof err)) {
-        fprintf(stderr, "bench_trace: %s: %s\n", path, err);
+    if (bench_load_mesh("bench_trace", path, &m, name, sizeof name))
         return 1;
-    }
     if (bench_rays_read(rays_path, &rs)) {
         fprintf(stderr, "bench_trace: cannot read %s\n", rays_path);
         mesh_free(&m);
         return 1;
     }
-    bench_scene_name(path, name, sizeof name);
 
     /* Reference on an evenly strided sample. */
     ref_sample s = {0};
@@ -208,31 +142,24 @@ static int cmd_run(const char *path, const char *rays_path, int reps, double wor
         }
         int npaths = tb.n8 ? 3 : 2; /* fast4: the 4-wide path when the fast one is 8-wide */
         for (int p = 0; p < npaths; p++) {
-            const char *pname = p == 2 ? "fast4" : p ? "fast" : "robust";
+            const char *pname = bench_path_name((bench_path)p);
             bench_trace_res res;
             for (int r = 0; r < reps; r++) {
-                if (p == 2)
-                    timed4(&tb, &rs, &res);
-                else
-                    bench_trace_timed(&tb, &rs, (bench_path)p, BENCH_MIN_SAMPLE, &res);
-                bench_rec("trace", "scene=%s tris=%u tree=%s path=%s rep=%d primary=%zu "
+                bench_trace_timed(&tb, &rs, (bench_path)p, BENCH_MIN_SAMPLE, &res);
+                bench_rec("trace",
+                          "scene=%s tris=%u tree=%s path=%s rep=%d primary=%zu "
                           "shadow=%zu prim_sec=%.9g shadow_sec=%.9g hits=%zu occluded=%zu "
-                          "loops=%d", name, m.ntris, tree_names[ti], pname, r, rs.nprimary,
-                          rs.n - rs.nprimary, res.prim_sec, res.shadow_sec, res.hits,
-                          res.occluded, res.loops);
+                          "loops=%d",
+                          name, m.ntris, tree_names[ti], pname, r, rs.nprimary, rs.n - rs.nprimary,
+                          res.prim_sec, res.shadow_sec, res.hits, res.occluded, res.loops);
             }
-            if (p == 2)
-                set4(&tb, &rs, 0, tri, tt, &res);
-            else
-                bench_trace_set(&tb, &rs, (bench_path)p, 0, tri, tt, &res);
+            bench_trace_set(&tb, &rs, (bench_path)p, 0, tri, tt, &res);
             char who[64];
             snprintf(who, sizeof who, "%s/%s", pname, tree_names[ti]);
             check(name, who, &s, &rs, tri, tt);
-            if (p == 2)
-                set4(&tb, &rs, 1, NULL, NULL, &res);
-            else
-                bench_trace_set(&tb, &rs, (bench_path)p, 1, NULL, NULL, &res);
-            bench_rec("trace_work", "scene=%s tree=%s path=%s prim_nodes=%.6g prim_tris=%.6g "
+            bench_trace_set(&tb, &rs, (bench_path)p, 1, NULL, NULL, &res);
+            bench_rec("trace_work",
+                      "scene=%s tree=%s path=%s prim_nodes=%.6g prim_tris=%.6g "
                       "shadow_nodes=%.6g shadow_tris=%.6g sah=%.9g leaves=%u kind=%s",
                       name, tree_names[ti], pname,
                       res.prim.rays ? (double)res.prim.nodes / (double)res.prim.rays : 0,
@@ -240,7 +167,9 @@ static int cmd_run(const char *path, const char *rays_path, int reps, double wor
                       res.shadow.rays ? (double)res.shadow.nodes / (double)res.shadow.rays : 0,
                       res.shadow.rays ? (double)res.shadow.tris / (double)res.shadow.rays : 0,
                       bvh_cost(&trees[ti], BVH_COST_DEFAULT), bvh_leaves(&trees[ti]),
-                      p == 2 ? trace_wide4_kind() : p ? trace_wide_kind() : "bvh2");
+                      p == 2 ? trace_wide4_kind()
+                      : p    ? trace_wide_kind()
+                             : "bvh2");
         }
         trace_bvh_free(&tb);
     }

@@ -10,11 +10,26 @@
 #include <sys/stat.h>
 #include <time.h>
 
-double bench_now(void)
+static double clock_sec(clockid_t id)
 {
     struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
+    clock_gettime(id, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+double bench_now(void)
+{
+    return clock_sec(CLOCK_MONOTONIC);
+}
+
+double bench_cpu_now(void)
+{
+    return clock_sec(CLOCK_THREAD_CPUTIME_ID);
+}
+
+double bench_cpu_process(void)
+{
+    return clock_sec(CLOCK_PROCESS_CPUTIME_ID);
 }
 
 size_t bench_peak_rss(void)
@@ -40,6 +55,23 @@ const char *bench_scene_name(const char *path, char *buf, size_t len)
     if (dot && dot != buf)
         *dot = 0;
     return buf;
+}
+
+int bench_repeat(void (*pass)(void *ctx, double *a, double *b), void *ctx, double min_sec,
+                 double *a, double *b)
+{
+    double sa = 0, sb = 0;
+    int k = 0;
+    do {
+        double x = 0, y = 0;
+        pass(ctx, &x, &y);
+        sa += x;
+        sb += y;
+        k++;
+    } while (sa + sb < min_sec && k < 1000000);
+    *a = sa / k;
+    *b = sb / k;
+    return k;
 }
 
 void bench_rec(const char *type, const char *fmt, ...)

@@ -17,8 +17,16 @@
 extern "C" {
 #endif
 
-/* Seconds on CLOCK_MONOTONIC. */
+/* Seconds on CLOCK_MONOTONIC (wall time). */
 double bench_now(void);
+
+/* CPU seconds of the calling thread (CLOCK_THREAD_CPUTIME_ID) and of the
+ * whole process (CLOCK_PROCESS_CPUTIME_ID). On a shared machine these leave
+ * out the time other processes held the core, which wall time does not; the
+ * bench times single-threaded loops with the thread clock and builds (which
+ * a library might hand to helper threads) with the process clock. */
+double bench_cpu_now(void);
+double bench_cpu_process(void);
 
 /* Peak resident set size of this process so far, in bytes (getrusage). */
 size_t bench_peak_rss(void);
@@ -28,6 +36,14 @@ size_t bench_file_size(const char *path);
 
 /* Scene name from a path: basename without extension. Returns buf. */
 const char *bench_scene_name(const char *path, char *buf, size_t len);
+
+/* One timing sample of a pass made of two timed loops (the primary and the
+ * shadow rays): calls pass(ctx, &a, &b), which returns the seconds of each
+ * loop, until the summed seconds reach min_sec (at least once, at most a
+ * million times). *a and *b get the mean seconds per pass; returns the
+ * number of passes. */
+int bench_repeat(void (*pass)(void *ctx, double *a, double *b), void *ctx, double min_sec,
+                 double *a, double *b);
 
 /* Prints a record: bench_rec("build", "scene=%s sec=%.9g", ...). */
 void bench_rec(const char *type, const char *fmt, ...)
@@ -40,7 +56,7 @@ void bench_rec(const char *type, const char *fmt, ...)
  * ox oy oz dx dy dz tmax per ray. The first nprimary rays are camera rays
  * (closest hit), the rest shadow rays (any hit). */
 typedef struct bench_rays {
-    float *r;        /* 7 floats per ray */
+    float *r; /* 7 floats per ray */
     size_t n, nprimary;
 } bench_rays;
 

@@ -7,28 +7,26 @@
 
 #include "report.h"
 
-#define MAXS 256
-
 void rep_table3(FILE *f, const db *d)
 {
-    const char *sc[MAXS];
-    size_t ns = db_distinct(d, "build", "scene", sc, MAXS);
-    fprintf(f, "## Table 3: builders against Embree 3\n\n");
-    if (!ns) {
-        rep_na(f, d, "build");
+    const char *sc[REP_MAXS];
+    size_t ns = rep_section(f, d, "Table 3: builders against Embree 3", "build", "build", sc);
+    if (!ns)
         return;
-    }
-    fprintf(f, "One thread, leaf size 1, C_T = 1, C_I = 1. Times in ms: median [min, max] of %s "
-               "runs. Embree: device `threads=1` in its own process; *commit* is "
-               "`rtcCommitScene` (quality MEDIUM, its own BVH4 with its own leaves), *BuildBVH* is "
-               "`rtcBuildBVH` (MEDIUM, binary, leaf size 1) into user nodes, whose SAH cost is "
-               "evaluated with our definition. Mtris/s = triangles / median time. Ratios are ours / "
-               "Embree's (below 1 = ours faster).\n\n",
+    fprintf(f,
+            "One thread, leaf size 1, C_T = 1, C_I = 1. Times in ms of process CPU time (user + "
+            "system; a shared machine inflates wall time, not this): median [min, max] of %s "
+            "runs. Embree: device `threads=1` in its own process; *commit* is "
+            "`rtcCommitScene` (quality MEDIUM, its own BVH4 with its own leaves), *BuildBVH* is "
+            "`rtcBuildBVH` (MEDIUM, binary, leaf size 1) into user nodes, whose SAH cost is "
+            "evaluated with our definition. Mtris/s = triangles / median time. Ratios are ours / "
+            "Embree's (below 1 = ours faster).\n\n",
             db_meta(d, "reps", "?"));
     fprintf(f, "| scene | triangles | median ms | binned ms | sweep ms | Embree commit ms | Embree "
                "BuildBVH ms | binned Mtris/s | Embree commit Mtris/s | binned / commit time | "
-               "sweep / binned time |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
-    char b[9][96];
+               "binned / BuildBVH time | sweep / binned time |\n"
+               "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    char b[10][96];
     for (size_t i = 0; i < ns; i++) {
         const rec *r0 = db_first(d, "build", "scene", sc[i], NULL);
         double tris = rec_num(r0, "tris");
@@ -37,20 +35,22 @@ void rep_table3(FILE *f, const db *d)
         stat ss = db_stat(d, "sec", "build", "scene", sc[i], "builder", "sah_sweep", NULL);
         stat ec = db_stat(d, "sec", "embree_commit", "scene", sc[i], NULL);
         stat eb = db_stat(d, "sec", "embree_bvh", "scene", sc[i], NULL);
-        fprintf(f, "| %s | %.0f | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", sc[i], tris,
+        fprintf(f, "| %s | %.0f | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", sc[i], tris,
                 fmt_stat(b[0], 96, sm, 1e3, 1), fmt_stat(b[1], 96, sb, 1e3, 1),
                 fmt_stat(b[2], 96, ss, 1e3, 1), fmt_stat(b[3], 96, ec, 1e3, 1),
                 fmt_stat(b[4], 96, eb, 1e3, 1), fmt_num(b[5], 96, tris / sb.med / 1e6, 2),
                 fmt_num(b[6], 96, tris / ec.med / 1e6, 2), fmt_ratio(b[7], 96, sb.med, ec.med),
-                fmt_ratio(b[8], 96, ss.med, sb.med));
+                fmt_ratio(b[9], 96, sb.med, eb.med), fmt_ratio(b[8], 96, ss.med, sb.med));
     }
-    fprintf(f, "\nSAH cost of the trees (C_T = 1, C_I = 1, leaf size 1). *check*: every tree passed "
-               "`bvh_validate` and the bench's own recount of the cost (boxes refitted to the "
-               "triangles) equals `bvh_cost` to 1e-9.\n\n"
-               "| scene | median | binned | sweep | Embree BuildBVH | binned / Embree | sweep / "
-               "Embree | check |\n|---|---:|---:|---:|---:|---:|---:|---|\n");
+    fprintf(f,
+            "\nSAH cost of the trees (C_T = 1, C_I = 1, leaf size 1). *check*: every tree passed "
+            "`bvh_validate` and the bench's own recount of the cost (boxes refitted to the "
+            "triangles) equals `bvh_cost` to 1e-9.\n\n"
+            "| scene | median | binned | sweep | Embree BuildBVH | binned / Embree | sweep / "
+            "Embree | check |\n|---|---:|---:|---:|---:|---:|---:|---|\n");
     for (size_t i = 0; i < ns; i++) {
-        double cm = rec_num(db_first(d, "build", "scene", sc[i], "builder", "median", NULL), "cost");
+        double cm =
+            rec_num(db_first(d, "build", "scene", sc[i], "builder", "median", NULL), "cost");
         double cb =
             rec_num(db_first(d, "build", "scene", sc[i], "builder", "sah_binned", NULL), "cost");
         double cs =
@@ -87,24 +87,24 @@ static double mrays(const db *d, const char *type, const char *scene, const char
 
 void rep_table4(FILE *f, const db *d)
 {
-    const char *sc[MAXS];
-    size_t ns = db_distinct(d, "trace", "scene", sc, MAXS);
-    fprintf(f, "## Table 4: tracing against Embree 3\n\n");
-    if (!ns) {
-        rep_na(f, d, "trace");
+    const char *sc[REP_MAXS];
+    size_t ns = rep_section(f, d, "Table 4: tracing against Embree 3", "trace", "trace", sc);
+    if (!ns)
         return;
-    }
     const rec *w = db_first(d, "trace_work", "path", "fast", NULL);
-    fprintf(f, "One thread, the same rays for every tracer (the bench camera of "
-               "`tests/bench/bench_rays.h`: %s primary rays, one shadow ray per primary hit), "
-               "Mrays/s = rays / median of %s timing samples (each the mean of passes over >= 50 "
-               "ms; Embree timed the same way). Ours: *robust* = binary BVH (`trace_closest` / "
-               "`trace_occluded`: 64-byte nodes holding both child boxes, watertight triangles, Ize "
-               "boxes); *fast* = the wide BVH collapsed from the binary one: 8-wide AVX2 when the CPU has it, else 4-wide SSE2 (`trace_closest4` / "
-               "`trace_occluded4`, implementation `%s`). Trees: *leaf1* = binned SAH with one "
-               "triangle per leaf, *c4* = the same collapsed to leaves of up to 4 triangles where "
-               "SAH says so. Embree: `rtcIntersect1` / `rtcOccluded1` on its own BVH (commit "
-               "quality MEDIUM, default scene flags, i.e. not `RTC_SCENE_FLAG_ROBUST`).\n\n",
+    fprintf(f,
+            "One thread, the same rays for every tracer (the bench camera of "
+            "`tests/bench/bench_rays.h`: %s primary rays, one shadow ray per primary hit), "
+            "Mrays/s = rays / median of %s timing samples (each the mean of passes over >= 50 "
+            "ms of CPU time of the tracing thread; Embree timed the same way). Ours: *robust* = "
+            "binary BVH (`trace_closest` / "
+            "`trace_occluded`: 64-byte nodes holding both child boxes, watertight triangles, Ize "
+            "boxes); *fast* = the wide BVH collapsed from the binary one: 8-wide AVX2 when the CPU "
+            "has it, else 4-wide SSE2 (`trace_closest4` / "
+            "`trace_occluded4`, implementation `%s`). Trees: *leaf1* = binned SAH with one "
+            "triangle per leaf, *c4* = the same collapsed to leaves of up to 4 triangles where "
+            "SAH says so. Embree: `rtcIntersect1` / `rtcOccluded1` on its own BVH (commit "
+            "quality MEDIUM, default scene flags, i.e. not `RTC_SCENE_FLAG_ROBUST`).\n\n",
             db_meta(d, "rays", "?"), db_meta(d, "reps", "?"), w ? rec_get(w, "kind") : "?");
     fprintf(f, "| scene | triangles | kind | Embree | robust leaf1 | fast leaf1 | robust c4 | fast "
                "c4 | best fast / Embree | robust leaf1 / Embree |\n"
@@ -136,10 +136,10 @@ void rep_table4(FILE *f, const db *d)
     static const char *trees[2] = {"binned_leaf1", "binned_collapse4"};
     for (size_t i = 0; i < ns; i++)
         for (int t = 0; t < 2; t++) {
-            const rec *r = db_first(d, "trace_work", "scene", sc[i], "tree", trees[t], "path",
-                                    "robust", NULL);
-            const rec *q = db_first(d, "trace_work", "scene", sc[i], "tree", trees[t], "path",
-                                    "fast", NULL);
+            const rec *r =
+                db_first(d, "trace_work", "scene", sc[i], "tree", trees[t], "path", "robust", NULL);
+            const rec *q =
+                db_first(d, "trace_work", "scene", sc[i], "tree", trees[t], "path", "fast", NULL);
             if (!r)
                 continue;
             fprintf(f, "| %s | %s | %s | %s | %s | %s | %s | %s |\n", sc[i], trees[t],
@@ -162,9 +162,9 @@ void rep_table4(FILE *f, const db *d)
         size_t n = 0;
         const rec **m = db_select(d, &n, "mismatch", "scene", sc[i], NULL);
         for (size_t k = 0; k < n; k++)
-            fprintf(f, "| %s | %.0f | %s | %.0f | %.0f | %.0f |\n", sc[i],
-                    rec_num(m[k], "sample"), rec_get(m[k], "tracer"), rec_num(m[k], "hitmiss"),
-                    rec_num(m[k], "tdiff"), rec_num(m[k], "ties"));
+            fprintf(f, "| %s | %.0f | %s | %.0f | %.0f | %.0f |\n", sc[i], rec_num(m[k], "sample"),
+                    rec_get(m[k], "tracer"), rec_num(m[k], "hitmiss"), rec_num(m[k], "tdiff"),
+                    rec_num(m[k], "ties"));
         free(m);
     }
     fprintf(f, "\n");
@@ -172,22 +172,22 @@ void rep_table4(FILE *f, const db *d)
 
 void rep_table5(FILE *f, const db *d)
 {
-    const char *sc[MAXS];
-    size_t ns = db_distinct(d, "load", "scene", sc, MAXS);
-    fprintf(f, "## Table 5: loading OBJ against tinyobjloader\n\n");
-    if (!ns) {
-        rep_na(f, d, "load");
+    const char *sc[REP_MAXS];
+    size_t ns = rep_section(f, d, "Table 5: loading OBJ against tinyobjloader", "load", "load", sc);
+    if (!ns)
         return;
-    }
-    fprintf(f, "One load per process (so each peak RSS is that load's), %s processes per loader "
-               "and file; MB/s = file bytes / 1e6 / seconds, median [min, max]. Ours: "
-               "`mesh_load_file` (memory-mapped, positions as float in the mesh frame + 32-bit "
-               "indices). tinyobjloader: `tinyobj::LoadObj` (triangulate on) from Debian's "
-               "`libtinyobjloader-dev`, linked as Debian ships it. Peak RSS = `ru_maxrss` after "
-               "the load; *+load* = its growth over the peak before the load (the process's own "
-               "baseline), which is what the limit is checked against; file pages mapped by our "
-               "loader count as resident. *limit* = file size + 1.5 x the stored mesh (issue #2).\n\n",
-            db_meta(d, "load_reps", "?"));
+    fprintf(
+        f,
+        "One load per process (so each peak RSS is that load's), %s processes per loader "
+        "and file; MB/s = file bytes / 1e6 / process CPU seconds (user + system, so page faults of "
+        "the mapped file count), median [min, max]. Ours: "
+        "`mesh_load_file` (memory-mapped, positions as float in the mesh frame + 32-bit "
+        "indices). tinyobjloader: `tinyobj::LoadObj` (triangulate on) from Debian's "
+        "`libtinyobjloader-dev`, linked as Debian ships it. Peak RSS = `ru_maxrss` after "
+        "the load; *+load* = its growth over the peak before the load (the process's own "
+        "baseline), which is what the limit is checked against; file pages mapped by our "
+        "loader count as resident. *limit* = file size + 1.5 x the stored mesh (issue #2).\n\n",
+        db_meta(d, "load_reps", "?"));
     fprintf(f, "| scene | MB | ours MB/s | tinyobj MB/s | ours / tinyobj | ours peak MB (+load) | "
                "tinyobj peak MB (+load) | mesh MB | limit MB | ours +load within limit |\n"
                "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|\n");
@@ -213,8 +213,8 @@ void rep_table5(FILE *f, const db *d)
                  fmt_num(b[4], 48, grow_t / 1e6, 1));
         fprintf(f, "| %s | %.1f | %s | %s | %s | %s | %s | %s | %s | %s |\n", sc[i], mb,
                 fmt_stat(b[0], 96, tpo, 1, 1), fmt_stat(b[1], 96, tpt, 1, 1),
-                fmt_ratio(b[2], 96, tpo.med, tpt.med), b[8], b[9],
-                fmt_num(b[5], 96, mesh / 1e6, 1), fmt_num(b[6], 96, limit / 1e6, 1),
+                fmt_ratio(b[2], 96, tpo.med, tpt.med), b[8], b[9], fmt_num(b[5], 96, mesh / 1e6, 1),
+                fmt_num(b[6], 96, limit / 1e6, 1),
                 isnan(mesh) ? "-" : (grow_o <= limit ? "yes" : "**no**"));
     }
     fprintf(f, "\n");

@@ -1,15 +1,12 @@
 /* report_opt.c - report table 1 (the slides' table), the figures (iterations
  * x cost, iterations x time per iteration, time x cost), table 2 (speed
- * against error, selection variants, fixed time budgets) and table 6
- * (scaling with the fitted exponent). */
+ * against error, selection variants, fixed time budgets). */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "report.h"
 #include "svg.h"
-
-#define MAXS 256
 
 static const char *const ins_runs[2] = {"ins_median", "ins_binned"};
 
@@ -48,27 +45,37 @@ static stat improvement(const db *d, const char *scene, const char *run, const c
 
 void rep_table1(FILE *f, const db *d)
 {
-    const char *sc[MAXS];
-    size_t ns = db_distinct(d, "opt", "scene", sc, MAXS);
-    fprintf(f, "## Table 1: insertion-based optimization (the slides' table)\n\n");
-    if (!ns) {
-        rep_na(f, d, "opt");
+    const char *sc[REP_MAXS];
+    size_t ns = rep_section(f, d, "Table 1: insertion-based optimization (the slides' table)",
+                            "opt", "opt", sc);
+    if (!ns)
         return;
-    }
-    fprintf(f, "SAH cost with **C_T = 1, C_I = 1**, leaf size 1, one thread, optimizer defaults "
-               "(`opt_params_default`: insertion, comb selection with the stall remedy, batch "
-               "0.01, convergence window and iteration cap)%s. Build and optimization seconds: "
-               "median [min, max] of the runs counted in *n*. Render-time improvement = (before - "
-               "after) / before of the wall time of the bench rays (primary + shadow) on the tree "
-               "before and after optimization, median [min, max] over %s sample pairs taken "
-               "back to back (each sample the mean of passes over >= 50 ms), robust (binary) / fast (8-wide AVX2, else 4-wide) "
-               "path; "
-               "nodes and triangles per ray from the robust path (noise-free).\n\n",
-            strcmp(db_meta(d, "opt_cap", "0"), "0")
-                ? ", **plus a time limit of the QUICK cap** (see the header)"
-                : "",
-            db_meta(d, "reps", "?"));
-    fprintf(f, "| scene | triangles | initial builder | cost before (C_T=1, C_I=1) | cost after | change %% | "
+    char cap[128] = "";
+    if (strcmp(db_meta(d, "opt_cap", "0"), "0"))
+        snprintf(cap, sizeof cap,
+                 ", **plus a time limit of %s s on every run** (the cap of the "
+                 "header)",
+                 db_meta(d, "opt_cap", "?"));
+    if (atoi(db_meta(d, "opt_reps", "5")) < 5)
+        fprintf(f,
+                "**This run times %s runs of each insertion row, fewer than the 5 of the full "
+                "run (QUICK); the spread [min, max] is over those.**\n\n",
+                db_meta(d, "opt_reps", "?"));
+    fprintf(f,
+            "SAH cost with **C_T = 1, C_I = 1**, leaf size 1, one thread, optimizer defaults "
+            "(`opt_params_default`: insertion, comb selection with the stall remedy, batch "
+            "0.01, convergence window and iteration cap)%s. Build seconds (process CPU time) and "
+            "optimization seconds (the optimizer's wall time, which its time limit uses): "
+            "median [min, max] of the runs counted in *n*. Render-time improvement = (before - "
+            "after) / before of the CPU time of the tracing thread over the bench rays (primary "
+            "+ shadow) on the tree before and after optimization, median [min, max] over %s "
+            "sample pairs taken back to back (each sample the mean of passes over >= 50 ms), "
+            "robust (binary) / fast (8-wide AVX2, else 4-wide) "
+            "path; "
+            "nodes and triangles per ray from the robust path (noise-free).\n\n",
+            cap, db_meta(d, "opt_reps", db_meta(d, "reps", "?")));
+    fprintf(f, "| scene | triangles | initial builder | cost before (C_T=1, C_I=1) | cost after | "
+               "change %% | "
                "build s | optimization s | n | iterations | stop | render-time improvement %% "
                "(robust / fast) | nodes/ray before -> after | tris/ray before -> after |\n"
                "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|\n");
@@ -81,18 +88,21 @@ void rep_table1(FILE *f, const db *d)
             double c0 = rec_num(r, "initial"), c1 = rec_num(r, "cost");
             stat bs = db_stat(d, "build_sec", "opt", "scene", sc[i], "run", ins_runs[k], NULL);
             stat os = db_stat(d, "sec", "opt", "scene", sc[i], "run", ins_runs[k], NULL);
-            const rec *wb = db_first(d, "work", "scene", sc[i], "run", ins_runs[k], "phase",
-                                     "before", NULL);
-            const rec *wa = db_first(d, "work", "scene", sc[i], "run", ins_runs[k], "phase",
-                                     "after", NULL);
+            const rec *wb =
+                db_first(d, "work", "scene", sc[i], "run", ins_runs[k], "phase", "before", NULL);
+            const rec *wa =
+                db_first(d, "work", "scene", sc[i], "run", ins_runs[k], "phase", "after", NULL);
             snprintf(b[6], 96, "%s / %s",
                      fmt_stat(b[4], 48, improvement(d, sc[i], ins_runs[k], "robust"), 1, 1),
                      fmt_stat(b[5], 48, improvement(d, sc[i], ins_runs[k], "fast"), 1, 1));
-            snprintf(b[9], 96, "%s -> %s", fmt_num(b[7], 48, wb ? rec_num(wb, "nodes_per_ray") : NAN, 2),
+            snprintf(b[9], 96, "%s -> %s",
+                     fmt_num(b[7], 48, wb ? rec_num(wb, "nodes_per_ray") : NAN, 2),
                      fmt_num(b[8], 48, wa ? rec_num(wa, "nodes_per_ray") : NAN, 2));
-            snprintf(b[11], 96, "%s -> %s", fmt_num(b[7], 48, wb ? rec_num(wb, "tris_per_ray") : NAN, 2),
+            snprintf(b[11], 96, "%s -> %s",
+                     fmt_num(b[7], 48, wb ? rec_num(wb, "tris_per_ray") : NAN, 2),
                      fmt_num(b[8], 48, wa ? rec_num(wa, "tris_per_ray") : NAN, 2));
-            fprintf(f, "| %s | %.0f | %s | %s | %s | %s | %s | %s | %d | %.0f | %s | %s | %s | %s |\n",
+            fprintf(f,
+                    "| %s | %.0f | %s | %s | %s | %s | %s | %s | %d | %.0f | %s | %s | %s | %s |\n",
                     sc[i], rec_num(r, "tris"), rec_get(r, "builder"), fmt_num(b[0], 96, c0, 3),
                     fmt_num(b[1], 96, c1, 3), fmt_num(b[2], 96, 100.0 * (c1 - c0) / c0, 1),
                     fmt_stat(b[3], 96, bs, 1, 3), fmt_stat(b[10], 96, os, 1, 2), os.n,
@@ -148,12 +158,16 @@ double hist_best_at(const db *d, const char *scene, const char *run, double t)
 
 static const char *label_of(const char *run)
 {
-    static const char *const map[][2] = {
-        {"ins_median", "insertion from median"}, {"ins_binned", "insertion from binned SAH"},
-        {"rot_binned", "rotation (hill climbing)"}, {"ann_binned", "annealing"},
-        {"comb_plain", "comb, no stall remedy"}, {"random", "random selection"},
-        {"area", "area selection"}, {"sum", "sum selection"}, {"min", "min selection"},
-        {"budget", "insertion, fixed budget"}};
+    static const char *const map[][2] = {{"ins_median", "insertion from median"},
+                                         {"ins_binned", "insertion from binned SAH"},
+                                         {"rot_binned", "rotation (hill climbing)"},
+                                         {"ann_binned", "annealing"},
+                                         {"comb_plain", "comb, no stall remedy"},
+                                         {"random", "random selection"},
+                                         {"area", "area selection"},
+                                         {"sum", "sum selection"},
+                                         {"min", "min selection"},
+                                         {"budget", "insertion, fixed budget"}};
     for (size_t i = 0; i < sizeof map / sizeof *map; i++)
         if (!strcmp(map[i][0], run))
             return map[i][1];
@@ -212,16 +226,14 @@ static int plot(const db *d, const char *scene, const char *outdir, const char *
 
 void rep_figures(FILE *f, const db *d, const char *outdir)
 {
-    const char *sc[MAXS];
-    size_t ns = db_distinct(d, "hist", "scene", sc, MAXS);
-    fprintf(f, "## Figures 1-3: cost history\n\n");
-    if (!ns) {
-        rep_na(f, d, "opt");
+    const char *sc[REP_MAXS];
+    size_t ns = rep_section(f, d, "Figures 1-3: cost history", "hist", "opt", sc);
+    if (!ns)
         return;
-    }
-    fprintf(f, "Per scene: Figure 1 iterations (batches; sweeps for rotations) x SAH cost, Figure "
-               "2 iterations x milliseconds per iteration, Figure 3 seconds x SAH cost for "
-               "insertion against the rotation baselines (first run of each; C_T = 1, C_I = 1).\n\n");
+    fprintf(f,
+            "Per scene: Figure 1 iterations (batches; sweeps for rotations) x SAH cost, Figure "
+            "2 iterations x milliseconds per iteration, Figure 3 seconds x SAH cost for "
+            "insertion against the rotation baselines (first run of each; C_T = 1, C_I = 1).\n\n");
     static const char *const f12[] = {"ins_median", "ins_binned", "comb_plain", "random"};
     static const char *const f3[] = {"ins_median", "ins_binned", "rot_binned", "ann_binned"};
     for (size_t i = 0; i < ns; i++) {
@@ -233,7 +245,8 @@ void rep_figures(FILE *f, const db *d, const char *outdir)
                        f12, 4) == 0;
         int ok2 = plot(d, sc[i], outdir, n2, "iterations x time per iteration", "iteration",
                        "ms per iteration", 1, 0, f12, 4) == 0;
-        int ok3 = plot(d, sc[i], outdir, n3, "time x cost", "seconds", "SAH cost", 2, 1, f3, 4) == 0;
+        int ok3 =
+            plot(d, sc[i], outdir, n3, "time x cost", "seconds", "SAH cost", 2, 1, f3, 4) == 0;
         fprintf(f, "**%s**: ", sc[i]);
         if (ok1)
             fprintf(f, "[Figure 1](%s) ", n1);
@@ -252,9 +265,11 @@ void rep_figures(FILE *f, const db *d, const char *outdir)
 
 /* Reference targets of issue #3 (final SAH cost at most, within seconds);
  * shown next to the measured costs, labelled as targets. */
-static const struct { const char *scene; double cost, within; } targets[] = {
-    {"oa_thor", 28.2, 10},         {"oacmpctf3", 33.5, 10}, {"cyberparcour01", 17.6, 10},
-    {"ons_reborn", 46.5, 20},      {"city_composite", 53.5, 60}, {"armadillo", 26.8, 10}};
+static const struct {
+    const char *scene;
+    double cost, within;
+} targets[] = {{"oa_thor", 28.2, 10},    {"oacmpctf3", 33.5, 10},      {"cyberparcour01", 17.6, 10},
+               {"ons_reborn", 46.5, 20}, {"city_composite", 53.5, 60}, {"armadillo", 26.8, 10}};
 
 static double target_of(const char *scene, double *within)
 {
@@ -269,13 +284,10 @@ static double target_of(const char *scene, double *within)
 
 void rep_table2(FILE *f, const db *d)
 {
-    const char *sc[MAXS];
-    size_t ns = db_distinct(d, "hist", "scene", sc, MAXS);
-    fprintf(f, "## Table 2: speed against error\n\n");
-    if (!ns) {
-        rep_na(f, d, "opt");
+    const char *sc[REP_MAXS];
+    size_t ns = rep_section(f, d, "Table 2: speed against error", "hist", "opt", sc);
+    if (!ns)
         return;
-    }
     static const double pct[] = {1, 3, 10, 30, 100, 300};
     fprintf(f, "T = the time insertion from binned SAH took to stop (its first run; defaults). "
                "Each cell: the best cost a run had reached after that share of T, as the gap to "
@@ -305,13 +317,15 @@ void rep_table2(FILE *f, const db *d)
         }
     }
 
-    fprintf(f, "\nSelection variants (insertion from binned SAH, one run each; *comb* is the "
-               "default with the stall remedy: %s). The remedy helps on a scene when *comb* ends "
-               "lower than *comb, no stall remedy*.\n\n",
+    fprintf(f,
+            "\nSelection variants (insertion from binned SAH, one run each; *comb* is the "
+            "default with the stall remedy: %s). The remedy helps on a scene when *comb* ends "
+            "lower than *comb, no stall remedy*.\n\n",
             "a share of random picks per batch, raised after batches without a new best, and a "
             "short tabu list");
-    fprintf(f, "| scene | selection | final cost | change %% | iterations | seconds | stop | random "
-               "picks |\n|---|---|---:|---:|---:|---:|---|---:|\n");
+    fprintf(f,
+            "| scene | selection | final cost | change %% | iterations | seconds | stop | random "
+            "picks |\n|---|---|---:|---:|---:|---:|---|---:|\n");
     static const char *const vars[] = {"ins_binned", "comb_plain", "area", "sum", "min", "random"};
     for (size_t i = 0; i < ns; i++)
         for (size_t v = 0; v < 6; v++) {
@@ -326,10 +340,11 @@ void rep_table2(FILE *f, const db *d)
                     rec_num(o, "random_picks"));
         }
 
-    fprintf(f, "\nFixed time budgets (insertion from binned SAH, defaults but no convergence stop "
-               "and no iteration cap, time limit %s s): best cost reached after 1 s, 3 s and 10 s. "
-               "*target*: the final cost issue #3 asks for (a reference number from the issue, not "
-               "measured here) and its time.\n\n",
+    fprintf(f,
+            "\nFixed time budgets (insertion from binned SAH, defaults but no convergence stop "
+            "and no iteration cap, time limit %s s): best cost reached after 1 s, 3 s and 10 s. "
+            "*target*: the final cost issue #3 asks for (a reference number from the issue, not "
+            "measured here) and its time.\n\n",
             db_meta(d, "budget", "?"));
     fprintf(f, "| scene | triangles | initial | 1 s | 3 s | 10 s | iterations | target (issue #3) "
                "|\n|---|---:|---:|---:|---:|---:|---:|---|\n");
@@ -343,124 +358,13 @@ void rep_table2(FILE *f, const db *d)
                 fmt_num(b[0], 64, rec_num(o, "initial"), 3));
         static const double at[3] = {1, 3, 10};
         for (int k = 0; k < 3; k++)
-            fprintf(f, " %s |", at[k] <= lim + 1e-9
-                                    ? fmt_num(b[1], 64, hist_best_at(d, sc[i], "budget", at[k]), 3)
-                                    : "-");
-        snprintf(b[3], 64, "%s within %s s", fmt_num(b[4], 32, tc, 1), fmt_num(b[5], 32, within, 0));
+            fprintf(f, " %s |",
+                    at[k] <= lim + 1e-9
+                        ? fmt_num(b[1], 64, hist_best_at(d, sc[i], "budget", at[k]), 3)
+                        : "-");
+        snprintf(b[3], 64, "%s within %s s", fmt_num(b[4], 32, tc, 1),
+                 fmt_num(b[5], 32, within, 0));
         fprintf(f, " %.0f | %s |\n", rec_num(o, "iterations"), isnan(tc) ? "-" : b[3]);
-    }
-    fprintf(f, "\n");
-}
-
-/* Generated scenes are named KIND_SIZE (sphere_10k); the kind is the part
- * before the last '_' when SIZE is digits followed by k or m. */
-static int gen_kind(const char *scene, char *kind, size_t len)
-{
-    const char *u = strrchr(scene, '_');
-    if (!u || !u[1])
-        return 0;
-    const char *p = u + 1;
-    while (*p >= '0' && *p <= '9')
-        p++;
-    if (p == u + 1 || !((*p == 'k' || *p == 'm') && !p[1]))
-        return 0;
-    snprintf(kind, len, "%.*s", (int)(u - scene), scene);
-    return 1;
-}
-
-/* Least-squares slope of log(y) against log(x). */
-static double fit_exponent(const double *x, const double *y, size_t n)
-{
-    double sx = 0, sy = 0, sxx = 0, sxy = 0;
-    size_t m = 0;
-    for (size_t i = 0; i < n; i++) {
-        if (!(x[i] > 0 && y[i] > 0))
-            continue;
-        double lx = log(x[i]), ly = log(y[i]);
-        sx += lx, sy += ly, sxx += lx * lx, sxy += lx * ly;
-        m++;
-    }
-    if (m < 2)
-        return NAN;
-    double den = (double)m * sxx - sx * sx;
-    return den != 0 ? ((double)m * sxy - sx * sy) / den : NAN;
-}
-
-void rep_table6(FILE *f, const db *d)
-{
-    const char *sc[MAXS], *kinds[32];
-    char kbuf[32][64];
-    size_t ns = db_distinct(d, "opt", "scene", sc, MAXS), nk = 0;
-    fprintf(f, "## Table 6: scaling with triangle count\n\n");
-    for (size_t i = 0; i < ns; i++) {
-        char k[64];
-        if (!gen_kind(sc[i], k, sizeof k))
-            continue;
-        size_t j = 0;
-        while (j < nk && strcmp(kinds[j], k))
-            j++;
-        if (j == nk && nk < 32) {
-            snprintf(kbuf[nk], sizeof kbuf[nk], "%s", k);
-            kinds[nk] = kbuf[nk];
-            nk++;
-        }
-    }
-    if (!nk) {
-        rep_na(f, d, "scaling");
-        return;
-    }
-    fprintf(f, "Generated scenes, insertion from binned SAH with the defaults%s; seconds are "
-               "medians of the runs of Table 1. Bytes per triangle of each structure: the mesh "
-               "(float positions + 32-bit indices), the editable tree (%s-byte nodes, "
-               "allocated capacity), the traversal layout (binary + wide nodes + triangle "
-               "copies) and the optimizer's peak scratch memory. The exponent b fits time = a n^b "
-               "(least squares on logs) for the build, the whole optimization (meaningful only "
-               "when the runs stopped by convergence, not by a time limit) and one iteration "
-               "(a batch of 1%% of the nodes).\n\n",
-            strcmp(db_meta(d, "opt_cap", "0"), "0") ? " (QUICK cap applies)" : "",
-            db_meta(d, "node_bytes", "40"));
-    fprintf(f, "| kind | triangles | binned build s | optimization s | iterations | stop | ms per "
-               "iteration | mesh B/tri | tree B/tri | trace B/tri | optimizer scratch B/tri |\n"
-               "|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|\n");
-    char b[8][64];
-    for (size_t k = 0; k < nk; k++) {
-        double xs[MAXS], ys[MAXS], bs[MAXS], ps[MAXS];
-        size_t m = 0;
-        int capped = 0;
-        for (size_t i = 0; i < ns; i++) {
-            char kk[64];
-            if (!gen_kind(sc[i], kk, sizeof kk) || strcmp(kk, kinds[k]))
-                continue;
-            const rec *o = db_first(d, "opt", "scene", sc[i], "run", "ins_binned", NULL);
-            if (!o)
-                continue;
-            stat os = db_stat(d, "sec", "opt", "scene", sc[i], "run", "ins_binned", NULL);
-            stat bld = db_stat(d, "sec", "build", "scene", sc[i], "builder", "sah_binned", NULL);
-            if (isnan(bld.med))
-                bld = db_stat(d, "build_sec", "opt", "scene", sc[i], "run", "ins_binned", NULL);
-            const rec *mem = db_first(d, "mem", "scene", sc[i], NULL);
-            double n = rec_num(o, "tris"), it = rec_num(o, "iterations");
-            xs[m] = n;
-            ys[m] = os.med;
-            bs[m] = bld.med;
-            ps[m] = it > 0 ? os.med / it : NAN;
-            m++;
-            const char *stop = rec_get(o, "stop");
-            capped |= stop && !strcmp(stop, "time_limit");
-            fprintf(f, "| %s | %.0f | %s | %s | %.0f | %s | %s | %s | %s | %s | %s |\n", kinds[k], n,
-                    fmt_num(b[0], 64, bld.med, 3), fmt_stat(b[1], 64, os, 1, 2), it,
-                    rec_get(o, "stop"), fmt_num(b[2], 64, it > 0 ? 1e3 * os.med / it : NAN, 2),
-                    fmt_num(b[3], 64, mem ? rec_num(mem, "mesh_bytes") / n : NAN, 1),
-                    fmt_num(b[4], 64, mem ? rec_num(mem, "tree_bytes") / n : NAN, 1),
-                    fmt_num(b[5], 64, mem ? rec_num(mem, "trace_bytes") / n : NAN, 1),
-                    fmt_num(b[6], 64, mem ? rec_num(mem, "opt_extra") / n : NAN, 1));
-        }
-        fmt_num(b[1], 64, fit_exponent(xs, ys, m), 2);
-        if (capped)
-            snprintf(b[1], 64, "n/a (time-limited runs)");
-        fprintf(f, "| **%s: fitted exponent b** | | %s | %s | | | %s | | | | |\n", kinds[k],
-                fmt_num(b[0], 64, fit_exponent(xs, bs, m), 2), b[1],
-                fmt_num(b[2], 64, fit_exponent(xs, ps, m), 2));
     }
     fprintf(f, "\n");
 }

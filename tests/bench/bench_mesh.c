@@ -1,0 +1,17 @@
+/* bench_mesh.c - opening a scene for a harness. See bench_mesh.h. */
+#include "bench_mesh.h"
+
+#include <stdio.h>
+
+#include "bench_util.h"
+
+int bench_load_mesh(const char *prog, const char *path, mesh_t *m, char *name, size_t namelen)
+{
+    char err[512];
+    bench_scene_name(path, name, namelen);
+    if (mesh_load_file(path, MESH_FMT_AUTO, NULL, m, err, sizeof err)) {
+        fprintf(stderr, "%s: %s: %s\n", prog, path, err);
+        return 1;
+    }
+    return 0;
+}

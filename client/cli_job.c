@@ -28,7 +28,8 @@ void cli_job_usage(FILE *f)
             "  --render WxH       render at this size and report render statistics\n"
             "  --shadows on|off   shadow rays towards the light (default on)\n"
             "  --repeats N        renders per tree; the median time is reported (default 3)\n"
-            "  --eye X,Y,Z --target X,Y,Z --up X,Y,Z --fov DEG   camera (default: frames the box)\n"
+            "  --eye X,Y,Z --target X,Y,Z --up X,Y,Z --fov DEG   camera (default: fits the geometry, see\n"
+            "                     core/camera.h)\n"
             "  --light X,Y,Z      point light (default: above and in front of the scene)\n");
 }
 

@@ -30,22 +30,27 @@ static int normalize3(double v[3])
     return 0;
 }
 
+/* One point p (relative to the target) into the fit: the distance along dir
+ * at which p projects inside the central `margin` of the image. */
+static double fit_point(const double p[3], const double dir[3], const double right[3],
+                        const double cup[3], double th, double tv, double dist)
+{
+    const double margin = 0.95;
+    double along = dot3(p, dir), x = fabs(dot3(p, right)), y = fabs(dot3(p, cup));
+    dist = fmax(dist, along + x / (th * margin));
+    return fmax(dist, along + y / (tv * margin));
+}
+
 void camera_default_view(const mesh_t *m, double fov_deg, uint32_t w, uint32_t h, double eye[3],
                          double target[3], double up[3])
 {
     double dir[3] = CAMERA_DEFAULT_DIR, yup[3] = {0, 1, 0}, right[3], cup[3];
     normalize3(dir);
-    double ext[3], r2 = 0, cmax = 0;
+    double cmax = 0, ctr[3]; /* ctr: the box centre in the mesh frame */
     for (int k = 0; k < 3; k++) {
         target[k] = 0.5 * (m->lo[k] + m->hi[k]);
-        ext[k] = 0.5 * (m->hi[k] - m->lo[k]);
-        r2 += ext[k] * ext[k];
+        ctr[k] = target[k] - m->offset[k];
         cmax = fmax(cmax, fabs(target[k]));
-    }
-    double r = sqrt(r2);
-    if (!(r > 0)) { /* a point: any small box around it */
-        r = fmax(1e-3 * cmax, 1e-3);
-        ext[0] = ext[1] = ext[2] = r;
     }
     /* camera basis: forward = -dir, right = forward x up, up' = right x forward */
     double fwd[3] = {-dir[0], -dir[1], -dir[2]};
@@ -53,19 +58,27 @@ void camera_default_view(const mesh_t *m, double fov_deg, uint32_t w, uint32_t h
     normalize3(right);
     cross3(right, fwd, cup);
     double tv = tan(0.5 * fov_deg * CAM_PI / 180.0), th = tv * (h ? (double)w / h : 1.0);
-    /* the smallest distance at which all eight box corners project into the
-     * image (with a 5% margin): corner c at depth dist - c.dir must satisfy
-     * |c.right| <= th' (dist - c.dir) and |c.up| <= tv' (dist - c.dir) */
-    double dist = 0;
-    const double margin = 0.95;
-    for (int i = 0; i < 8; i++) {
-        double c[3] = {(i & 1 ? 1 : -1) * ext[0], (i & 2 ? 1 : -1) * ext[1],
-                       (i & 4 ? 1 : -1) * ext[2]};
-        double along = dot3(c, dir), x = fabs(dot3(c, right)), y = fabs(dot3(c, cup));
-        dist = fmax(dist, along + x / (th * margin));
-        dist = fmax(dist, along + y / (tv * margin));
+    /* The smallest distance at which every vertex of a triangle projects into
+     * the image (p at depth dist - p.dir must satisfy |p.right| <= th' (dist -
+     * p.dir) and |p.up| <= tv' (dist - p.dir)), and r: the radius of the
+     * sphere around the centre that holds them. Unreferenced vertices do not
+     * count: they are not drawn. */
+    double dist = 0, r2 = 0;
+    for (size_t i = 0; i < 3 * (size_t)m->ntris; i++) {
+        const float *v = m->pos + 3 * (size_t)m->idx[i];
+        double p[3] = {(double)v[0] - ctr[0], (double)v[1] - ctr[1], (double)v[2] - ctr[2]};
+        dist = fit_point(p, dir, right, cup, th, tv, dist);
+        r2 = fmax(r2, dot3(p, p));
     }
-    dist = fmax(dist, 1.05 * r); /* the eye stays outside the bounding sphere */
+    double r = sqrt(r2);
+    if (!(r > 0)) { /* a point (or no triangles): a small box around it */
+        r = fmax(1e-3 * cmax, 1e-3);
+        for (int i = 0; i < 8; i++) {
+            double c[3] = {(i & 1 ? r : -r), (i & 2 ? r : -r), (i & 4 ? r : -r)};
+            dist = fit_point(c, dir, right, cup, th, tv, dist);
+        }
+    }
+    dist = fmax(dist, 1.05 * r); /* the eye stays outside that sphere */
     for (int k = 0; k < 3; k++)
         eye[k] = target[k] + dist * dir[k];
     up[0] = 0, up[1] = 1, up[2] = 0;

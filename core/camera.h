@@ -25,9 +25,12 @@ typedef struct camera {
 
 /* The default view used when none is given (documented in render.h): looks
  * at the centre of the mesh's box from direction CAMERA_DEFAULT_DIR (front,
- * right, above), up = +y, from the nearest distance at which all eight box
- * corners project inside the central 95% of the image (and at least 1.05
- * times the box's half-diagonal away). */
+ * right, above), up = +y, from the nearest distance at which every vertex of
+ * every triangle projects inside the central 95% of the image (so the
+ * geometry itself, not its box, fills the frame: its widest extent reaches
+ * 95% of the width or height), and at least 1.05 times the radius of the
+ * sphere around the centre that holds those vertices (the eye never sits
+ * inside the geometry's bounding sphere). O(triangles). */
 #define CAMERA_DEFAULT_DIR {0.45, 0.35, 1.0}
 void camera_default_view(const mesh_t *m, double fov_deg, uint32_t w, uint32_t h, double eye[3],
                          double target[3], double up[3]);

@@ -30,6 +30,19 @@ void render_params_default(render_params *p)
     p->tracer = RENDER_TRACER_WIDE;
 }
 
+void render_default_light(const mesh_t *m, double light[3])
+{
+    double r2 = 0;
+    for (int k = 0; k < 3; k++) {
+        double e = 0.5 * (m->hi[k] - m->lo[k]);
+        r2 += e * e;
+    }
+    double r = sqrt(r2) > 0 ? sqrt(r2) : 1.0;
+    const double dir[3] = {0.5, 2.5, 1.5};
+    for (int k = 0; k < 3; k++)
+        light[k] = 0.5 * (m->lo[k] + m->hi[k]) + r * dir[k];
+}
+
 static double now_s(void)
 {
     struct timespec ts;
@@ -257,19 +270,10 @@ int render_run(const mesh_t *m, const bvh_t *t, const render_params *p, render_s
     if ((rc = camera_init(&c->cam, eye, target, up, fov, p->width, p->height, m->offset, err,
                           errlen)))
         goto out;
-    if (p->has_light) {
+    if (p->has_light)
         memcpy(light, p->light, sizeof light);
-    } else {
-        double r2 = 0;
-        for (int k = 0; k < 3; k++) {
-            double e = 0.5 * (m->hi[k] - m->lo[k]);
-            r2 += e * e;
-        }
-        double r = sqrt(r2) > 0 ? sqrt(r2) : 1.0;
-        const double dir[3] = {0.5, 2.5, 1.5};
-        for (int k = 0; k < 3; k++)
-            light[k] = 0.5 * (m->lo[k] + m->hi[k]) + r * dir[k];
-    }
+    else
+        render_default_light(m, light);
     for (int k = 0; k < 3; k++) {
         if (!isfinite(light[k])) {
             rc = bvh_seterr(err, errlen, BVH_EINVAL, "render: light position must be finite");

@@ -7,11 +7,12 @@
  * Default camera (has_camera = 0): looks at the centre of the mesh's bounding
  * box from the direction (0.45, 0.35, 1.0) (normalized): in front (+z),
  * a little to the right (+x) and above (+y); up = +y; vertical field of view
- * fov_deg (default 45); from the nearest distance at which all eight corners
- * of the box project inside the central 95% of the image (and at least 1.05
- * half-diagonals from the centre).
+ * fov_deg (default 45); from the nearest distance at which every vertex of
+ * the triangles projects inside the central 95% of the image (the geometry,
+ * not its box, fills the frame), and at least 1.05 times the radius of the
+ * sphere around the centre that holds them.
  * Default light (has_light = 0): a point light at centre + r * (0.5, 2.5, 1.5),
- * r the radius of that sphere: above and in front of the scene.
+ * r half the diagonal of the box: above and in front of the scene.
  *
  * Shadow rays start at the hit point computed from the barycentrics in the
  * mesh frame (so precision follows the mesh's size, not its distance from the
@@ -82,6 +83,9 @@ typedef struct render_stats {
  * inner nodes visited per primary ray. Returns 0 or BVH_E* with a message. */
 int render_run(const mesh_t *m, const bvh_t *t, const render_params *p, render_stats *st,
                image_rgb *img, image_rgb *heat, char *err, size_t errlen);
+
+/* The default light described above, in the INPUT's frame. */
+void render_default_light(const mesh_t *m, double light[3]);
 
 /* The shadow ray for hit h of a primary ray with direction dir (mesh frame)
  * towards light (mesh frame, double), as described above; also returns the

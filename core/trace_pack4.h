@@ -1,13 +1,9 @@
 /* trace_pack4.h - internal to the tracer: four-lane float vectors (SSE2
  * intrinsics when the compiler targets SSE2, otherwise a portable scalar
  * emulation of the same lane operations) and the watertight test of a pack
- * of four triangles, shared by the 4-wide (trace_wide.c) and 8-wide
- * (trace_wide8.c) traversals.
- *
- * The pack test performs, lane by lane, exactly the operations of
- * trace_tri_hit (trace_tri.h) in the same order, so it accepts the same
- * triangles with bit-identical t, u, v. Define TRACE_PORTABLE before the
- * first include to get the emulation on any CPU (tests do). */
+ * of four triangles (trace_packtest.h) for the 4-wide traversal
+ * (trace_wide.c). Define TRACE_PORTABLE before the first include to get the
+ * emulation on any CPU (tests do). */
 #ifndef BVH_TRACE_PACK4_H
 #define BVH_TRACE_PACK4_H
 
@@ -87,104 +83,19 @@ static inline void v4_store(float *p, v4 a)
 #endif
 
 
-/* Per-ray broadcast constants of the SIMD triangle test. */
-typedef struct tri_consts {
-    v4 ox, oy, oz, sx, sy, sz;
-    unsigned fx, fy, fz; /* float offsets of axes kx, ky, kz in a vertex of a pack */
-} tri_consts;
-
-/* Lane l of a pack as a stored-triangle record (TRACE_TRI_FLOATS). */
-static inline void pack_tri(const trace_tri4 *q, int l, float r[TRACE_TRI_FLOATS])
-{
-    for (int a = 0; a < 3; a++) {
-        for (int j = 0; j < 3; j++)
-            r[4 * a + j] = q->v[j][a][l];
-        r[4 * a + 3] = 0.0f;
-    }
-}
-
-/* The watertight test on four triangles at once, lane by lane the same
- * operations as trace_tri_hit; lanes where an edge function is exactly 0 go
- * through trace_tri_hit itself (for its double-precision recomputation). */
-TRACE_INLINE int leaf4(const trace_tri4 *packs, const trace_rs *s, const tri_consts *k,
-                       uint32_t first, uint32_t cnt, trace_best *b, int any_hit,
-                       trace_counters *c)
-{
-    const v4 zero = v4_set1(0.0f), one = v4_set1(1.0f);
-    for (uint32_t p = 0; p < cnt; p += 4) {
-        const trace_tri4 *q = &packs[first + p / 4];
-        const float *f = &q->v[0][0][0];
-        if (c)
-            c->tris += cnt - p < 4 ? cnt - p : 4;
-        v4 ax0 = v4_sub(v4_load(f + k->fx), k->ox), ay0 = v4_sub(v4_load(f + k->fy), k->oy);
-        v4 az0 = v4_sub(v4_load(f + k->fz), k->oz);
-        v4 bx0 = v4_sub(v4_load(f + 12 + k->fx), k->ox), by0 = v4_sub(v4_load(f + 12 + k->fy), k->oy);
-        v4 bz0 = v4_sub(v4_load(f + 12 + k->fz), k->oz);
-        v4 cx0 = v4_sub(v4_load(f + 24 + k->fx), k->ox), cy0 = v4_sub(v4_load(f + 24 + k->fy), k->oy);
-        v4 cz0 = v4_sub(v4_load(f + 24 + k->fz), k->oz);
-        v4 ax = v4_sub(ax0, v4_mul(k->sx, az0)), ay = v4_sub(ay0, v4_mul(k->sy, az0));
-        v4 bx = v4_sub(bx0, v4_mul(k->sx, bz0)), by = v4_sub(by0, v4_mul(k->sy, bz0));
-        v4 cx = v4_sub(cx0, v4_mul(k->sx, cz0)), cy = v4_sub(cy0, v4_mul(k->sy, cz0));
-        v4 eu = v4_sub(v4_mul(cx, by), v4_mul(cy, bx));
-        v4 ev = v4_sub(v4_mul(ax, cy), v4_mul(ay, cx));
-        v4 ew = v4_sub(v4_mul(bx, ay), v4_mul(by, ax));
-        int zbits = m4_bits(m4_or(m4_or(v4_eq(eu, zero), v4_eq(ev, zero)), v4_eq(ew, zero)));
-        m4 neg = m4_or(m4_or(v4_lt(eu, zero), v4_lt(ev, zero)), v4_lt(ew, zero));
-        m4 pos = m4_or(m4_or(v4_gt(eu, zero), v4_gt(ev, zero)), v4_gt(ew, zero));
-        m4 inside = m4_andnot(m4_and(neg, pos), m4_or(neg, pos)); /* one sign, not all zero */
-        if (!(m4_bits(inside) & ~zbits) && !zbits)
-            continue;
-        v4 det = v4_add(v4_add(eu, ev), ew);
-        v4 T = v4_add(v4_add(v4_mul(eu, v4_mul(k->sz, az0)), v4_mul(ev, v4_mul(k->sz, bz0))),
-                      v4_mul(ew, v4_mul(k->sz, cz0)));
-        v4 rcp = v4_div(one, det);
-        v4 t = v4_mul(T, rcp);
-        m4 ok = m4_and(m4_and(inside, v4_neq(det, zero)),
-                       m4_and(v4_ge(t, zero), v4_le(t, v4_set1(b->t))));
-        int bits = m4_bits(ok) & ~zbits;
-        zbits &= (int)(cnt - p >= 4 ? 15u : (1u << (cnt - p)) - 1u);
-        if (!bits && !zbits)
-            continue;
-        float ts[4], us[4], ws[4];
-        v4_store(ts, t);
-        v4_store(us, v4_mul(ev, rcp));
-        v4_store(ws, v4_mul(ew, rcp));
-        for (int l = 0; l < 4; l++) {
-            float v[TRACE_TRI_FLOATS], tt, u, w;
-            if (bits >> l & 1) {
-                tt = ts[l] + 0.0f;
-                u = us[l];
-                w = ws[l];
-                if (tt > b->t)
-                    continue;
-                pack_tri(q, l, v);
-            } else if (zbits >> l & 1) {
-                pack_tri(q, l, v);
-                if (!trace_tri_hit(s, v, b->t, &tt, &u, &w))
-                    continue;
-            } else {
-                continue;
-            }
-            if (trace_offer(s, v, q->id[l], tt, u, w, b) && any_hit)
-                return 1;
-        }
-    }
-    return 0;
-}
-
-
-/* The per-ray constants of the pack test. */
-TRACE_INLINE void tri_consts_init(tri_consts *k, const trace_rs *s)
-{
-    k->ox = v4_set1(s->okx);
-    k->oy = v4_set1(s->oky);
-    k->oz = v4_set1(s->okz);
-    k->sx = v4_set1(s->sx);
-    k->sy = v4_set1(s->sy);
-    k->sz = v4_set1(s->sz);
-    k->fx = 4u * s->kx;
-    k->fy = 4u * s->ky;
-    k->fz = 4u * s->kz;
-}
+/* The pack test on four lanes: tri_consts, tri_consts_init, leaf4. */
+#define PT_LANES 4
+#define PT_PACK trace_tri4
+#define PT_CONSTS tri_consts
+#define PT_INIT tri_consts_init
+#define PT_LEAF leaf4
+#define PT_FN TRACE_INLINE
+#define PT_V v4
+#define PT_M m4
+#define V(op) v4_##op
+#define M(op) m4_##op
+#include "trace_packtest.h"
+#undef V
+#undef M
 
 #endif

@@ -19,14 +19,37 @@
 
 const char *trace_wide4_kind(void) { return V4_KIND; }
 
-/* The index of the lowest set bit of a non-zero 4-bit mask. */
-static inline int lowest4(unsigned mask)
+/* The per-ray broadcasts of the 4-wide slab test. */
+typedef struct box4_consts {
+    v4 ox, oy, oz, ix, iy, iz, jx, jy, jz, zero;
+    trace_wide_off off;
+} box4_consts;
+
+static inline void box4_init(box4_consts *k, const trace_rs *s)
 {
-#if defined(__GNUC__)
-    return __builtin_ctz(mask);
-#else
-    return mask & 1 ? 0 : mask & 2 ? 1 : mask & 4 ? 2 : 3;
-#endif
+    k->ox = v4_set1(s->o[0]), k->oy = v4_set1(s->o[1]), k->oz = v4_set1(s->o[2]);
+    k->ix = v4_set1(s->inv[0]), k->iy = v4_set1(s->inv[1]), k->iz = v4_set1(s->inv[2]);
+    k->jx = v4_set1(s->invf[0]), k->jy = v4_set1(s->invf[1]), k->jz = v4_set1(s->invf[2]);
+    k->zero = v4_set1(0.0f);
+    k->off = trace_wide_offsets(s, 4);
+}
+
+/* The slab tests of the four children of n at culling distance tc: bit j of
+ * the result is set when child j is hit; *t0 gets the entry distances. The
+ * max / min of the candidates ignoring NaN are taken as a pairwise tree,
+ * which gives exactly the value of trace_slab's chain with less latency. */
+TRACE_INLINE int node4_hit(const trace_node4 *n, const box4_consts *k, v4 tc, v4 *t0)
+{
+    const float *base = &n->lo[0][0];
+    v4 tnx = v4_mul(v4_sub(v4_load(base + k->off.nx), k->ox), k->ix);
+    v4 tfx = v4_mul(v4_sub(v4_load(base + k->off.fx), k->ox), k->jx);
+    v4 tny = v4_mul(v4_sub(v4_load(base + k->off.ny), k->oy), k->iy);
+    v4 tfy = v4_mul(v4_sub(v4_load(base + k->off.fy), k->oy), k->jy);
+    v4 tnz = v4_mul(v4_sub(v4_load(base + k->off.nz), k->oz), k->iz);
+    v4 tfz = v4_mul(v4_sub(v4_load(base + k->off.fz), k->oz), k->jz);
+    *t0 = v4_max(tnz, v4_max(v4_max(tnx, k->zero), v4_max(tny, k->zero)));
+    v4 t1 = v4_min(tfz, v4_min(v4_min(tfx, tc), v4_min(tfy, tc)));
+    return m4_bits(v4_le(*t0, t1));
 }
 
 typedef struct stack_ent {
@@ -38,8 +61,7 @@ typedef struct stack_ent {
  * (at most three pushes per wide level). */
 TRACE_INLINE void trav4(const trace_bvh *tb, const trace_rs *s, trace_best *b, trace_counters *c)
 {
-    float tn;
-    if (!trace_box_hit(tb->root_box, s, b->tcull, &tn))
+    if (trace_root_miss(tb, s, b))
         return;
     tri_consts k;
     tri_consts_init(&k, s);
@@ -47,56 +69,29 @@ TRACE_INLINE void trav4(const trace_bvh *tb, const trace_rs *s, trace_best *b, t
         leaf4(tb->p4, s, &k, tb->root4_ref & ~TRACE_LEAF, tb->root4_cnt, b, 0, c);
         return;
     }
-    const v4 ox = v4_set1(s->o[0]), oy = v4_set1(s->o[1]), oz = v4_set1(s->o[2]);
-    const v4 ix = v4_set1(s->inv[0]), iy = v4_set1(s->inv[1]), iz = v4_set1(s->inv[2]);
-    const v4 jx = v4_set1(s->invf[0]), jy = v4_set1(s->invf[1]), jz = v4_set1(s->invf[2]);
-    const v4 zero = v4_set1(0.0f);
-    /* float offsets of the near / far planes inside a node (lo at 0, hi at 12) */
-    const unsigned nx = s->neg[0] ? 12 : 0, ny = (s->neg[1] ? 12 : 0) + 4,
-                   nz = (s->neg[2] ? 12 : 0) + 8;
-    const unsigned fx = s->neg[0] ? 0 : 12, fy = (s->neg[1] ? 0 : 12) + 4,
-                   fz = (s->neg[2] ? 0 : 12) + 8;
+    box4_consts bk;
+    box4_init(&bk, s);
     stack_ent st[3 * TRACE_STACK4];
     unsigned sp = 0;
     uint32_t ref = tb->root4_ref, cnt = tb->root4_cnt;
     for (;;) {
         if (!(ref & TRACE_LEAF)) {
             const trace_node4 *n = &tb->n4[ref];
-            const float *base = &n->lo[0][0];
             if (c)
                 c->nodes++;
-            v4 tnx = v4_mul(v4_sub(v4_load(base + nx), ox), ix);
-            v4 tfx = v4_mul(v4_sub(v4_load(base + fx), ox), jx);
-            v4 tny = v4_mul(v4_sub(v4_load(base + ny), oy), iy);
-            v4 tfy = v4_mul(v4_sub(v4_load(base + fy), oy), jy);
-            v4 tnz = v4_mul(v4_sub(v4_load(base + nz), oz), iz);
-            v4 tfz = v4_mul(v4_sub(v4_load(base + fz), oz), jz);
-            /* max / min of the candidates ignoring NaN: a pairwise tree
-             * gives exactly the value of trace_slab's chain, with less latency */
-            v4 t0 = v4_max(tnz, v4_max(v4_max(tnx, zero), v4_max(tny, zero)));
-            const v4 tc = v4_set1(b->tcull);
-            v4 t1 = v4_min(tfz, v4_min(v4_min(tfx, tc), v4_min(tfy, tc)));
-            int mask = m4_bits(v4_le(t0, t1));
+            v4 t0;
+            int mask = node4_hit(n, &bk, v4_set1(b->tcull), &t0);
             if (mask) {
                 float tns[4];
                 v4_store(tns, t0);
                 if (!(mask & (mask - 1))) {
-                    int j = lowest4((unsigned)mask);
+                    int j = trace_lowest((unsigned)mask);
                     ref = n->ref[j];
                     cnt = n->cnt[j];
                     continue;
                 }
                 /* Two or more: nearest next, the others pushed farthest first. */
-                int ks[4], m = 0;
-                for (int j = 0; j < 4; j++)
-                    if (mask >> j & 1) {
-                        int i = m++;
-                        while (i > 0 && tns[ks[i - 1]] > tns[j]) {
-                            ks[i] = ks[i - 1];
-                            i--;
-                        }
-                        ks[i] = j;
-                    }
+                int ks[4], m = trace_order_hits((unsigned)mask, tns, ks, 4);
                 for (int i = m - 1; i > 0; i--) {
                     st[sp].ref = n->ref[ks[i]];
                     st[sp].cnt = n->cnt[ks[i]];
@@ -128,62 +123,35 @@ TRACE_INLINE void trav4(const trace_bvh *tb, const trace_rs *s, trace_best *b, t
 TRACE_INLINE int trav4_any(const trace_bvh *tb, const trace_rs *s, trace_best *b,
                            trace_counters *c)
 {
-    float tn;
-    if (!trace_box_hit(tb->root_box, s, b->tcull, &tn))
+    if (trace_root_miss(tb, s, b))
         return 0;
     tri_consts k;
     tri_consts_init(&k, s);
     if (tb->root4_ref & TRACE_LEAF)
         return leaf4(tb->p4, s, &k, tb->root4_ref & ~TRACE_LEAF, tb->root4_cnt, b, 1, c);
-    const v4 ox = v4_set1(s->o[0]), oy = v4_set1(s->o[1]), oz = v4_set1(s->o[2]);
-    const v4 ix = v4_set1(s->inv[0]), iy = v4_set1(s->inv[1]), iz = v4_set1(s->inv[2]);
-    const v4 jx = v4_set1(s->invf[0]), jy = v4_set1(s->invf[1]), jz = v4_set1(s->invf[2]);
-    const v4 zero = v4_set1(0.0f), tc = v4_set1(b->tcull);
-    const unsigned nx = s->neg[0] ? 12 : 0, ny = (s->neg[1] ? 12 : 0) + 4,
-                   nz = (s->neg[2] ? 12 : 0) + 8;
-    const unsigned fx = s->neg[0] ? 0 : 12, fy = (s->neg[1] ? 0 : 12) + 4,
-                   fz = (s->neg[2] ? 0 : 12) + 8;
-    struct {
-        uint32_t node, mask;
-    } st[TRACE_STACK4 + 1];
+    box4_consts bk;
+    box4_init(&bk, s);
+    const v4 tc = v4_set1(b->tcull);
+    trace_any_ent st[TRACE_STACK4 + 1];
     unsigned sp = 0;
     uint32_t ni = tb->root4_ref;
     for (;;) {
-        const trace_node4 *n = &tb->n4[ni];
-        const float *base = &n->lo[0][0];
         if (c)
             c->nodes++;
-        v4 tnx = v4_mul(v4_sub(v4_load(base + nx), ox), ix);
-        v4 tfx = v4_mul(v4_sub(v4_load(base + fx), ox), jx);
-        v4 tny = v4_mul(v4_sub(v4_load(base + ny), oy), iy);
-        v4 tfy = v4_mul(v4_sub(v4_load(base + fy), oy), jy);
-        v4 tnz = v4_mul(v4_sub(v4_load(base + nz), oz), iz);
-        v4 tfz = v4_mul(v4_sub(v4_load(base + fz), oz), jz);
-        v4 t0 = v4_max(tnz, v4_max(v4_max(tnx, zero), v4_max(tny, zero)));
-        v4 t1 = v4_min(tfz, v4_min(v4_min(tfx, tc), v4_min(tfy, tc)));
-        unsigned mask = (unsigned)m4_bits(v4_le(t0, t1));
-        for (;;) {
-            if (!mask) {
-                if (!sp)
-                    return 0;
-                sp--;
-                ni = st[sp].node;
-                mask = st[sp].mask;
-                n = &tb->n4[ni];
-            }
-            int j = lowest4(mask);
-            mask &= mask - 1;
+        v4 t0;
+        unsigned mask = (unsigned)node4_hit(&tb->n4[ni], &bk, tc, &t0), j;
+        while (trace_any_next(st, &sp, &ni, &mask, &j)) {
+            const trace_node4 *n = &tb->n4[ni];
             uint32_t ref = n->ref[j];
             if (!(ref & TRACE_LEAF)) {
-                st[sp].node = ni;
-                st[sp].mask = mask;
-                sp += mask != 0;
-                ni = ref;
-                break;
+                trace_any_down(st, &sp, &ni, mask, ref);
+                goto next;
             }
             if (leaf4(tb->p4, s, &k, ref & ~TRACE_LEAF, n->cnt[j], b, 1, c))
                 return 1;
         }
+        return 0;
+    next:;
     }
 }
 

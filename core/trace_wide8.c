@@ -43,133 +43,76 @@ int trace_cpu_avx2(void)
     return __builtin_cpu_supports("avx2") ? 1 : 0;
 }
 
-/* Per-ray broadcast constants of the eight-lane triangle test. */
-typedef struct tri_consts8 {
-    __m256 ox, oy, oz, sx, sy, sz;
-    unsigned fx, fy, fz; /* float offsets of axes kx, ky, kz in a vertex of a pack */
-} tri_consts8;
+/* Eight-lane vectors for the pack test (trace_packtest.h), named like the
+ * four-lane ones of trace_pack4.h. */
+T8_INLINE __m256 v8_load(const float *p) { return _mm256_load_ps(p); }
+T8_INLINE __m256 v8_set1(float x) { return _mm256_set1_ps(x); }
+T8_INLINE __m256 v8_add(__m256 a, __m256 b) { return _mm256_add_ps(a, b); }
+T8_INLINE __m256 v8_sub(__m256 a, __m256 b) { return _mm256_sub_ps(a, b); }
+T8_INLINE __m256 v8_mul(__m256 a, __m256 b) { return _mm256_mul_ps(a, b); }
+T8_INLINE __m256 v8_div(__m256 a, __m256 b) { return _mm256_div_ps(a, b); }
+T8_INLINE __m256 v8_le(__m256 a, __m256 b) { return _mm256_cmp_ps(a, b, _CMP_LE_OQ); }
+T8_INLINE __m256 v8_ge(__m256 a, __m256 b) { return _mm256_cmp_ps(a, b, _CMP_GE_OQ); }
+T8_INLINE __m256 v8_lt(__m256 a, __m256 b) { return _mm256_cmp_ps(a, b, _CMP_LT_OQ); }
+T8_INLINE __m256 v8_gt(__m256 a, __m256 b) { return _mm256_cmp_ps(a, b, _CMP_GT_OQ); }
+T8_INLINE __m256 v8_eq(__m256 a, __m256 b) { return _mm256_cmp_ps(a, b, _CMP_EQ_OQ); }
+T8_INLINE __m256 v8_neq(__m256 a, __m256 b) { return _mm256_cmp_ps(a, b, _CMP_NEQ_UQ); }
+T8_INLINE __m256 m8_or(__m256 a, __m256 b) { return _mm256_or_ps(a, b); }
+T8_INLINE __m256 m8_and(__m256 a, __m256 b) { return _mm256_and_ps(a, b); }
+T8_INLINE __m256 m8_andnot(__m256 a, __m256 b) { return _mm256_andnot_ps(a, b); } /* ~a & b */
+T8_INLINE int m8_bits(__m256 a) { return _mm256_movemask_ps(a); }
+T8_INLINE void v8_store(float *p, __m256 a) { _mm256_storeu_ps(p, a); }
 
-T8_INLINE void tri_consts8_init(tri_consts8 *k, const trace_rs *s)
+/* The pack test on eight lanes: tri_consts8, tri_consts8_init, leaf8. */
+#define PT_LANES 8
+#define PT_PACK trace_tri8
+#define PT_CONSTS tri_consts8
+#define PT_INIT tri_consts8_init
+#define PT_LEAF leaf8
+#define PT_FN T8_INLINE
+#define PT_V __m256
+#define PT_M __m256
+#define V(op) v8_##op
+#define M(op) m8_##op
+#include "trace_packtest.h"
+#undef V
+#undef M
+
+/* The per-ray broadcasts of the 8-wide slab test. */
+typedef struct box8_consts {
+    __m256 ox, oy, oz, ix, iy, iz, jx, jy, jz, zero;
+    trace_wide_off off;
+} box8_consts;
+
+T8_INLINE void box8_init(box8_consts *k, const trace_rs *s)
 {
-    k->ox = _mm256_set1_ps(s->okx);
-    k->oy = _mm256_set1_ps(s->oky);
-    k->oz = _mm256_set1_ps(s->okz);
-    k->sx = _mm256_set1_ps(s->sx);
-    k->sy = _mm256_set1_ps(s->sy);
-    k->sz = _mm256_set1_ps(s->sz);
-    k->fx = 8u * s->kx;
-    k->fy = 8u * s->ky;
-    k->fz = 8u * s->kz;
+    k->ox = _mm256_set1_ps(s->o[0]), k->oy = _mm256_set1_ps(s->o[1]);
+    k->oz = _mm256_set1_ps(s->o[2]);
+    k->ix = _mm256_set1_ps(s->inv[0]), k->iy = _mm256_set1_ps(s->inv[1]);
+    k->iz = _mm256_set1_ps(s->inv[2]);
+    k->jx = _mm256_set1_ps(s->invf[0]), k->jy = _mm256_set1_ps(s->invf[1]);
+    k->jz = _mm256_set1_ps(s->invf[2]);
+    k->zero = _mm256_setzero_ps();
+    k->off = trace_wide_offsets(s, 8);
 }
 
-/* Lane l of a pack as a stored-triangle record (TRACE_TRI_FLOATS). */
-static inline void pack8_tri(const trace_tri8 *q, int l, float r[TRACE_TRI_FLOATS])
+/* The slab tests of the eight children of n at culling distance tc: bit j
+ * set when child j is hit, *t0 the entry distances (the operations of
+ * node4_hit, trace_wide.c). */
+T8_INLINE unsigned node8_hit(const trace_node8 *n, const box8_consts *k, __m256 tc, __m256 *t0)
 {
-    for (int a = 0; a < 3; a++) {
-        for (int j = 0; j < 3; j++)
-            r[4 * a + j] = q->v[j][a][l];
-        r[4 * a + 3] = 0.0f;
-    }
+    const float *base = &n->lo[0][0];
+    __m256 tnx = v8_mul(v8_sub(v8_load(base + k->off.nx), k->ox), k->ix);
+    __m256 tfx = v8_mul(v8_sub(v8_load(base + k->off.fx), k->ox), k->jx);
+    __m256 tny = v8_mul(v8_sub(v8_load(base + k->off.ny), k->oy), k->iy);
+    __m256 tfy = v8_mul(v8_sub(v8_load(base + k->off.fy), k->oy), k->jy);
+    __m256 tnz = v8_mul(v8_sub(v8_load(base + k->off.nz), k->oz), k->iz);
+    __m256 tfz = v8_mul(v8_sub(v8_load(base + k->off.fz), k->oz), k->jz);
+    *t0 = _mm256_max_ps(tnz,
+                        _mm256_max_ps(_mm256_max_ps(tnx, k->zero), _mm256_max_ps(tny, k->zero)));
+    __m256 t1 = _mm256_min_ps(tfz, _mm256_min_ps(_mm256_min_ps(tfx, tc), _mm256_min_ps(tfy, tc)));
+    return (unsigned)m8_bits(v8_le(*t0, t1));
 }
-
-#define V8_SUB _mm256_sub_ps
-#define V8_MUL _mm256_mul_ps
-#define V8_LD _mm256_load_ps
-#define V8_BITS(m) ((unsigned)_mm256_movemask_ps(m))
-
-/* The watertight test on eight triangles at once: leaf4 (trace_pack4.h)
- * with eight lanes, the same operations in the same order. */
-T8_INLINE int leaf8(const trace_tri8 *packs, const trace_rs *s, const tri_consts8 *k,
-                    uint32_t first, uint32_t cnt, trace_best *b, int any_hit, trace_counters *c)
-{
-    const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
-    for (uint32_t p = 0; p < cnt; p += 8) {
-        const trace_tri8 *q = &packs[first + p / 8];
-        const float *f = &q->v[0][0][0];
-        if (c)
-            c->tris += cnt - p < 8 ? cnt - p : 8;
-        __m256 ax0 = V8_SUB(V8_LD(f + k->fx), k->ox), ay0 = V8_SUB(V8_LD(f + k->fy), k->oy);
-        __m256 az0 = V8_SUB(V8_LD(f + k->fz), k->oz);
-        __m256 bx0 = V8_SUB(V8_LD(f + 24 + k->fx), k->ox), by0 = V8_SUB(V8_LD(f + 24 + k->fy), k->oy);
-        __m256 bz0 = V8_SUB(V8_LD(f + 24 + k->fz), k->oz);
-        __m256 cx0 = V8_SUB(V8_LD(f + 48 + k->fx), k->ox), cy0 = V8_SUB(V8_LD(f + 48 + k->fy), k->oy);
-        __m256 cz0 = V8_SUB(V8_LD(f + 48 + k->fz), k->oz);
-        __m256 ax = V8_SUB(ax0, V8_MUL(k->sx, az0)), ay = V8_SUB(ay0, V8_MUL(k->sy, az0));
-        __m256 bx = V8_SUB(bx0, V8_MUL(k->sx, bz0)), by = V8_SUB(by0, V8_MUL(k->sy, bz0));
-        __m256 cx = V8_SUB(cx0, V8_MUL(k->sx, cz0)), cy = V8_SUB(cy0, V8_MUL(k->sy, cz0));
-        __m256 eu = V8_SUB(V8_MUL(cx, by), V8_MUL(cy, bx));
-        __m256 ev = V8_SUB(V8_MUL(ax, cy), V8_MUL(ay, cx));
-        __m256 ew = V8_SUB(V8_MUL(bx, ay), V8_MUL(by, ax));
-        unsigned zbits = V8_BITS(_mm256_or_ps(_mm256_or_ps(_mm256_cmp_ps(eu, zero, _CMP_EQ_OQ),
-                                                           _mm256_cmp_ps(ev, zero, _CMP_EQ_OQ)),
-                                              _mm256_cmp_ps(ew, zero, _CMP_EQ_OQ)));
-        __m256 neg = _mm256_or_ps(_mm256_or_ps(_mm256_cmp_ps(eu, zero, _CMP_LT_OQ),
-                                               _mm256_cmp_ps(ev, zero, _CMP_LT_OQ)),
-                                  _mm256_cmp_ps(ew, zero, _CMP_LT_OQ));
-        __m256 pos = _mm256_or_ps(_mm256_or_ps(_mm256_cmp_ps(eu, zero, _CMP_GT_OQ),
-                                               _mm256_cmp_ps(ev, zero, _CMP_GT_OQ)),
-                                  _mm256_cmp_ps(ew, zero, _CMP_GT_OQ));
-        /* one sign, not all zero */
-        __m256 inside = _mm256_andnot_ps(_mm256_and_ps(neg, pos), _mm256_or_ps(neg, pos));
-        if (!(V8_BITS(inside) & ~zbits) && !zbits)
-            continue;
-        __m256 det = _mm256_add_ps(_mm256_add_ps(eu, ev), ew);
-        __m256 T = _mm256_add_ps(_mm256_add_ps(V8_MUL(eu, V8_MUL(k->sz, az0)),
-                                               V8_MUL(ev, V8_MUL(k->sz, bz0))),
-                                 V8_MUL(ew, V8_MUL(k->sz, cz0)));
-        __m256 rcp = _mm256_div_ps(one, det);
-        __m256 t = V8_MUL(T, rcp);
-        __m256 ok = _mm256_and_ps(
-            _mm256_and_ps(inside, _mm256_cmp_ps(det, zero, _CMP_NEQ_UQ)),
-            _mm256_and_ps(_mm256_cmp_ps(t, zero, _CMP_GE_OQ),
-                          _mm256_cmp_ps(t, _mm256_set1_ps(b->t), _CMP_LE_OQ)));
-        unsigned bits = V8_BITS(ok) & ~zbits;
-        zbits &= cnt - p >= 8 ? 255u : (1u << (cnt - p)) - 1u;
-        if (!bits && !zbits)
-            continue;
-        float ts[8], us[8], ws[8];
-        _mm256_storeu_ps(ts, t);
-        _mm256_storeu_ps(us, V8_MUL(ev, rcp));
-        _mm256_storeu_ps(ws, V8_MUL(ew, rcp));
-        for (unsigned todo = bits | zbits; todo; todo &= todo - 1) {
-            int l = __builtin_ctz(todo);
-            float v[TRACE_TRI_FLOATS], tt, u, w;
-            if (bits >> l & 1) {
-                tt = ts[l] + 0.0f;
-                u = us[l];
-                w = ws[l];
-                if (tt > b->t)
-                    continue;
-                pack8_tri(q, l, v);
-            } else { /* an edge function exactly 0 */
-                pack8_tri(q, l, v);
-                if (!trace_tri_hit(s, v, b->t, &tt, &u, &w))
-                    continue;
-            }
-            if (trace_offer(s, v, q->id[l], tt, u, w, b) && any_hit)
-                return 1;
-        }
-    }
-    return 0;
-}
-
-/* The slab test of the eight children of n; bit j set when child j is hit.
- * t0 gets the entry distances. */
-#define NODE8_TEST(n, tcull_v, t0, mask)                                                          \
-    do {                                                                                          \
-        const float *base_ = &(n)->lo[0][0];                                                      \
-        __m256 tnx_ = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base_ + nx), ox), ix);           \
-        __m256 tfx_ = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base_ + fx), ox), jx);           \
-        __m256 tny_ = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base_ + ny), oy), iy);           \
-        __m256 tfy_ = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base_ + fy), oy), jy);           \
-        __m256 tnz_ = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base_ + nz), oz), iz);           \
-        __m256 tfz_ = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(base_ + fz), oz), jz);           \
-        t0 = _mm256_max_ps(tnz_, _mm256_max_ps(_mm256_max_ps(tnx_, zero),                        \
-                                               _mm256_max_ps(tny_, zero)));                       \
-        __m256 t1_ = _mm256_min_ps(tfz_, _mm256_min_ps(_mm256_min_ps(tfx_, tcull_v),              \
-                                                       _mm256_min_ps(tfy_, tcull_v)));            \
-        mask = (unsigned)_mm256_movemask_ps(_mm256_cmp_ps(t0, t1_, _CMP_LE_OQ));                  \
-    } while (0)
 
 /* Closest-hit traversal; needs depth8 <= TRACE_STACK8 (at most seven pushes
  * per wide level). The hit leaf children of a node are tested at the node;
@@ -178,8 +121,7 @@ T8_INLINE int leaf8(const trace_tri8 *packs, const trace_rs *s, const tri_consts
 T8_INLINE void trav8_closest(const trace_bvh *tb, const trace_rs *s, trace_best *b,
                              trace_counters *c)
 {
-    float tn;
-    if (!trace_box_hit(tb->root_box, s, b->tcull, &tn))
+    if (trace_root_miss(tb, s, b))
         return;
     tri_consts8 k;
     tri_consts8_init(&k, s);
@@ -187,30 +129,17 @@ T8_INLINE void trav8_closest(const trace_bvh *tb, const trace_rs *s, trace_best 
         leaf8(tb->p8, s, &k, tb->root8_ref & ~TRACE_LEAF, tb->root8_cnt, b, 0, c);
         return;
     }
-    const __m256 ox = _mm256_set1_ps(s->o[0]), oy = _mm256_set1_ps(s->o[1]),
-                 oz = _mm256_set1_ps(s->o[2]);
-    const __m256 ix = _mm256_set1_ps(s->inv[0]), iy = _mm256_set1_ps(s->inv[1]),
-                 iz = _mm256_set1_ps(s->inv[2]);
-    const __m256 jx = _mm256_set1_ps(s->invf[0]), jy = _mm256_set1_ps(s->invf[1]),
-                 jz = _mm256_set1_ps(s->invf[2]);
-    const __m256 zero = _mm256_setzero_ps();
-    const unsigned nx = s->neg[0] ? 24 : 0, ny = (s->neg[1] ? 24 : 0) + 8,
-                   nz = (s->neg[2] ? 24 : 0) + 16;
-    const unsigned fx = s->neg[0] ? 0 : 24, fy = (s->neg[1] ? 0 : 24) + 8,
-                   fz = (s->neg[2] ? 0 : 24) + 16;
-    struct {
-        uint32_t ref;
-        float tn;
-    } st[7 * TRACE_STACK8 + 1];
+    box8_consts bk;
+    box8_init(&bk, s);
+    trace_near_ent st[7 * TRACE_STACK8 + 1];
     unsigned sp = 0;
     uint32_t ni = tb->root8_ref;
     for (;;) {
         const trace_node8 *n = &tb->n8[ni];
-        __m256 t0;
-        unsigned mask;
         if (c)
             c->nodes++;
-        NODE8_TEST(n, _mm256_set1_ps(b->tcull), t0, mask);
+        __m256 t0;
+        unsigned mask = node8_hit(n, &bk, _mm256_set1_ps(b->tcull), &t0);
         unsigned leaves = (unsigned)_mm256_movemask_ps(
             _mm256_castsi256_ps(_mm256_load_si256((const __m256i *)(const void *)n->ref)));
         unsigned lm = mask & leaves, im = mask & ~leaves;
@@ -243,17 +172,7 @@ T8_INLINE void trav8_closest(const trace_bvh *tb, const trace_rs *s, trace_best 
                 continue;
             }
             /* three or more: nearest next, the others pushed farthest first */
-            int ks[8], m = 2;
-            ks[0] = nr;
-            ks[1] = fr;
-            for (; im; im &= im - 1) {
-                int j = __builtin_ctz(im), i = m++;
-                while (i > 0 && tns[ks[i - 1]] > tns[j]) {
-                    ks[i] = ks[i - 1];
-                    i--;
-                }
-                ks[i] = j;
-            }
+            int ks[8], m = trace_order_hits(im | 1u << j0 | 1u << j1, tns, ks, 8);
             for (int i = m - 1; i > 0; i--) {
                 st[sp].ref = n->ref[ks[i]];
                 st[sp].tn = tns[ks[i]];
@@ -262,15 +181,8 @@ T8_INLINE void trav8_closest(const trace_bvh *tb, const trace_rs *s, trace_best 
             ni = n->ref[ks[0]];
             continue;
         }
-        for (;;) {
-            if (!sp)
-                return;
-            sp--;
-            if (st[sp].tn <= b->tcull) {
-                ni = st[sp].ref;
-                break;
-            }
-        }
+        if (!trace_pop_near(st, &sp, b->tcull, &ni))
+            return;
     }
 }
 
@@ -283,57 +195,33 @@ T8_INLINE int trav8_any(const trace_bvh *tb, const trace_rs *s, trace_best *b, t
     tri_consts8 k;
     tri_consts8_init(&k, s);
     if (tb->root8_ref & TRACE_LEAF) {
-        float tn;
-        if (!trace_box_hit(tb->root_box, s, b->tcull, &tn))
+        if (trace_root_miss(tb, s, b))
             return 0;
         return leaf8(tb->p8, s, &k, tb->root8_ref & ~TRACE_LEAF, tb->root8_cnt, b, 1, c);
     }
-    const __m256 ox = _mm256_set1_ps(s->o[0]), oy = _mm256_set1_ps(s->o[1]),
-                 oz = _mm256_set1_ps(s->o[2]);
-    const __m256 ix = _mm256_set1_ps(s->inv[0]), iy = _mm256_set1_ps(s->inv[1]),
-                 iz = _mm256_set1_ps(s->inv[2]);
-    const __m256 jx = _mm256_set1_ps(s->invf[0]), jy = _mm256_set1_ps(s->invf[1]),
-                 jz = _mm256_set1_ps(s->invf[2]);
-    const __m256 zero = _mm256_setzero_ps(), tcull = _mm256_set1_ps(b->tcull);
-    const unsigned nx = s->neg[0] ? 24 : 0, ny = (s->neg[1] ? 24 : 0) + 8,
-                   nz = (s->neg[2] ? 24 : 0) + 16;
-    const unsigned fx = s->neg[0] ? 0 : 24, fy = (s->neg[1] ? 0 : 24) + 8,
-                   fz = (s->neg[2] ? 0 : 24) + 16;
-    struct {
-        uint32_t node, mask;
-    } st[TRACE_STACK8 + 1];
+    box8_consts bk;
+    box8_init(&bk, s);
+    const __m256 tc = _mm256_set1_ps(b->tcull);
+    trace_any_ent st[TRACE_STACK8 + 1];
     unsigned sp = 0;
     uint32_t ni = tb->root8_ref;
     for (;;) {
-        const trace_node8 *n = &tb->n8[ni];
-        __m256 t0;
-        unsigned mask;
         if (c)
             c->nodes++;
-        NODE8_TEST(n, tcull, t0, mask);
-        (void)t0;
-        for (;;) {
-            if (!mask) {
-                if (!sp)
-                    return 0;
-                sp--;
-                ni = st[sp].node;
-                mask = st[sp].mask;
-                n = &tb->n8[ni];
-            }
-            int j = __builtin_ctz(mask);
-            mask &= mask - 1;
+        __m256 t0;
+        unsigned mask = node8_hit(&tb->n8[ni], &bk, tc, &t0), j;
+        while (trace_any_next(st, &sp, &ni, &mask, &j)) {
+            const trace_node8 *n = &tb->n8[ni];
             uint32_t ref = n->ref[j];
             if (!(ref & TRACE_LEAF)) {
-                st[sp].node = ni;
-                st[sp].mask = mask;
-                sp += mask != 0;
-                ni = ref;
-                break;
+                trace_any_down(st, &sp, &ni, mask, ref);
+                goto next;
             }
             if (leaf8(tb->p8, s, &k, ref & ~TRACE_LEAF, n->cnt[j], b, 1, c))
                 return 1;
         }
+        return 0;
+    next:;
     }
 }
 

@@ -1,7 +1,8 @@
-/* test_trace_portable.c - the 4-wide tracer's portable (non-SIMD) fallback:
- * core/trace_wide.c compiled a second time here with TRACE_PORTABLE and its
- * public names renamed, and compared with the library's tracers (4-wide SIMD,
- * 8-wide when the CPU has AVX2, binary), which must agree bit for bit. */
+/* test_trace_portable.c - the portable (non-SIMD) fallbacks of the 4-wide
+ * and the binary tracers: core/trace_wide.c and core/trace.c compiled a
+ * second time here with TRACE_PORTABLE and their public names renamed, and
+ * compared with the library's tracers (4-wide SIMD, 8-wide when the CPU has
+ * AVX2, binary SSE), which must agree bit for bit, work counters included. */
 #define TRACE_PORTABLE 1
 #define trace_wide4_kind trace_wide4_kind_portable
 #define trace_closest_bvh4 trace_closest4_portable
@@ -10,6 +11,17 @@
 #undef trace_wide4_kind
 #undef trace_closest_bvh4
 #undef trace_occluded_bvh4
+#define trace_closest trace_closest2_portable
+#define trace_occluded trace_occluded2_portable
+#define trace_closest_stackless trace_closest_stackless_portable
+#define trace_occluded_stackless trace_occluded_stackless_portable
+#define trace_world_rays trace_world_rays_portable
+#include "trace.c"
+#undef trace_closest
+#undef trace_occluded
+#undef trace_closest_stackless
+#undef trace_occluded_stackless
+#undef trace_world_rays
 
 #include <string.h>
 
@@ -43,6 +55,15 @@ static int compare(const mesh_t *m, uint32_t max_leaf, uint64_t seed, uint32_t n
         bad = bad || trace_occluded4_portable(&tb, &r, NULL, &oa) != ha ||
               trace_occluded_bvh4(&tb, &r, NULL, &ob) != ha || oa.nodes != ob.nodes ||
               oa.tris != ob.tris;
+        /* the binary path: its portable build against the SSE one */
+        trace_counters pa = {0}, pb = {0}, qa = {0}, qb = {0};
+        trace_hit e;
+        int he = trace_closest2_portable(&tb, &r, &e, &pa);
+        bad = bad || he != ha || !same_hit(&e, &c) || trace_closest(&tb, &r, &c, &pb) != ha ||
+              pa.nodes != pb.nodes || pa.tris != pb.tris;
+        bad = bad || trace_occluded2_portable(&tb, &r, NULL, &qa) != ha ||
+              trace_occluded(&tb, &r, NULL, &qb) != ha || qa.nodes != qb.nodes ||
+              qa.tris != qb.tris;
     }
     trace_bvh_free(&tb);
     bvh_free(&t);

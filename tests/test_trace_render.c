@@ -239,6 +239,64 @@ static void t_camera_default(void)
     CHECK(camera_init(&cam, eye, target, up, 45, 0, 8, NULL, NULL, 0) == BVH_EINVAL);
 }
 
+/* The default view fits the geometry, not its box: every vertex projects
+ * inside the central 95% of the image, one reaches that border (the framing
+ * is tight), and a sphere (whose box corners lie far outside it) covers about
+ * half of a 4:3 image. */
+static void fit_case(const mesh_t *m, uint32_t w, uint32_t h, double *hit_frac)
+{
+    *hit_frac = 0;
+    double eye[3], target[3], up[3];
+    camera_default_view(m, 45, w, h, eye, target, up);
+    camera cam;
+    CHECK(camera_init(&cam, eye, target, up, 45, w, h, m->offset, NULL, 0) == 0);
+    double tv = tan(0.5 * 45 * 3.14159265358979323846 / 180), th = tv * w / h, worst = 0;
+    int inside = 1;
+    for (uint32_t i = 0; i < m->nverts; i++) {
+        double d[3], z = 0, x = 0, y = 0;
+        for (int k = 0; k < 3; k++)
+            d[k] = (double)m->pos[3 * i + k] + m->offset[k] - cam.eye[k];
+        for (int k = 0; k < 3; k++) {
+            z += d[k] * cam.fwd[k];
+            x += d[k] * cam.right[k];
+            y += d[k] * cam.up[k];
+        }
+        double e = fmax(fabs(x / z) / th, fabs(y / z) / tv);
+        inside &= z > 0 && e <= 0.95 * (1 + 1e-9);
+        worst = fmax(worst, e);
+    }
+    CHECKF(inside && worst > 0.95 * (1 - 1e-6), "largest projected extent %.6f of the image", worst);
+    bvh_t t;
+    CHECK(tree_for(m, &t) == 0);
+    trace_bvh tb;
+    CHECK(trace_bvh_build(&tb, &t, m, NULL, 0) == 0);
+    uint32_t hits = 0;
+    for (uint32_t y = 0; y < h; y++)
+        for (uint32_t x = 0; x < w; x++) {
+            trace_ray r;
+            camera_ray(&cam, x, y, &r);
+            hits += (uint32_t)trace_occluded(&tb, &r, NULL, NULL);
+        }
+    *hit_frac = (double)hits / ((double)w * h);
+    trace_bvh_free(&tb);
+    bvh_free(&t);
+}
+
+static void t_camera_fits_geometry(void)
+{
+    mesh_t m;
+    const double c[3] = {100, -50, 20};
+    CHECK(mk_sphere(&m, 48, 24, c, 3.0) == 0);
+    double frac;
+    fit_case(&m, 64, 48, &frac);
+    CHECKF(frac > 0.45 && frac < 0.6, "sphere covers %.3f of the image", frac);
+    mesh_free(&m);
+    CHECK(mk_grid(&m, 12) == 0); /* nearly flat: a low wave over a square */
+    fit_case(&m, 48, 64, &frac);
+    CHECK(frac > 0.2);
+    mesh_free(&m);
+}
+
 static void t_image(void)
 {
     image_rgb img;
@@ -266,6 +324,7 @@ static const test_case cases[] = {
     {"render_camera_light", t_render_camera_light},
     {"shadow_acne_and_leaks", t_shadow_acne},
     {"camera_default", t_camera_default},
+    {"camera_fits_geometry", t_camera_fits_geometry},
     {"image", t_image},
     {NULL, NULL},
 };

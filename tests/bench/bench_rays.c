@@ -29,16 +29,10 @@ int bench_make_rays(const mesh_t *m, const trace_bvh *tb, int w, int h, bench_ra
     camera_default_view(m, fov, (uint32_t)w, (uint32_t)h, eye, target, up);
     if (camera_init(&cam, eye, target, up, fov, (uint32_t)w, (uint32_t)h, m->offset, NULL, 0))
         return -1;
-    /* The renderer's default light (render.h), in the mesh frame. */
-    double r2 = 0;
-    for (int k = 0; k < 3; k++) {
-        double e = 0.5 * (m->hi[k] - m->lo[k]);
-        r2 += e * e;
-    }
-    double r = sqrt(r2) > 0 ? sqrt(r2) : 1.0;
-    const double ldir[3] = {0.5, 2.5, 1.5};
+    /* The renderer's default light (render.h), moved into the mesh frame. */
+    render_default_light(m, light);
     for (int k = 0; k < 3; k++)
-        light[k] = 0.5 * (m->lo[k] + m->hi[k]) + r * ldir[k] - m->offset[k];
+        light[k] -= m->offset[k];
 
     size_t np = (size_t)w * (size_t)h;
     out->r = malloc(2 * np * 7 * sizeof(float));

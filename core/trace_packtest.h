@@ -1,0 +1,100 @@
+/* trace_packtest.h - internal to the tracer: the watertight test of a pack
+ * of triangles, lane by lane the operations of trace_tri_hit (trace_tri.h)
+ * in the same order, so it accepts the same triangles with bit-identical t,
+ * u, v. Written once and included twice (C has no templates): by
+ * trace_pack4.h for four lanes (SSE2 or the portable emulation) and by
+ * trace_wide8.c for eight (AVX2). The includer defines
+ *   PT_LANES           4 or 8
+ *   PT_PACK            the pack type (trace_tri4, trace_tri8)
+ *   PT_CONSTS, PT_INIT the names of the per-ray constants type and its set-up
+ *   PT_LEAF            the name of the leaf test
+ *   PT_FN              the functions' storage class and attributes
+ *   PT_V, PT_M         the vector and mask types
+ *   V(op), M(op)       the vector and mask operations by name (sub, mul, ...:
+ *                      see trace_pack4.h; max/min keep SSE's NaN semantics)
+ * and this file #undefs the PT_ names (not V and M) at its end. */
+
+/* Per-ray broadcast constants of the pack test. */
+typedef struct PT_CONSTS {
+    PT_V ox, oy, oz, sx, sy, sz;
+    unsigned fx, fy, fz; /* float offsets of axes kx, ky, kz in a vertex of a pack */
+} PT_CONSTS;
+
+PT_FN void PT_INIT(PT_CONSTS *k, const trace_rs *s)
+{
+    k->ox = V(set1)(s->okx);
+    k->oy = V(set1)(s->oky);
+    k->oz = V(set1)(s->okz);
+    k->sx = V(set1)(s->sx);
+    k->sy = V(set1)(s->sy);
+    k->sz = V(set1)(s->sz);
+    k->fx = PT_LANES * s->kx;
+    k->fy = PT_LANES * s->ky;
+    k->fz = PT_LANES * s->kz;
+}
+
+/* Tests the cnt triangles of the packs from packs[first] (ceil(cnt / lanes)
+ * packs); lanes where an edge function is exactly 0 go through
+ * trace_tri_hit itself (for its double-precision recomputation). Returns 1
+ * when any_hit and a triangle was accepted. */
+PT_FN int PT_LEAF(const PT_PACK *packs, const trace_rs *s, const PT_CONSTS *k, uint32_t first,
+                  uint32_t cnt, trace_best *b, int any_hit, trace_counters *c)
+{
+    const PT_V zero = V(set1)(0.0f), one = V(set1)(1.0f);
+    const unsigned vs = 3 * PT_LANES; /* floats per vertex of a pack */
+    for (uint32_t p = 0; p < cnt; p += PT_LANES) {
+        const PT_PACK *q = &packs[first + p / PT_LANES];
+        const float *f = &q->v[0][0][0];
+        const uint32_t left = cnt - p;
+        if (c)
+            c->tris += left < PT_LANES ? left : PT_LANES;
+        PT_V ax0 = V(sub)(V(load)(f + k->fx), k->ox), ay0 = V(sub)(V(load)(f + k->fy), k->oy);
+        PT_V az0 = V(sub)(V(load)(f + k->fz), k->oz);
+        PT_V bx0 = V(sub)(V(load)(f + vs + k->fx), k->ox);
+        PT_V by0 = V(sub)(V(load)(f + vs + k->fy), k->oy);
+        PT_V bz0 = V(sub)(V(load)(f + vs + k->fz), k->oz);
+        PT_V cx0 = V(sub)(V(load)(f + 2 * vs + k->fx), k->ox);
+        PT_V cy0 = V(sub)(V(load)(f + 2 * vs + k->fy), k->oy);
+        PT_V cz0 = V(sub)(V(load)(f + 2 * vs + k->fz), k->oz);
+        PT_V ax = V(sub)(ax0, V(mul)(k->sx, az0)), ay = V(sub)(ay0, V(mul)(k->sy, az0));
+        PT_V bx = V(sub)(bx0, V(mul)(k->sx, bz0)), by = V(sub)(by0, V(mul)(k->sy, bz0));
+        PT_V cx = V(sub)(cx0, V(mul)(k->sx, cz0)), cy = V(sub)(cy0, V(mul)(k->sy, cz0));
+        PT_V eu = V(sub)(V(mul)(cx, by), V(mul)(cy, bx));
+        PT_V ev = V(sub)(V(mul)(ax, cy), V(mul)(ay, cx));
+        PT_V ew = V(sub)(V(mul)(bx, ay), V(mul)(by, ax));
+        unsigned zbits = (unsigned)M(bits)(
+            M(or)(M(or)(V(eq)(eu, zero), V(eq)(ev, zero)), V(eq)(ew, zero)));
+        PT_M neg = M(or)(M(or)(V(lt)(eu, zero), V(lt)(ev, zero)), V(lt)(ew, zero));
+        PT_M pos = M(or)(M(or)(V(gt)(eu, zero), V(gt)(ev, zero)), V(gt)(ew, zero));
+        PT_M inside = M(andnot)(M(and)(neg, pos), M(or)(neg, pos)); /* one sign, not all zero */
+        if (!((unsigned)M(bits)(inside) & ~zbits) && !zbits)
+            continue;
+        PT_V det = V(add)(V(add)(eu, ev), ew);
+        PT_V T = V(add)(V(add)(V(mul)(eu, V(mul)(k->sz, az0)), V(mul)(ev, V(mul)(k->sz, bz0))),
+                        V(mul)(ew, V(mul)(k->sz, cz0)));
+        PT_V rcp = V(div)(one, det);
+        PT_V t = V(mul)(T, rcp);
+        PT_M ok = M(and)(M(and)(inside, V(neq)(det, zero)),
+                         M(and)(V(ge)(t, zero), V(le)(t, V(set1)(b->t))));
+        unsigned bits = (unsigned)M(bits)(ok) & ~zbits;
+        zbits &= left >= PT_LANES ? (1u << PT_LANES) - 1u : (1u << left) - 1u;
+        if (!bits && !zbits)
+            continue;
+        float ts[PT_LANES], us[PT_LANES], ws[PT_LANES];
+        V(store)(ts, t);
+        V(store)(us, V(mul)(ev, rcp));
+        V(store)(ws, V(mul)(ew, rcp));
+        if (trace_pack_offer(s, f, q->id, PT_LANES, bits, zbits, ts, us, ws, b, any_hit))
+            return 1;
+    }
+    return 0;
+}
+
+#undef PT_LANES
+#undef PT_PACK
+#undef PT_CONSTS
+#undef PT_INIT
+#undef PT_LEAF
+#undef PT_FN
+#undef PT_V
+#undef PT_M

@@ -710,23 +710,34 @@ static void test_cancel_from_thread(void)
 
 static void test_time_limit_inside_batch(void)
 {
-    /* one batch of every inner node takes far longer than 2 ms: the limit
-     * must cut it short rather than wait for its end */
+    /* One batch of every inner node takes far longer than a few ms: the limit
+     * must cut it short rather than wait for its end. The limit counts from
+     * the start of opt_run, so a process descheduled before its first batch
+     * stops with 0 iterations; such attempts are retried with a longer limit
+     * (each attempt must still stop by the limit, with at most one batch). */
     mesh_t m;
     CHECK(make_soup(&m, 6000, 57, 0.05, 0) == 0);
-    opt_params p = quiet(OPT_INSERTION, 0);
-    p.batch = 1.0;
-    p.time_limit_s = 0.002;
-    opt_result r;
-    bvh_t t;
-    char why[300];
-    int ok = run_checked(&m, BVH_BUILD_MEDIAN, &p, &r, &t, why, sizeof why);
-    CHECKF(ok, "%s", why);
-    CHECK(!strcmp(r.stop_reason, "time_limit") && r.iterations == 1);
-    CHECKF(r.history[1].moved < opt_candidates(&t), "moved %llu",
-           (unsigned long long)r.history[1].moved);
-    opt_result_free(&r);
-    bvh_free(&t);
+    int cut = 0;
+    for (int attempt = 0; attempt < 6 && !cut; attempt++) {
+        opt_params p = quiet(OPT_INSERTION, 0);
+        p.batch = 1.0;
+        p.time_limit_s = 0.002 * (double)(attempt + 1); /* 2 .. 12 ms, all below one batch */
+        opt_result r;
+        bvh_t t;
+        char why[300];
+        int ok = run_checked(&m, BVH_BUILD_MEDIAN, &p, &r, &t, why, sizeof why);
+        CHECKF(ok, "%s", why);
+        CHECKF(!strcmp(r.stop_reason, "time_limit") && r.iterations <= 1, "%s after %llu",
+               r.stop_reason, (unsigned long long)r.iterations);
+        if (r.iterations == 1) {
+            CHECKF(r.history[1].moved < opt_candidates(&t), "moved %llu",
+                   (unsigned long long)r.history[1].moved);
+            cut = 1;
+        }
+        opt_result_free(&r);
+        bvh_free(&t);
+    }
+    CHECKF(cut, "no attempt ran a batch before its time limit");
     mesh_free(&m);
 }
 

@@ -19,20 +19,63 @@ static void ray_at(const bench_rays *rs, size_t i, trace_ray *ray)
     *ray = (trace_ray){{r[0], r[1], r[2]}, {r[3], r[4], r[5]}, r[6]};
 }
 
+/* 1 when rays from the box centre along all six axis directions hit the
+ * geometry: the scene encloses its centre, as a game map inside its sky box
+ * does, and the default outside view would only see the enclosure. */
+static int encloses_centre(const mesh_t *m, const trace_bvh *tb)
+{
+    for (int a = 0; a < 6; a++) {
+        trace_ray r = {{0, 0, 0}, {0, 0, 0}, INFINITY};
+        for (int k = 0; k < 3; k++)
+            r.o[k] = (float)(0.5 * (m->lo[k] + m->hi[k]) - m->offset[k]);
+        r.d[a / 2] = (a & 1) ? -1.0f : 1.0f;
+        trace_hit h;
+        if (!trace_closest(tb, &r, &h, NULL))
+            return 0;
+    }
+    return 1;
+}
+
+/* The inside view (see bench_rays.h): eye and light in the input's frame. */
+static void interior_view(const mesh_t *m, double eye[3], double target[3], double up[3],
+                          double light[3])
+{
+    int lng = 0, sht = 0;
+    for (int k = 1; k < 3; k++) {
+        if (m->hi[k] - m->lo[k] > m->hi[lng] - m->lo[lng])
+            lng = k;
+        if (m->hi[k] - m->lo[k] < m->hi[sht] - m->lo[sht])
+            sht = k;
+    }
+    if (sht == lng)
+        sht = (lng + 1) % 3; /* a cube: any other axis */
+    for (int k = 0; k < 3; k++) {
+        eye[k] = light[k] = 0.5 * (m->lo[k] + m->hi[k]);
+        target[k] = eye[k] + (k == lng);
+        up[k] = k == sht;
+    }
+    light[sht] += 0.25 * (m->hi[sht] - m->lo[sht]);
+}
+
 int bench_make_rays(const mesh_t *m, const trace_bvh *tb, int w, int h, bench_rays *out)
 {
     memset(out, 0, sizeof *out);
     render_params rp;
     render_params_default(&rp);
     double fov = rp.fov_deg > 0 ? rp.fov_deg : 45.0, eye[3], target[3], up[3], light[3];
+    out->interior = encloses_centre(m, tb);
+    if (out->interior) {
+        fov = BENCH_INTERIOR_FOV;
+        interior_view(m, eye, target, up, light);
+    } else {
+        camera_default_view(m, fov, (uint32_t)w, (uint32_t)h, eye, target, up);
+        render_default_light(m, light); /* the renderer's (render.h) */
+    }
     camera cam;
-    camera_default_view(m, fov, (uint32_t)w, (uint32_t)h, eye, target, up);
     if (camera_init(&cam, eye, target, up, fov, (uint32_t)w, (uint32_t)h, m->offset, NULL, 0))
         return -1;
-    /* The renderer's default light (render.h), moved into the mesh frame. */
-    render_default_light(m, light);
     for (int k = 0; k < 3; k++)
-        light[k] -= m->offset[k];
+        light[k] -= m->offset[k]; /* into the mesh frame */
 
     size_t np = (size_t)w * (size_t)h;
     out->r = malloc(2 * np * 7 * sizeof(float));

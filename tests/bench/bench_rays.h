@@ -6,9 +6,19 @@
  * found by the robust tracer gets the renderer's shadow ray
  * (render_shadow_ray) towards its default light. Every tracer in the bench
  * (ours and Embree) casts exactly these rays, stored as floats in the mesh
- * frame. */
+ * frame.
+ *
+ * Scenes that enclose their box centre (rays from the centre along all six
+ * axes hit: the game maps inside their sky boxes) would show the default
+ * outside camera nothing but the enclosure's outer faces, and every shadow
+ * ray would leave the root box at once. They are seen from inside instead:
+ * eye at the box centre looking along the box's longest axis, up = its
+ * shortest axis, field of view BENCH_INTERIOR_FOV degrees, and the light a
+ * quarter of the shortest extent above the eye. */
 #ifndef BENCH_RAYS_H
 #define BENCH_RAYS_H
+
+#define BENCH_INTERIOR_FOV 90.0
 
 #include "bench_util.h"
 #include "mesh.h"

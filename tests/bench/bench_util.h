@@ -58,6 +58,7 @@ void bench_rec(const char *type, const char *fmt, ...)
 typedef struct bench_rays {
     float *r; /* 7 floats per ray */
     size_t n, nprimary;
+    int interior; /* made from the inside view (bench_rays.h); not stored in the file */
 } bench_rays;
 
 /* File: "BRAYS001", u64 n, u64 nprimary, then n * 7 float32 (host order;

@@ -94,7 +94,10 @@ void rep_table4(FILE *f, const db *d)
     const rec *w = db_first(d, "trace_work", "path", "fast", NULL);
     fprintf(f,
             "One thread, the same rays for every tracer (the bench camera of "
-            "`tests/bench/bench_rays.h`: %s primary rays, one shadow ray per primary hit), "
+            "`tests/bench/bench_rays.h`: %s primary rays, one shadow ray per primary hit; "
+            "scenes that enclose their box centre, such as the game maps inside their sky boxes, "
+            "are seen from inside: eye at the centre looking along the longest axis, fov 90, "
+            "light above the eye), "
             "Mrays/s = rays / median of %s timing samples (each the mean of passes over >= 50 "
             "ms of CPU time of the tracing thread; Embree timed the same way). Ours: *robust* = "
             "binary BVH (`trace_closest` / "

@@ -167,6 +167,7 @@ static void write_render_stats(json_out *j, const char *key, const render_stats 
     json_key(j, "shadow_tris_per_ray"), json_num(j, s->shadow_tris_per_ray);
     json_key(j, "sah_cost"), json_num(j, s->sah_cost);
     json_key(j, "tracer"), json_str(j, s->tracer ? s->tracer : "");
+    json_key(j, "shadow_tracer"), json_str(j, s->shadow_tracer ? s->shadow_tracer : "");
     json_obj_end(j);
 }
 

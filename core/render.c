@@ -363,7 +363,10 @@ int render_run(const mesh_t *m, const bvh_t *t, const render_params *p, render_s
     st->sah_cost = bvh_cost(t, BVH_COST_DEFAULT);
     st->threads = nthreads;
     st->repeats = repeats;
-    st->tracer = p->tracer == RENDER_TRACER_BINARY ? "bvh2" : trace_wide_kind();
+    /* the walk the primary rays got (a deep tree can fall back to a narrower
+     * or stackless one, trace.h) */
+    st->tracer = trace_walk_kind(&tb, p->tracer == RENDER_TRACER_WIDE, 0);
+    st->shadow_tracer = trace_walk_kind(&tb, p->tracer == RENDER_TRACER_WIDE, 1);
 out:
     if (rc) {
         if (img)

@@ -74,8 +74,10 @@ typedef struct render_stats {
     double sah_cost;                    /* bvh_cost with C_T = C_I = 1 */
     uint32_t threads, repeats;
     size_t trace_bytes;                 /* traversal layout the render used */
-    const char *tracer;                 /* "bvh8-avx2", "bvh4-sse2", "bvh4-portable" or
-                                           "bvh2" */
+    const char *tracer;                 /* the walk primary rays got (trace_walk_kind):
+                                           "bvh8-avx2", "bvh4-sse2", "bvh4-portable",
+                                           "bvh2" or "bvh2-stackless" */
+    const char *shadow_tracer;          /* the walk shadow rays got, likewise */
 } render_stats;
 
 /* Renders m through tree t. img and heat may be NULL; otherwise they receive

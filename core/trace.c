@@ -96,8 +96,9 @@ TRACE_INLINE int node2x2_hit(const trace_node2 *a, const trace_node2 *b2, const 
 }
 #endif
 
-/* Closest-hit traversal with a fixed stack; needs depth2 - 1 <= TRACE_STACK
- * (the stack holds at most one entry per level above the current node). The
+/* Closest-hit traversal with a fixed stack; needs tb->stack2 <= TRACE_STACK
+ * (an entry is pushed only at a node with two inner children, and the
+ * entries are siblings of distinct nodes on the current root path). The
  * hit leaf children of a node are tested at the node (the nearer first), then
  * its hit inner children that still pass at the culling distance are visited
  * nearer first, the farther pushed. */
@@ -311,8 +312,8 @@ TRACE_INLINE int query(const trace_bvh *tb, const trace_ray *r, trace_hit *h, tr
         return trace_miss(h);
     trace_best b;
     trace_best_init(&b, &s);
-    /* the fixed stack holds at most depth2 - 1 entries */
-    int kind = (stackless || tb->depth2 > TRACE_STACK ? 2 : 0) + (any_hit ? 1 : 0);
+    /* the fixed stack holds at most stack2 entries (trace.h) */
+    int kind = (stackless || tb->stack2 > TRACE_STACK ? 2 : 0) + (any_hit ? 1 : 0);
     if (c)
         walk(tb, &s, &b, kind, c);
     else

@@ -41,15 +41,18 @@
 #include "bvh.h"
 #include "mesh.h"
 
-/* Fixed traversal stacks: the binary path handles trees of up to TRACE_STACK
- * levels with its stack (deeper ones stacklessly), the 4-wide path up to
- * TRACE_STACK4 wide levels (3 entries each; deeper trees use the binary path),
- * the 8-wide path up to TRACE_STACK8 levels (7 entries each; deeper trees use
- * the 4-wide path). Kept small: a traversal stack of more than a page costs a
- * stack probe per call. */
-#define TRACE_STACK 128
+/* Fixed traversal stacks, in the units of trace_bvh's stack bounds: the
+ * binary walks hold up to TRACE_STACK entries (trees needing more are walked
+ * stacklessly), the 4-wide closest-hit walk 3 * TRACE_STACK4 and its any-hit
+ * walk TRACE_STACK4_ANY (a tree needing more uses the binary path), the
+ * 8-wide ones 7 * TRACE_STACK8 and TRACE_STACK8_ANY (else the 4-wide path).
+ * Kept below a page each: a larger traversal stack costs a stack probe per
+ * call. */
+#define TRACE_STACK 256
 #define TRACE_STACK4 64
 #define TRACE_STACK8 32
+#define TRACE_STACK4_ANY 128
+#define TRACE_STACK8_ANY 128
 
 typedef struct trace_ray {
     float o[3], d[3], tmax; /* mesh frame; hits at t in [0, tmax] */
@@ -120,7 +123,9 @@ typedef struct trace_tri8 {
 } trace_tri8; /* 320 bytes */
 
 /* Subtrees of at most this many triangles become one leaf of the 4-wide
- * tree (one pack), of the 8-wide tree (one pack of eight). */
+ * tree (one pack), of the 8-wide tree (one pack of eight); leaves of one wide
+ * node with adjacent triangles and nested boxes share a pack up to that many
+ * (trace_layout.c, merge_leaves). */
 #define TRACE_WIDE_LEAF 4
 #define TRACE_WIDE8_LEAF 8
 
@@ -147,6 +152,18 @@ typedef struct trace_bvh {
     uint32_t depth2;     /* levels of the binary tree (root alone = 1) */
     uint32_t depth4;     /* levels of 4-wide inner nodes */
     uint32_t depth8;     /* levels of 8-wide inner nodes (0 without n8) */
+    /* Exact bounds on the traversal stacks for this tree (trace_layout.c
+     * computes them from the node arrays), which decide whether a fixed stack
+     * suffices. Depth alone would be far too strict: a chain of nodes with one
+     * leaf child each is deep but never pushes, and optimized trees over many
+     * identical triangles are such chains (hard_duplicate_10k: depth 366).
+     * stack2: most nodes with two inner children on a root path (the binary
+     * walks push one entry at such a node). stack4, stack8: most entries of
+     * the closest-hit wide walks (4-wide: hit slots - 1 per node, leaves
+     * included; 8-wide: hit inner slots - 1), summed along a root path.
+     * stack4_any, stack8_any: most (node, mask) entries of the any-hit wide
+     * walks (one where an inner slot is taken and a used slot follows it). */
+    uint32_t stack2, stack4, stack4_any, stack8, stack8_any;
 } trace_bvh;
 
 /* Builds the traversal layout of tree t over mesh m: copies triangle vertices
@@ -198,6 +215,12 @@ int trace_cpu_avx2(void);
  * "bvh4-portable"). */
 const char *trace_wide_kind(void);
 const char *trace_wide4_kind(void);
+
+/* The walk this tree actually gets (the fixed stacks may not hold it, see
+ * TRACE_STACK): wide != 0 names trace_closest4 / trace_occluded4's, else
+ * trace_closest / trace_occluded's; any_hit picks the any-hit walk. One of
+ * "bvh8-avx2", "bvh4-sse2", "bvh4-portable", "bvh2" or "bvh2-stackless". */
+const char *trace_walk_kind(const trace_bvh *tb, int wide, int any_hit);
 
 /* Casts n rays given in the INPUT's frame: records of 7 floats ox oy oz dx dy
  * dz tmax. Origins are moved into the mesh frame in double (o - m->offset),

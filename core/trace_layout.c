@@ -325,7 +325,6 @@ static wide_ent wide_root(const trace_bvh *tb, const uint32_t *sub)
 /* The work arrays of the wide builds. */
 typedef struct wide_ctx {
     uint32_t *sub;    /* first, count per binary inner node */
-    uint32_t *packof; /* first pack of the wide leaf starting at a stored triangle */
 } wide_ctx;
 
 typedef struct wide_item {
@@ -355,13 +354,61 @@ static void wide_set(trace_bvh *tb, int width, uint32_t widx, int k, const float
     *c = cnt;
 }
 
-static uint32_t leaf_ref(const wide_ctx *wc, const wide_ent *e)
+/* A wide leaf's reference; makes its packs (appended: the packs of one wide
+ * node end up next to each other). */
+static uint32_t leaf_ref(trace_bvh *tb, const wide_kind *wk, const wide_ent *e)
 {
-    return TRACE_LEAF | (e->num ? wc->packof[e->first] : 0);
+    return TRACE_LEAF | (e->num ? make_packs(tb, wk->lanes, e->first, e->num) : 0);
 }
 
-/* Finds the wide leaves (maximal subtrees that are leaves for wk) in
- * depth-first order and makes their packs; counts them. */
+/* Merges leaf entries of one wide node that can share a pack: stored
+ * triangle ranges adjacent, at most max_leaf triangles together, and one box
+ * (up to rounding) containing the other, so the merged slot has the larger
+ * box and a ray never tests more packs than before. Without this, trees over
+ * piles of identical triangles (hard_duplicate_10k after insertion: chains
+ * with a one-triangle leaf per node) get a one-triangle pack per slot, 2.55
+ * triangles per 8-lane pack instead of 5. Returns how many merges were made;
+ * ne shrinks accordingly (entry order otherwise kept). */
+static int merge_leaves(wide_ent *e, int *ne, const wide_kind *wk)
+{
+    int merged = 0;
+    for (int a = 0; a < *ne; a++) {
+        if (!wide_is_leaf(&e[a], wk) || !e[a].num)
+            continue;
+        for (int b = 0; b < *ne; b++) {
+            if (b == a || !wide_is_leaf(&e[b], wk) || !e[b].num ||
+                e[a].num + e[b].num > wk->max_leaf)
+                continue;
+            if (e[a].first + e[a].num != e[b].first && e[b].first + e[b].num != e[a].first)
+                continue;
+            float u[6];
+            memcpy(u, e[a].box, sizeof u);
+            box_grow(u, e[b].box);
+            double au = box_area(u), amax = box_area(e[a].box);
+            if (box_area(e[b].box) > amax)
+                amax = box_area(e[b].box);
+            if (!(au <= amax * (1.0 + 1.0 / 1048576.0)))
+                continue;
+            memcpy(e[a].box, u, sizeof u);
+            e[a].first = e[a].first < e[b].first ? e[a].first : e[b].first;
+            e[a].num += e[b].num;
+            e[a].ref = TRACE_LEAF; /* a leaf made here (wide_is_leaf) */
+            e[a].cnt = e[a].num;
+            for (int k = b; k + 1 < *ne; k++)
+                e[k] = e[k + 1];
+            --*ne;
+            merged++;
+            if (b < a)
+                a--;
+            b = -1; /* e[a] changed: look at every other entry again */
+        }
+    }
+    return merged;
+}
+
+/* Counts the wide leaves (maximal subtrees that are leaves for wk) and
+ * their packs (into tb's pack count; an upper bound for build_wide, whose
+ * merged leaves need fewer). */
 static int make_wide_packs(trace_bvh *tb, wide_ctx *wc, const wide_kind *wk, uint32_t *nleaves,
                            char *err, size_t errlen)
 {
@@ -376,7 +423,7 @@ static int make_wide_packs(trace_bvh *tb, wide_ctx *wc, const wide_kind *wk, uin
         if (wide_is_leaf(&e, wk)) {
             ++*nleaves;
             if (e.num)
-                wc->packof[e.first] = make_packs(tb, wk->lanes, e.first, e.num);
+                make_packs(tb, wk->lanes, e.first, e.num); /* counts them */
             continue;
         }
         if (sp + 2 > cap) {
@@ -407,7 +454,7 @@ static int build_wide(trace_bvh *tb, const wide_ctx *wc, const wide_kind *wk, ui
     *depth = 1;
     *count = 0;
     if (wide_is_leaf(&root, wk)) {
-        *root_ref = leaf_ref(wc, &root);
+        *root_ref = leaf_ref(tb, wk, &root);
         *root_cnt = root.num;
         return BVH_OK;
     }
@@ -427,20 +474,22 @@ static int build_wide(trace_bvh *tb, const wide_ctx *wc, const wide_kind *wk, ui
         int ne = 2;
         e[0] = wide_child(tb, wc->sub, it.bin, 0);
         e[1] = wide_child(tb, wc->sub, it.bin, 1);
-        while (ne < width) {
-            int best = -1;
-            double ba = -1.0;
-            for (int k = 0; k < ne; k++)
-                if (!wide_is_leaf(&e[k], wk) && box_area(e[k].box) > ba) {
-                    ba = box_area(e[k].box);
-                    best = k;
-                }
-            if (best < 0)
-                break;
-            uint32_t bin = e[best].ref;
-            e[best] = wide_child(tb, wc->sub, bin, 0);
-            e[ne++] = wide_child(tb, wc->sub, bin, 1);
-        }
+        do {
+            while (ne < width) {
+                int best = -1;
+                double ba = -1.0;
+                for (int k = 0; k < ne; k++)
+                    if (!wide_is_leaf(&e[k], wk) && box_area(e[k].box) > ba) {
+                        ba = box_area(e[k].box);
+                        best = k;
+                    }
+                if (best < 0)
+                    break;
+                uint32_t bin = e[best].ref;
+                e[best] = wide_child(tb, wc->sub, bin, 0);
+                e[ne++] = wide_child(tb, wc->sub, bin, 1);
+            }
+        } while (merge_leaves(e, &ne, wk)); /* merged slots free room to open more */
         if (sp + (size_t)width > cap) {
             cap *= 2;
             wide_item *ns = realloc(st, cap * sizeof *ns);
@@ -454,7 +503,7 @@ static int build_wide(trace_bvh *tb, const wide_ctx *wc, const wide_kind *wk, ui
             wide_set(tb, width, it.widx, k, NULL, TRACE_LEAF, 0);
         for (int k = 0; k < ne; k++)
             if (wide_is_leaf(&e[k], wk))
-                wide_set(tb, width, it.widx, k, e[k].box, leaf_ref(wc, &e[k]), e[k].num);
+                wide_set(tb, width, it.widx, k, e[k].box, leaf_ref(tb, wk, &e[k]), e[k].num);
         for (int k = ne; k-- > 0;)
             if (!wide_is_leaf(&e[k], wk)) {
                 uint32_t wi = (*count)++;
@@ -495,8 +544,7 @@ static int build_one_wide(trace_bvh *tb, wide_ctx *wc, const wide_kind *wk, char
         tb->p8 = packs, tb->p8count = 0;
     else
         tb->p4 = packs, tb->p4count = 0;
-    if ((rc = make_wide_packs(tb, wc, wk, &nleaves, err, errlen)))
-        return rc;
+    /* build_wide makes the packs (no more than counted) */
     void *nodes = alloc64(nleaves, w8 ? sizeof(trace_node8) : sizeof(trace_node4));
     if (!nodes)
         return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
@@ -514,9 +562,11 @@ static int build_one_wide(trace_bvh *tb, wide_ctx *wc, const wide_kind *wk, char
         return rc;
     int ok;
     if (w8)
-        ok = (tb->n8 = shrink64(tb->n8, tb->n8count, sizeof *tb->n8)) != NULL;
+        ok = (tb->n8 = shrink64(tb->n8, tb->n8count, sizeof *tb->n8)) != NULL &&
+             (tb->p8 = shrink64(tb->p8, tb->p8count, sizeof *tb->p8)) != NULL;
     else
-        ok = (tb->n4 = shrink64(tb->n4, tb->n4count, sizeof *tb->n4)) != NULL;
+        ok = (tb->n4 = shrink64(tb->n4, tb->n4count, sizeof *tb->n4)) != NULL &&
+             (tb->p4 = shrink64(tb->p4, tb->p4count, sizeof *tb->p4)) != NULL;
     return ok ? BVH_OK
               : bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
 }
@@ -527,9 +577,8 @@ static int build_wides(trace_bvh *tb, int want8, char *err, size_t errlen)
     wide_ctx wc;
     uint32_t n = tb->n2count;
     wc.sub = malloc(2 * (size_t)(n ? n : 1) * sizeof *wc.sub);
-    wc.packof = malloc((size_t)(tb->ntris ? tb->ntris : 1) * sizeof *wc.packof);
     int rc = BVH_OK;
-    if (!wc.sub || !wc.packof)
+    if (!wc.sub)
         rc = bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
     if (!rc) {
         /* Each subtree's triangles are contiguous (depth-first leaf order). */
@@ -551,8 +600,87 @@ static int build_wides(trace_bvh *tb, int want8, char *err, size_t errlen)
     if (!rc && want8)
         rc = build_one_wide(tb, &wc, &k8, err, errlen);
     free(wc.sub);
-    free(wc.packof);
     return rc;
+}
+
+/* The children of inner node i of the width-wide array (2: n2): their refs,
+ * and whether each slot can be hit at all (an unused wide slot has an empty
+ * box, lo = +inf > hi = -inf; a NaN bound counts as usable). */
+static int node_slots(const trace_bvh *tb, int width, uint32_t i, uint32_t ref[8], int used[8])
+{
+    for (int k = 0; k < width; k++) {
+        float lo, hi;
+        if (width == 2)
+            ref[k] = tb->n2[i].ref[k], lo = tb->n2[i].lo[0][k], hi = tb->n2[i].hi[0][k];
+        else if (width == 4)
+            ref[k] = tb->n4[i].ref[k], lo = tb->n4[i].lo[0][k], hi = tb->n4[i].hi[0][k];
+        else
+            ref[k] = tb->n8[i].ref[k], lo = tb->n8[i].lo[0][k], hi = tb->n8[i].hi[0][k];
+        used[k] = !(lo > hi);
+    }
+    return width;
+}
+
+/* The stack bounds of trace.h for one node array (count inner nodes, root
+ * inner node 0 unless root_ref is a leaf). The arrays are in depth-first
+ * order, every child after its parent, so one forward pass carries the
+ * entries accumulated along the root path to each node: acc[c] = acc[p] +
+ * what the walk can push at p on its way to c. A child before its parent
+ * (not produced by this layout) gives UINT32_MAX: the walks then fall back. */
+static int stack_bounds(const trace_bvh *tb, int width, uint32_t count, uint32_t root_ref,
+                        uint32_t *closest, uint32_t *any)
+{
+    *closest = *any = 0;
+    if (!count || (root_ref & TRACE_LEAF))
+        return BVH_OK;
+    uint32_t *acc = calloc(2 * (size_t)count, sizeof *acc); /* closest, any per node */
+    if (!acc)
+        return BVH_ENOMEM;
+    for (uint32_t i = 0; i < count; i++) {
+        uint32_t ref[8];
+        int used[8], nused = 0, ninner = 0, last_used = -1;
+        node_slots(tb, width, i, ref, used);
+        for (int k = 0; k < width; k++) {
+            if (!used[k])
+                continue;
+            nused++, last_used = k;
+            ninner += !(ref[k] & TRACE_LEAF);
+        }
+        /* closest: binary and 8-wide push all hit inner children but one,
+         * 4-wide all hit children but one */
+        uint32_t push = width == 4 ? (uint32_t)(nused > 0 ? nused - 1 : 0)
+                                   : (uint32_t)(ninner > 0 ? ninner - 1 : 0);
+        uint32_t here = acc[2 * i] + push;
+        if (here > *closest)
+            *closest = here;
+        if (acc[2 * i + 1] > *any)
+            *any = acc[2 * i + 1];
+        for (int k = 0; k < width; k++) {
+            if (!used[k] || (ref[k] & TRACE_LEAF))
+                continue;
+            if (ref[k] <= i || ref[k] >= count) {
+                *closest = *any = UINT32_MAX;
+                free(acc);
+                return BVH_OK;
+            }
+            acc[2 * ref[k]] = here;
+            /* any-hit: the node stays on the stack when a later slot remains */
+            acc[2 * ref[k] + 1] = acc[2 * i + 1] + (k < last_used);
+        }
+    }
+    free(acc);
+    return BVH_OK;
+}
+
+static int all_stack_bounds(trace_bvh *tb, char *err, size_t errlen)
+{
+    uint32_t any2 = 0;
+    int rc = stack_bounds(tb, 2, tb->n2count, tb->root_ref, &tb->stack2, &any2);
+    if (!rc && tb->n4)
+        rc = stack_bounds(tb, 4, tb->n4count, tb->root4_ref, &tb->stack4, &tb->stack4_any);
+    if (!rc && tb->n8)
+        rc = stack_bounds(tb, 8, tb->n8count, tb->root8_ref, &tb->stack8, &tb->stack8_any);
+    return rc ? bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory for the trace layout") : BVH_OK;
 }
 
 int trace_bvh_build(trace_bvh *out, const bvh_t *t, const mesh_t *m, char *err, size_t errlen)
@@ -574,6 +702,8 @@ int trace_bvh_build(trace_bvh *out, const bvh_t *t, const mesh_t *m, char *err, 
     int rc = build_binary(out, t, m, ninner, err, errlen);
     if (!rc)
         rc = build_wides(out, trace_cpu_avx2(), err, errlen);
+    if (!rc)
+        rc = all_stack_bounds(out, err, errlen);
     if (rc)
         trace_bvh_free(out);
     return rc;

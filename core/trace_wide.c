@@ -57,8 +57,8 @@ typedef struct stack_ent {
     float tn;
 } stack_ent;
 
-/* Closest-hit traversal, nearest child first; needs depth4 <= TRACE_STACK4
- * (at most three pushes per wide level). */
+/* Closest-hit traversal, nearest child first; needs tb->stack4 <=
+ * 3 * TRACE_STACK4 (trace.h: at most three pushes per node on the path). */
 TRACE_INLINE void trav4(const trace_bvh *tb, const trace_rs *s, trace_best *b, trace_counters *c)
 {
     if (trace_root_miss(tb, s, b))
@@ -119,7 +119,8 @@ TRACE_INLINE void trav4(const trace_bvh *tb, const trace_rs *s, trace_best *b, t
 }
 
 /* Any-hit traversal without ordering: the stack holds (node, children still
- * to visit) pairs, at most one per level. */
+ * to visit) pairs, at most one per level; needs tb->stack4_any <=
+ * TRACE_STACK4_ANY. */
 TRACE_INLINE int trav4_any(const trace_bvh *tb, const trace_rs *s, trace_best *b,
                            trace_counters *c)
 {
@@ -132,7 +133,7 @@ TRACE_INLINE int trav4_any(const trace_bvh *tb, const trace_rs *s, trace_best *b
     box4_consts bk;
     box4_init(&bk, s);
     const v4 tc = v4_set1(b->tcull);
-    trace_any_ent st[TRACE_STACK4 + 1];
+    trace_any_ent st[TRACE_STACK4_ANY + 1];
     unsigned sp = 0;
     uint32_t ni = tb->root4_ref;
     for (;;) {
@@ -180,14 +181,14 @@ WIDE4_ENTRY(occluded4_counted, 1, 1)
 
 int trace_closest_bvh4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c)
 {
-    if (tb->depth4 > TRACE_STACK4)
+    if (tb->stack4 > 3 * TRACE_STACK4)
         return trace_closest(tb, r, h, c);
     return c ? closest4_counted(tb, r, h, c) : closest4_plain(tb, r, h, c);
 }
 
 int trace_occluded_bvh4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c)
 {
-    if (tb->depth4 > TRACE_STACK4)
+    if (tb->stack4_any > TRACE_STACK4_ANY)
         return trace_occluded(tb, r, h, c);
     return c ? occluded4_counted(tb, r, h, c) : occluded4_plain(tb, r, h, c);
 }

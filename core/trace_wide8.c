@@ -114,8 +114,8 @@ T8_INLINE unsigned node8_hit(const trace_node8 *n, const box8_consts *k, __m256 
     return (unsigned)m8_bits(v8_le(*t0, t1));
 }
 
-/* Closest-hit traversal; needs depth8 <= TRACE_STACK8 (at most seven pushes
- * per wide level). The hit leaf children of a node are tested at the node;
+/* Closest-hit traversal; needs tb->stack8 <= 7 * TRACE_STACK8 (trace.h: at
+ * most seven pushes per node on the path). The hit leaf children of a node are tested at the node;
  * its hit inner children that still pass at the culling distance are then
  * visited nearest first, the others pushed farthest first. */
 T8_INLINE void trav8_closest(const trace_bvh *tb, const trace_rs *s, trace_best *b,
@@ -187,7 +187,8 @@ T8_INLINE void trav8_closest(const trace_bvh *tb, const trace_rs *s, trace_best 
 }
 
 /* Any-hit traversal without ordering: the stack holds (node, children still
- * to visit) pairs, at most one per level. An inner root is tested as a node
+ * to visit) pairs, at most one per level (needs tb->stack8_any <=
+ * TRACE_STACK8_ANY). An inner root is tested as a node
  * without the root box test first (its children's boxes lie in the root
  * box: the same rays pass). */
 T8_INLINE int trav8_any(const trace_bvh *tb, const trace_rs *s, trace_best *b, trace_counters *c)
@@ -202,7 +203,7 @@ T8_INLINE int trav8_any(const trace_bvh *tb, const trace_rs *s, trace_best *b, t
     box8_consts bk;
     box8_init(&bk, s);
     const __m256 tc = _mm256_set1_ps(b->tcull);
-    trace_any_ent st[TRACE_STACK8 + 1];
+    trace_any_ent st[TRACE_STACK8_ANY + 1];
     unsigned sp = 0;
     uint32_t ni = tb->root8_ref;
     for (;;) {
@@ -248,21 +249,23 @@ WIDE8_ENTRY(closest8_counted, 0, 1)
 WIDE8_ENTRY(occluded8_plain, 1, 0)
 WIDE8_ENTRY(occluded8_counted, 1, 1)
 
-static int use8(const trace_bvh *tb)
+static int use8(const trace_bvh *tb, int any_hit)
 {
-    return tb->n8 && tb->depth8 <= TRACE_STACK8;
+    if (!tb->n8)
+        return 0;
+    return any_hit ? tb->stack8_any <= TRACE_STACK8_ANY : tb->stack8 <= 7 * TRACE_STACK8;
 }
 
 int trace_closest_bvh8(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c)
 {
-    if (!use8(tb))
+    if (!use8(tb, 0))
         return trace_closest_bvh4(tb, r, h, c);
     return c ? closest8_counted(tb, r, h, c) : closest8_plain(tb, r, h, c);
 }
 
 int trace_occluded_bvh8(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c)
 {
-    if (!use8(tb))
+    if (!use8(tb, 1))
         return trace_occluded_bvh4(tb, r, h, c);
     return c ? occluded8_counted(tb, r, h, c) : occluded8_plain(tb, r, h, c);
 }
@@ -299,4 +302,15 @@ int trace_occluded4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace
 const char *trace_wide_kind(void)
 {
     return trace_cpu_avx2() ? "bvh8-avx2" : trace_wide4_kind();
+}
+
+const char *trace_walk_kind(const trace_bvh *tb, int wide, int any_hit)
+{
+#ifdef TRACE_HAVE_AVX2
+    if (wide && use8(tb, any_hit))
+        return "bvh8-avx2";
+#endif
+    if (wide && (any_hit ? tb->stack4_any <= TRACE_STACK4_ANY : tb->stack4 <= 3 * TRACE_STACK4))
+        return trace_wide4_kind();
+    return tb->stack2 <= TRACE_STACK ? "bvh2" : "bvh2-stackless";
 }

@@ -548,13 +548,13 @@ static void deep_case(uint32_t ndup, uint32_t nother, int expect_stackless)
     trace_bvh tb;
     CHECKF(trace_bvh_build(&tb, &t, &m, err, sizeof err) == 0, "%s", err);
     CHECKF((tb.depth2 > TRACE_STACK) == expect_stackless, "depth %u", tb.depth2);
-    CHECK(tb.depth4 >= tb.depth2 / 4);
-    /* the longest chains also exceed the 4-wide stack (binary fallback) */
-    CHECKF(nt < 3 * TRACE_STACK || tb.depth4 > TRACE_STACK4, "wide depth %u", tb.depth4);
-    CHECKF(nt > TRACE_STACK || tb.depth4 <= TRACE_STACK4, "wide depth %u", tb.depth4);
-    /* and the 8-wide stack (fallback to the 4-wide path) */
-    CHECKF(!tb.n8 || nt < 3 * TRACE_STACK || tb.depth8 > TRACE_STACK8, "8-wide depth %u",
-           tb.depth8);
+    CHECK(tb.depth4 >= 1 && tb.depth4 <= tb.depth2);
+    /* however deep, a caterpillar never pushes on the binary stack nor on the
+     * 8-wide closest-hit one (one inner child per node): those walks keep
+     * their fixed stacks */
+    CHECKF(tb.stack2 == 0, "stack bound %u", tb.stack2);
+    CHECK(!strcmp(trace_walk_kind(&tb, 0, 0), "bvh2"));
+    CHECKF(!tb.n8 || tb.stack8 == 0, "8-wide stack bound %u", tb.stack8);
     cmp_stats cs = {0};
     int fail = 0;
     for (int i = 0; i < 60 && !fail; i++) {
@@ -589,6 +589,96 @@ static void t_deep_at_stack_limit(void)
         deep_case(0, TRACE_STACK + 1, 1);
     if (!test_failed())
         deep_case(3 * TRACE_STACK, 3, 1);
+}
+
+/* A spine of k nodes each with two inner children (the spine's next node
+ * and a pair of leaves; the last holds two pairs): the binary walks push at
+ * every spine node, so trace_bvh's stack2 is exactly k. 2k + 2 triangles of
+ * random soup. Checked against brute force on both sides of TRACE_STACK.
+ * mirror: the spine's next node is the left child (else the pair is). */
+static void spine_case(uint32_t k, int mirror)
+{
+    uint32_t nt = 2 * k + 2;
+    double *v = malloc(9 * sizeof *v * nt);
+    uint32_t *idx = malloc(3 * sizeof *idx * nt);
+    uint64_t s = 77 + k;
+    for (uint32_t i = 0; i < 9 * nt; i++)
+        v[i] = (test_randf(&s) - 0.5) * 4;
+    for (uint32_t i = 0; i < 3 * nt; i++)
+        idx[i] = i;
+    mesh_t m;
+    char err[256];
+    int rc = mesh_from_doubles(v, 3 * nt, idx, nt, &m, err, sizeof err);
+    free(v);
+    free(idx);
+    CHECKF(rc == 0, "%s", err);
+    bvh_t t;
+    /* nodes: spine i at 4i (i < k), its pair at 4i+1 with leaves 4i+2, 4i+3;
+     * the last spine node's second pair at 4k with leaves 4k+1, 4k+2 */
+    CHECK(bvh_init(&t, 2 * nt - 1, nt, NULL, 0) == 0);
+    for (uint32_t i = 0; i < nt; i++)
+        t.tris[i] = i;
+    for (uint32_t i = 0; i <= k; i++) {
+        uint32_t pair = i < k ? 4 * i + 1 : 4 * k, par = i < k ? 4 * i : 4 * (k - 1);
+        if (i < k) {
+            bvh_node *sp = &t.nodes[4 * i];
+            sp->parent = i ? 4 * (i - 1) : BVH_NONE;
+            uint32_t next = i + 1 < k ? 4 * (i + 1) : 4 * k;
+            sp->left = mirror ? next : pair;
+            sp->right = mirror ? pair : next;
+            sp->count = 0;
+        }
+        bvh_node *pn = &t.nodes[pair];
+        pn->parent = par;
+        pn->left = pair + 1;
+        pn->right = pair + 2;
+        pn->count = 0;
+        for (uint32_t j = 0; j < 2; j++) {
+            bvh_node *lf = &t.nodes[pair + 1 + j];
+            lf->parent = pair;
+            lf->left = 2 * i + j;
+            lf->right = BVH_NONE;
+            lf->count = 1;
+        }
+    }
+    t.nnodes = 2 * nt - 1;
+    t.root = 0;
+    bvh_refit_all(&t, &m);
+    CHECKF(bvh_validate(&t, &m, err, sizeof err) == 0, "%s", err);
+    trace_bvh tb;
+    CHECKF(trace_bvh_build(&tb, &t, &m, err, sizeof err) == 0, "%s", err);
+    CHECKF(tb.stack2 == k, "stack bound %u for a spine of %u", tb.stack2, k);
+    /* mirrored, the spine child comes first in every wide node, so the any-hit
+     * wide walks keep an entry per wide level: long spines exceed their stacks
+     * (the 4-wide any-hit walk then runs the binary one, the 8-wide the 4-wide) */
+    CHECKF(!mirror || k < 1000 || tb.stack4_any > TRACE_STACK4_ANY, "any-hit bound %u",
+           tb.stack4_any);
+    CHECKF(!mirror || k < 1000 || !tb.n8 || tb.stack8_any > TRACE_STACK8_ANY,
+           "8-wide any-hit bound %u", tb.stack8_any);
+    const char *want = k <= TRACE_STACK ? "bvh2" : "bvh2-stackless";
+    CHECK(!strcmp(trace_walk_kind(&tb, 0, 0), want) && !strcmp(trace_walk_kind(&tb, 0, 1), want));
+    cmp_stats cs = {0};
+    int fail = 0;
+    for (int i = 0; i < 400 && !fail; i++) {
+        trace_ray r;
+        rand_ray(&m, &s, mesh_scale(&m), &r);
+        fail = check_ray(&m, &tb, &r, mesh_scale(&m), &cs);
+    }
+    trace_bvh_free(&tb);
+    bvh_free(&t);
+    mesh_free(&m);
+    CHECKF(!fail, "%s", cs.msg);
+}
+
+static void t_stack_bound_spine(void)
+{
+    spine_case(1, 0);
+    if (!test_failed())
+        spine_case(TRACE_STACK, 0); /* the fixed stack exactly full */
+    if (!test_failed())
+        spine_case(TRACE_STACK + 1, 0); /* stackless */
+    if (!test_failed())
+        spine_case(1000, 1); /* the wide any-hit fallbacks */
 }
 
 /* The 10k-duplicates scene with a real builder, when present. */
@@ -747,6 +837,7 @@ static const test_case cases[] = {
     {"degenerate_never_hit", t_degenerate},
     {"deep_10k_duplicates", t_deep_10k_duplicates},
     {"deep_at_stack_limit", t_deep_at_stack_limit},
+    {"stack_bound_spine", t_stack_bound_spine},
     {"duplicates_scene_caterpillar", t_duplicates_scene},
     {"bad_trees", t_bad_trees},
     {"loose_boxes", t_loose_boxes},

@@ -9,6 +9,7 @@
 #include <sys/resource.h>
 #include <sys/stat.h>
 #include <time.h>
+#include <unistd.h>
 
 static double clock_sec(clockid_t id)
 {
@@ -38,6 +39,17 @@ size_t bench_peak_rss(void)
     if (getrusage(RUSAGE_SELF, &ru) != 0)
         return 0;
     return (size_t)ru.ru_maxrss * 1024u; /* Linux reports kilobytes */
+}
+
+size_t bench_rss_now(void)
+{
+    FILE *f = fopen("/proc/self/statm", "r");
+    unsigned long size = 0, res = 0;
+    int n = f ? fscanf(f, "%lu %lu", &size, &res) : 0;
+    if (f)
+        fclose(f);
+    long page = sysconf(_SC_PAGESIZE);
+    return n == 2 && page > 0 ? (size_t)res * (size_t)page : bench_peak_rss();
 }
 
 size_t bench_file_size(const char *path)

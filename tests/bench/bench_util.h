@@ -31,6 +31,10 @@ double bench_cpu_process(void);
 /* Peak resident set size of this process so far, in bytes (getrusage). */
 size_t bench_peak_rss(void);
 
+/* Resident set size now, in bytes (/proc/self/statm); where that cannot be
+ * read, the peak so far (bench_peak_rss). */
+size_t bench_rss_now(void);
+
 /* Size of a file in bytes, 0 if it cannot be read. */
 size_t bench_file_size(const char *path);
 

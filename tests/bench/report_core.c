@@ -187,9 +187,9 @@ void rep_table5(FILE *f, const db *d)
         "`mesh_load_file` (memory-mapped, positions as float in the mesh frame + 32-bit "
         "indices). tinyobjloader: `tinyobj::LoadObj` (triangulate on) from Debian's "
         "`libtinyobjloader-dev`, linked as Debian ships it. Peak RSS = `ru_maxrss` after "
-        "the load; *+load* = its growth over the peak before the load (the process's own "
-        "baseline), which is what the limit is checked against; file pages mapped by our "
-        "loader count as resident. *limit* = file size + 1.5 x the stored mesh (issue #2).\n\n",
+        "the load; *+load* = that peak minus the resident set just before the load, taken "
+        "after a one-triangle warm-up load in the same process (both loaders), which is what "
+        "the limit is checked against; file pages mapped by our loader count as resident. *limit* = file size + 1.5 x the stored mesh (issue #2).\n\n",
         db_meta(d, "load_reps", "?"));
     fprintf(f, "| scene | MB | ours MB/s | tinyobj MB/s | ours / tinyobj | ours peak MB (+load) | "
                "tinyobj peak MB (+load) | mesh MB | limit MB | ours +load within limit |\n"

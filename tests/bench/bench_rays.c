@@ -19,10 +19,13 @@ static void ray_at(const bench_rays *rs, size_t i, trace_ray *ray)
     *ray = (trace_ray){{r[0], r[1], r[2]}, {r[3], r[4], r[5]}, r[6]};
 }
 
-/* 1 when rays from the box centre along all six axis directions hit the
- * geometry: the scene encloses its centre, as a game map inside its sky box
- * does, and the default outside view would only see the enclosure. */
-static int encloses_centre(const mesh_t *m, const trace_bvh *tb)
+/* 1 when the default outside view sees only an enclosure: rays from the box
+ * centre along all six axis directions hit the geometry, and the primary
+ * rays of the outside view (sampled on a 64 x 48 grid) hit at most one in a
+ * thousand of the triangles. A game map inside its sky box passes (the view
+ * sees a dozen sky triangles); a closed model such as a sphere or a statue
+ * encloses its centre too but shows the camera a good share of itself. */
+static int sees_only_enclosure(const mesh_t *m, const trace_bvh *tb, double fov)
 {
     for (int a = 0; a < 6; a++) {
         trace_ray r = {{0, 0, 0}, {0, 0, 0}, INFINITY};
@@ -33,7 +36,28 @@ static int encloses_centre(const mesh_t *m, const trace_bvh *tb)
         if (!trace_closest(tb, &r, &h, NULL))
             return 0;
     }
-    return 1;
+    enum { SW = 64, SH = 48 };
+    double eye[3], target[3], up[3];
+    camera cam;
+    camera_default_view(m, fov, SW, SH, eye, target, up);
+    if (camera_init(&cam, eye, target, up, fov, SW, SH, m->offset, NULL, 0))
+        return 0;
+    unsigned char *seen = calloc(m->ntris / 8 + 1, 1);
+    if (!seen)
+        return 0;
+    size_t distinct = 0;
+    for (uint32_t y = 0; y < SH; y++)
+        for (uint32_t x = 0; x < SW; x++) {
+            trace_ray r;
+            trace_hit h;
+            camera_ray(&cam, x, y, &r);
+            if (trace_closest(tb, &r, &h, NULL) && !(seen[h.tri / 8] & (1u << (h.tri % 8)))) {
+                seen[h.tri / 8] |= (unsigned char)(1u << (h.tri % 8));
+                distinct++;
+            }
+        }
+    free(seen);
+    return distinct > 0 && distinct * 1000 <= m->ntris;
 }
 
 /* The inside view (see bench_rays.h): eye and light in the input's frame. */
@@ -63,7 +87,7 @@ int bench_make_rays(const mesh_t *m, const trace_bvh *tb, int w, int h, bench_ra
     render_params rp;
     render_params_default(&rp);
     double fov = rp.fov_deg > 0 ? rp.fov_deg : 45.0, eye[3], target[3], up[3], light[3];
-    out->interior = encloses_centre(m, tb);
+    out->interior = sees_only_enclosure(m, tb, fov);
     if (out->interior) {
         fov = BENCH_INTERIOR_FOV;
         interior_view(m, eye, target, up, light);

@@ -8,10 +8,11 @@
  * (ours and Embree) casts exactly these rays, stored as floats in the mesh
  * frame.
  *
- * Scenes that enclose their box centre (rays from the centre along all six
- * axes hit: the game maps inside their sky boxes) would show the default
- * outside camera nothing but the enclosure's outer faces, and every shadow
- * ray would leave the root box at once. They are seen from inside instead:
+ * Scenes that the default outside camera sees only as an enclosure (rays
+ * from the box centre along all six axes hit, and the outside view hits at
+ * most 0.1 % of the triangles: the game maps inside their sky boxes) would
+ * give rays that see only the enclosure's outer faces and shadow rays that
+ * leave the root box at once. They are seen from inside instead:
  * eye at the box centre looking along the box's longest axis, up = its
  * shortest axis, field of view BENCH_INTERIOR_FOV degrees, and the light a
  * quarter of the shortest extent above the eye. */

@@ -43,6 +43,8 @@ static int cmd_rays(const char *path, int w, int h, const char *out)
         return 1;
     int rc = bench_make_rays_default(&m, w, h, &rs, err, sizeof err) ? 1 : 0;
     if (!rc) {
+        bench_rec("rays", "scene=%s primary=%zu shadow=%zu view=%s", name, rs.nprimary,
+                  rs.n - rs.nprimary, rs.interior ? "inside" : "outside");
         rc = bench_rays_write(out, &rs) ? 1 : 0;
         if (rc)
             snprintf(err, sizeof err, "cannot write %s", out);

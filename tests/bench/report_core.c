@@ -95,7 +95,7 @@ void rep_table4(FILE *f, const db *d)
     fprintf(f,
             "One thread, the same rays for every tracer (the bench camera of "
             "`tests/bench/bench_rays.h`: %s primary rays, one shadow ray per primary hit; "
-            "scenes that enclose their box centre, such as the game maps inside their sky boxes, "
+            "scenes the outside view sees only as an enclosure, the game maps inside their sky boxes, "
             "are seen from inside: eye at the centre looking along the longest axis, fov 90, "
             "light above the eye), "
             "Mrays/s = rays / median of %s timing samples (each the mean of passes over >= 50 "
@@ -117,6 +117,9 @@ void rep_table4(FILE *f, const db *d)
                                       {"shadow", "shadow_sec", "shadow"}};
     for (size_t i = 0; i < ns; i++) {
         const rec *r0 = db_first(d, "trace", "scene", sc[i], NULL);
+        const rec *rv = db_first(d, "rays", "scene", sc[i], NULL);
+        const char *view = rv ? rec_get(rv, "view") : NULL;
+        int inside = view && !strcmp(view, "inside");
         for (int k = 0; k < 2; k++) {
             const char *cnt = kinds[k][2], *sec = kinds[k][1];
             double e = mrays(d, "embree_trace", sc[i], NULL, NULL, cnt, sec);
@@ -125,8 +128,9 @@ void rep_table4(FILE *f, const db *d)
             double rc = mrays(d, "trace", sc[i], "binned_collapse4", "robust", cnt, sec);
             double fc = mrays(d, "trace", sc[i], "binned_collapse4", "fast", cnt, sec);
             double best = fl > fc || isnan(fc) ? fl : fc;
-            fprintf(f, "| %s | %.0f | %s | %s | %s | %s | %s | %s | %s | %s |\n", sc[i],
-                    rec_num(r0, "tris"), kinds[k][0], fmt_num(b[0], 64, e, 2),
+            fprintf(f, "| %s | %.0f | %s%s | %s | %s | %s | %s | %s | %s | %s |\n", sc[i],
+                    rec_num(r0, "tris"), kinds[k][0], inside ? " (inside view)" : "",
+                    fmt_num(b[0], 64, e, 2),
                     fmt_num(b[1], 64, rl, 2), fmt_num(b[2], 64, fl, 2), fmt_num(b[3], 64, rc, 2),
                     fmt_num(b[4], 64, fc, 2), fmt_ratio(b[5], 64, best, e),
                     fmt_ratio(b[6], 64, rl, e));

@@ -238,7 +238,8 @@ done
 for f in $TRACE_SET; do
     s=$(basename "$f" .obj)
     progress trace "$f" "tracing $s (ours robust/fast vs Embree, brute-force check)"
-    if "$BIN/bench_trace" rays "$f" $RAYS_W $RAYS_H "$OUT/rays/$s.rays" 2>>"$OUT/errors.txt"; then
+    if "$BIN/bench_trace" rays "$f" $RAYS_W $RAYS_H "$OUT/rays/$s.rays" \
+        >> "$RAW" 2>>"$OUT/errors.txt"; then
         eh=-
         "$BIN/bench_embree" trace "$f" "$OUT/rays/$s.rays" $REPS "$OUT/rays/$s.embree" \
             >> "$RAW" 2>>"$OUT/errors.txt" && eh="$OUT/rays/$s.embree"

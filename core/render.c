@@ -281,7 +281,11 @@ int render_run(const mesh_t *m, const bvh_t *t, const render_params *p, render_s
         }
         c->light[k] = light[k] - m->offset[k];
     }
-    if ((rc = trace_bvh_build(&tb, t, m, err, errlen)))
+    /* Only what the passes use: the binary walk (counting pass, and the
+     * timed passes with the binary tracer) and the fast path's wide tree. */
+    unsigned layouts = TRACE_LAYOUT_BINARY |
+                       (p->tracer == RENDER_TRACER_WIDE ? TRACE_LAYOUT_FAST : 0u);
+    if ((rc = trace_bvh_build_layout(&tb, t, m, layouts, err, errlen)))
         goto out;
     st->trace_bytes = trace_bvh_bytes(&tb);
     if (img && (rc = image_init(img, p->width, p->height, err, errlen)))

@@ -28,7 +28,9 @@
  * timed passes trace the same rays with the selected tracer (default the
  * fast path, trace.h: 8-wide with AVX2, else 4-wide; all tracers return
  * identical hits) and the median is reported. Pixels are split into 16x16
- * tiles handed out to `threads` threads. */
+ * tiles handed out to `threads` threads. The traversal layout holds only
+ * what these passes use (trace.h, TRACE_LAYOUT_*): the binary tree, plus the
+ * fast path's wide tree with the wide tracer. */
 #ifndef BVH_RENDER_H
 #define BVH_RENDER_H
 
@@ -73,7 +75,7 @@ typedef struct render_stats {
     double shadow_nodes_per_ray, shadow_tris_per_ray;
     double sah_cost;                    /* bvh_cost with C_T = C_I = 1 */
     uint32_t threads, repeats;
-    size_t trace_bytes;                 /* traversal layout the render used */
+    size_t trace_bytes;                 /* traversal layout the render built (trace_bvh_bytes) */
     const char *tracer;                 /* the walk primary rays got (trace_walk_kind):
                                            "bvh8-avx2", "bvh4-sse2", "bvh4-portable",
                                            "bvh2" or "bvh2-stackless" */

@@ -133,9 +133,9 @@ typedef struct trace_bvh {
     trace_node2 *n2;     /* inner nodes, depth-first order */
     uint32_t *parent2;   /* parent inner node of each inner node (BVH_NONE at the root) */
     uint32_t n2count;
-    trace_node4 *n4;     /* 4-wide inner nodes */
+    trace_node4 *n4;     /* 4-wide inner nodes; NULL unless built (TRACE_LAYOUT_WIDE4) */
     uint32_t n4count;
-    trace_node8 *n8;     /* 8-wide inner nodes; NULL unless the CPU runs the AVX2 path */
+    trace_node8 *n8;     /* 8-wide inner nodes; NULL unless built and the CPU runs the AVX2 path */
     uint32_t n8count;
     trace_tri4 *p4;      /* triangle packs of the 4-wide leaves */
     uint32_t p4count;
@@ -150,7 +150,7 @@ typedef struct trace_bvh {
     uint32_t root4_ref, root4_cnt; /* 4-wide root (inner index or TRACE_LEAF | pack) */
     uint32_t root8_ref, root8_cnt; /* 8-wide root (inner index or TRACE_LEAF | p8 pack) */
     uint32_t depth2;     /* levels of the binary tree (root alone = 1) */
-    uint32_t depth4;     /* levels of 4-wide inner nodes */
+    uint32_t depth4;     /* levels of 4-wide inner nodes (0 without n4) */
     uint32_t depth8;     /* levels of 8-wide inner nodes (0 without n8) */
     /* Exact bounds on the traversal stacks for this tree (trace_layout.c
      * computes them from the node arrays), which decide whether a fixed stack
@@ -166,12 +166,39 @@ typedef struct trace_bvh {
     uint32_t stack2, stack4, stack4_any, stack8, stack8_any;
 } trace_bvh;
 
+/* Which parts of the layout to build (trace_bvh_build_layout), OR-ed:
+ *  BINARY: the binary nodes, parent links and stored triangles. Always built
+ *          (the wide trees are collapsed from it and every walk falls back to
+ *          it); the flag exists so callers can say what they use.
+ *  WIDE4:  the 4-wide tree (n4, p4).
+ *  WIDE8:  the 8-wide tree (n8, p8); ignored unless trace_cpu_avx2().
+ *  FAST:   what trace_closest4 / trace_occluded4 run on this CPU: the 8-wide
+ *          tree with AVX2, else the 4-wide one; with AVX2 also the 4-wide
+ *          tree when this tree is too deep for the 8-wide walks' stacks (so
+ *          the fast path takes the same walk as with ALL).
+ *  ALL:    BINARY | WIDE4 | WIDE8, what trace_bvh_build builds.
+ * Every walk works on every subset: a wide walk whose tree is absent runs
+ * the next narrower walk that exists (8-wide -> 4-wide -> binary), exactly as
+ * when its fixed stack is too small; results are the same (only the work
+ * counters and the speed differ). trace_walk_kind says which walk runs. */
+enum {
+    TRACE_LAYOUT_BINARY = 1u << 0,
+    TRACE_LAYOUT_WIDE4 = 1u << 1,
+    TRACE_LAYOUT_WIDE8 = 1u << 2,
+    TRACE_LAYOUT_FAST = 1u << 3,
+    TRACE_LAYOUT_ALL = TRACE_LAYOUT_BINARY | TRACE_LAYOUT_WIDE4 | TRACE_LAYOUT_WIDE8,
+    TRACE_LAYOUT_ALL_FLAGS = TRACE_LAYOUT_ALL | TRACE_LAYOUT_FAST
+};
+
 /* Builds the traversal layout of tree t over mesh m: copies triangle vertices
- * in leaf order (dropping degenerate triangles), builds the binary and the
- * 4-wide node arrays, and the 8-wide ones when trace_cpu_avx2() says the
- * AVX2 path can run. Checks the tree's structure (indices in range, no cycles,
- * triangle ids < m->ntris); boxes are those of the tree, grown where needed to
- * contain their contents. Returns 0, or an error with *out zeroed. */
+ * in leaf order (dropping degenerate triangles), builds the binary node
+ * array and the wide ones layouts asks for (TRACE_LAYOUT_* above; an unknown
+ * bit is BVH_EINVAL). Checks the tree's structure (indices in range, no
+ * cycles, triangle ids < m->ntris); boxes are those of the tree, grown where
+ * needed to contain their contents. Returns 0, or an error with *out zeroed.
+ * trace_bvh_build is trace_bvh_build_layout with TRACE_LAYOUT_ALL. */
+int trace_bvh_build_layout(trace_bvh *out, const bvh_t *t, const mesh_t *m, unsigned layouts,
+                           char *err, size_t errlen);
 int trace_bvh_build(trace_bvh *out, const bvh_t *t, const mesh_t *m, char *err, size_t errlen);
 void trace_bvh_free(trace_bvh *tb);
 size_t trace_bvh_bytes(const trace_bvh *tb);
@@ -191,17 +218,18 @@ int trace_closest_stackless(const trace_bvh *tb, const trace_ray *r, trace_hit *
 int trace_occluded_stackless(const trace_bvh *tb, const trace_ray *r, trace_hit *h,
                              trace_counters *c);
 
-/* Fast path: the widest traversal this CPU runs - 8-wide with AVX2 when
- * the CPU has it (runtime check; the layout then has n8), else 4-wide (SSE2
- * intrinsics when the compiler targets SSE2, a portable scalar fallback
- * otherwise). Same results as trace_closest (bit-identical t, u, v and the
- * same triangle). */
+/* Fast path: the widest traversal this CPU runs on this layout - 8-wide with
+ * AVX2 when the CPU has it (runtime check) and the layout has n8, else 4-wide
+ * (SSE2 intrinsics when the compiler targets SSE2, a portable scalar fallback
+ * otherwise) when it has n4, else the binary walk. Same results as
+ * trace_closest (bit-identical t, u, v and the same triangle). */
 int trace_closest4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
 int trace_occluded4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
 
 /* The two wide traversals by name (tests, benches). The 8-wide one runs the
- * 4-wide one when tb has no 8-wide tree (CPU without AVX2, or not x86-64).
- * Counters: nodes = wide nodes visited. */
+ * 4-wide one when tb has no 8-wide tree (not built, CPU without AVX2, or not
+ * x86-64), the 4-wide one the binary one when tb has no 4-wide tree (see
+ * TRACE_LAYOUT_*). Counters: nodes = nodes visited by the walk that ran. */
 int trace_closest_bvh4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
 int trace_occluded_bvh4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
 int trace_closest_bvh8(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c);
@@ -216,8 +244,9 @@ int trace_cpu_avx2(void);
 const char *trace_wide_kind(void);
 const char *trace_wide4_kind(void);
 
-/* The walk this tree actually gets (the fixed stacks may not hold it, see
- * TRACE_STACK): wide != 0 names trace_closest4 / trace_occluded4's, else
+/* The walk this tree actually gets (the layout may lack a wide tree, see
+ * TRACE_LAYOUT_*, and the fixed stacks may not hold it, see TRACE_STACK):
+ * wide != 0 names trace_closest4 / trace_occluded4's, else
  * trace_closest / trace_occluded's; any_hit picks the any-hit walk. One of
  * "bvh8-avx2", "bvh4-sse2", "bvh4-portable", "bvh2" or "bvh2-stackless". */
 const char *trace_walk_kind(const trace_bvh *tb, int wide, int any_hit);

@@ -1,10 +1,12 @@
 /* trace_layout.c - builds the compact traversal copy of a bvh_t (trace.h):
  * binary nodes holding their children's boxes (64 bytes), parent links for
- * the stackless fallback, 4-wide and 8-wide trees collapsed from the binary
- * one (small subtrees merged into leaves of SIMD triangle packs: of four
- * triangles for the 4-wide tree, eight for the 8-wide one), and the triangle
- * vertices copied in leaf order (degenerate triangles left out). */
+ * the stackless fallback, the triangle vertices copied in leaf order
+ * (degenerate triangles left out), and, as the caller asks
+ * (TRACE_LAYOUT_*), 4-wide and 8-wide trees collapsed from the binary one
+ * (small subtrees merged into leaves of SIMD triangle packs: of four
+ * triangles for the 4-wide tree, eight for the 8-wide one). */
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -515,14 +517,24 @@ static int build_wide(trace_bvh *tb, const wide_ctx *wc, const wide_kind *wk, ui
     return BVH_OK;
 }
 
-/* A copy of the first n elements of p (size bytes each) in a block of
- * exactly that size; frees p. NULL when out of memory (p freed too). */
+/* p (from alloc64) cut down to its first n elements of size bytes, still
+ * 64-byte aligned. Shrinking with realloc usually keeps the block in place
+ * (glibc does), so the large pack arrays are not held twice at the peak;
+ * realloc does not promise alignment, so a moved block that lost it is
+ * copied into a fresh aligned one. NULL only when that copy finds no memory
+ * (p freed too); a failed realloc leaves p as it was (valid, untrimmed). */
 static void *shrink64(void *p, size_t n, size_t size)
 {
+    size_t bytes = ((n ? n : 1) * size + 63) & ~(size_t)63;
+    void *r = realloc(p, bytes);
+    if (!r)
+        return p;
+    if (((uintptr_t)r & 63) == 0)
+        return r;
     void *q = alloc64(n, size);
     if (q)
-        memcpy(q, p, (n ? n : 1) * size);
-    free(p);
+        memcpy(q, r, (n ? n : 1) * size);
+    free(r);
     return q;
 }
 
@@ -571,36 +583,27 @@ static int build_one_wide(trace_bvh *tb, wide_ctx *wc, const wide_kind *wk, char
               : bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
 }
 
-/* The 4-wide tree, and the 8-wide one when want8. */
-static int build_wides(trace_bvh *tb, int want8, char *err, size_t errlen)
+/* The first stored triangle and the triangle count of each binary inner
+ * node's subtree (2 per node), which the wide builds read; NULL when out of
+ * memory. Each subtree's triangles are contiguous (depth-first leaf order). */
+static uint32_t *subtree_spans(const trace_bvh *tb)
 {
-    wide_ctx wc;
     uint32_t n = tb->n2count;
-    wc.sub = malloc(2 * (size_t)(n ? n : 1) * sizeof *wc.sub);
-    int rc = BVH_OK;
-    if (!wc.sub)
-        rc = bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
-    if (!rc) {
-        /* Each subtree's triangles are contiguous (depth-first leaf order). */
-        for (uint32_t i = n; i-- > 0;) {
-            const trace_node2 *p = &tb->n2[i];
-            uint32_t f[2], c[2];
-            for (int k = 0; k < 2; k++) {
-                int leaf = (p->ref[k] & TRACE_LEAF) != 0;
-                f[k] = leaf ? p->ref[k] & ~TRACE_LEAF : wc.sub[2 * p->ref[k]];
-                c[k] = leaf ? p->cnt[k] : wc.sub[2 * p->ref[k] + 1];
-            }
-            wc.sub[2 * i] = f[0];
-            wc.sub[2 * i + 1] = c[0] + c[1];
+    uint32_t *sub = malloc(2 * (size_t)(n ? n : 1) * sizeof *sub);
+    if (!sub)
+        return NULL;
+    for (uint32_t i = n; i-- > 0;) {
+        const trace_node2 *p = &tb->n2[i];
+        uint32_t f[2], c[2];
+        for (int k = 0; k < 2; k++) {
+            int leaf = (p->ref[k] & TRACE_LEAF) != 0;
+            f[k] = leaf ? p->ref[k] & ~TRACE_LEAF : sub[2 * p->ref[k]];
+            c[k] = leaf ? p->cnt[k] : sub[2 * p->ref[k] + 1];
         }
+        sub[2 * i] = f[0];
+        sub[2 * i + 1] = c[0] + c[1];
     }
-    const wide_kind k4 = {4, TRACE_WIDE_LEAF, 4}, k8 = {8, TRACE_WIDE8_LEAF, 8};
-    if (!rc)
-        rc = build_one_wide(tb, &wc, &k4, err, errlen);
-    if (!rc && want8)
-        rc = build_one_wide(tb, &wc, &k8, err, errlen);
-    free(wc.sub);
-    return rc;
+    return sub;
 }
 
 /* The children of inner node i of the width-wide array (2: n2): their refs,
@@ -683,9 +686,42 @@ static int all_stack_bounds(trace_bvh *tb, char *err, size_t errlen)
     return rc ? bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory for the trace layout") : BVH_OK;
 }
 
-int trace_bvh_build(trace_bvh *out, const bvh_t *t, const mesh_t *m, char *err, size_t errlen)
+/* The wide trees layouts asks for (the binary one is built). With
+ * TRACE_LAYOUT_FAST on an AVX2 CPU the 4-wide tree is added only when the
+ * 8-wide walks' fixed stacks cannot hold this tree, so that trace_closest4 /
+ * trace_occluded4 take the same walk as with every layout built. */
+static int build_wides(trace_bvh *tb, unsigned layouts, char *err, size_t errlen)
+{
+    int avx2 = trace_cpu_avx2(), fast = (layouts & TRACE_LAYOUT_FAST) != 0;
+    int want8 = avx2 && (fast || (layouts & TRACE_LAYOUT_WIDE8));
+    int want4 = (layouts & TRACE_LAYOUT_WIDE4) || (fast && !avx2);
+    if (!want4 && !want8)
+        return BVH_OK;
+    wide_ctx wc;
+    wc.sub = subtree_spans(tb);
+    if (!wc.sub)
+        return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
+    const wide_kind k4 = {4, TRACE_WIDE_LEAF, 4}, k8 = {8, TRACE_WIDE8_LEAF, 8};
+    int rc = BVH_OK;
+    if (want8)
+        rc = build_one_wide(tb, &wc, &k8, err, errlen);
+    if (!rc && want8 && fast && !want4) {
+        if (stack_bounds(tb, 8, tb->n8count, tb->root8_ref, &tb->stack8, &tb->stack8_any))
+            rc = bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory for the trace layout");
+        want4 = tb->stack8 > 7 * TRACE_STACK8 || tb->stack8_any > TRACE_STACK8_ANY;
+    }
+    if (!rc && want4)
+        rc = build_one_wide(tb, &wc, &k4, err, errlen);
+    free(wc.sub);
+    return rc;
+}
+
+int trace_bvh_build_layout(trace_bvh *out, const bvh_t *t, const mesh_t *m, unsigned layouts,
+                           char *err, size_t errlen)
 {
     memset(out, 0, sizeof *out);
+    if (layouts & ~(unsigned)TRACE_LAYOUT_ALL_FLAGS)
+        return bvh_seterr(err, errlen, BVH_EINVAL, "trace: unknown layout flags 0x%x", layouts);
     if (!t || !m || !t->nnodes || t->root >= t->nnodes)
         return bvh_seterr(err, errlen, BVH_EINVAL, "trace: empty tree or root out of range");
     if (m->ntris >= TRACE_LEAF || t->nnodes >= TRACE_LEAF)
@@ -701,10 +737,15 @@ int trace_bvh_build(trace_bvh *out, const bvh_t *t, const mesh_t *m, char *err, 
     }
     int rc = build_binary(out, t, m, ninner, err, errlen);
     if (!rc)
-        rc = build_wides(out, trace_cpu_avx2(), err, errlen);
+        rc = build_wides(out, layouts, err, errlen);
     if (!rc)
         rc = all_stack_bounds(out, err, errlen);
     if (rc)
         trace_bvh_free(out);
     return rc;
+}
+
+int trace_bvh_build(trace_bvh *out, const bvh_t *t, const mesh_t *m, char *err, size_t errlen)
+{
+    return trace_bvh_build_layout(out, t, m, TRACE_LAYOUT_ALL, err, errlen);
 }

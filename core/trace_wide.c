@@ -181,14 +181,14 @@ WIDE4_ENTRY(occluded4_counted, 1, 1)
 
 int trace_closest_bvh4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c)
 {
-    if (tb->stack4 > 3 * TRACE_STACK4)
+    if (!tb->n4 || tb->stack4 > 3 * TRACE_STACK4)
         return trace_closest(tb, r, h, c);
     return c ? closest4_counted(tb, r, h, c) : closest4_plain(tb, r, h, c);
 }
 
 int trace_occluded_bvh4(const trace_bvh *tb, const trace_ray *r, trace_hit *h, trace_counters *c)
 {
-    if (tb->stack4_any > TRACE_STACK4_ANY)
+    if (!tb->n4 || tb->stack4_any > TRACE_STACK4_ANY)
         return trace_occluded(tb, r, h, c);
     return c ? occluded4_counted(tb, r, h, c) : occluded4_plain(tb, r, h, c);
 }

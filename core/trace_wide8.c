@@ -310,7 +310,8 @@ const char *trace_walk_kind(const trace_bvh *tb, int wide, int any_hit)
     if (wide && use8(tb, any_hit))
         return "bvh8-avx2";
 #endif
-    if (wide && (any_hit ? tb->stack4_any <= TRACE_STACK4_ANY : tb->stack4 <= 3 * TRACE_STACK4))
+    if (wide && tb->n4 &&
+        (any_hit ? tb->stack4_any <= TRACE_STACK4_ANY : tb->stack4 <= 3 * TRACE_STACK4))
         return trace_wide4_kind();
     return tb->stack2 <= TRACE_STACK ? "bvh2" : "bvh2-stackless";
 }

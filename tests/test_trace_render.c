@@ -40,6 +40,21 @@ static void t_render_stats(void)
     CHECK(fabs(a.sah_cost - bvh_cost(&t, BVH_COST_DEFAULT)) < 1e-12);
     CHECK(a.threads == 1 && a.repeats == 2 && a.tracer != NULL);
     CHECK(ia.width == 67 && ia.height == 45 && ia.px && ha.width == 67 && ha.px);
+    /* the render builds only what it uses (render.h): the binary tree and
+     * the fast path's wide one; the binary tracer gets the binary tree alone */
+    trace_bvh lf, lb, la;
+    CHECK(trace_bvh_build_layout(&lf, &t, &m, TRACE_LAYOUT_BINARY | TRACE_LAYOUT_FAST, NULL, 0) ==
+          0);
+    CHECK(trace_bvh_build_layout(&lb, &t, &m, TRACE_LAYOUT_BINARY, NULL, 0) == 0);
+    CHECK(trace_bvh_build(&la, &t, &m, NULL, 0) == 0);
+    size_t fast_bytes = trace_bvh_bytes(&lf), bin_bytes = trace_bvh_bytes(&lb);
+    CHECKF(a.trace_bytes == fast_bytes && fast_bytes < trace_bvh_bytes(&la), "%zu %zu %zu",
+           a.trace_bytes, fast_bytes, trace_bvh_bytes(&la));
+    CHECK(!strcmp(a.tracer, trace_walk_kind(&la, 1, 0)) &&
+          !strcmp(a.shadow_tracer, trace_walk_kind(&la, 1, 1)));
+    trace_bvh_free(&lf);
+    trace_bvh_free(&lb);
+    trace_bvh_free(&la);
     /* the same rays on two threads and with the binary tracer: same counts and image */
     p.threads = 2;
     p.tracer = RENDER_TRACER_BINARY;
@@ -47,7 +62,8 @@ static void t_render_stats(void)
     CHECK(b.primary_hits == a.primary_hits && b.shadow_hits == a.shadow_hits);
     CHECK(b.nodes_per_ray == a.nodes_per_ray && b.tris_per_ray == a.tris_per_ray);
     CHECK(memcmp(ia.px, ib.px, (size_t)67 * 45 * 3) == 0);
-    CHECK(b.threads == 2 && !strcmp(b.tracer, "bvh2"));
+    CHECK(b.threads == 2 && !strcmp(b.tracer, "bvh2") && !strcmp(b.shadow_tracer, "bvh2"));
+    CHECK(b.trace_bytes == bin_bytes && bin_bytes < fast_bytes);
     image_free(&ib);
     /* shadows off */
     p.shadows = 0;

@@ -591,60 +591,16 @@ static void t_deep_at_stack_limit(void)
         deep_case(3 * TRACE_STACK, 3, 1);
 }
 
-/* A spine of k nodes each with two inner children (the spine's next node
- * and a pair of leaves; the last holds two pairs): the binary walks push at
- * every spine node, so trace_bvh's stack2 is exactly k. 2k + 2 triangles of
- * random soup. Checked against brute force on both sides of TRACE_STACK.
- * mirror: the spine's next node is the left child (else the pair is). */
+/* The spine of mk_spine: trace_bvh's stack2 must be exactly k, and the
+ * walks agree with brute force on both sides of TRACE_STACK. */
 static void spine_case(uint32_t k, int mirror)
 {
-    uint32_t nt = 2 * k + 2;
-    double *v = malloc(9 * sizeof *v * nt);
-    uint32_t *idx = malloc(3 * sizeof *idx * nt);
     uint64_t s = 77 + k;
-    for (uint32_t i = 0; i < 9 * nt; i++)
-        v[i] = (test_randf(&s) - 0.5) * 4;
-    for (uint32_t i = 0; i < 3 * nt; i++)
-        idx[i] = i;
     mesh_t m;
-    char err[256];
-    int rc = mesh_from_doubles(v, 3 * nt, idx, nt, &m, err, sizeof err);
-    free(v);
-    free(idx);
-    CHECKF(rc == 0, "%s", err);
     bvh_t t;
-    /* nodes: spine i at 4i (i < k), its pair at 4i+1 with leaves 4i+2, 4i+3;
-     * the last spine node's second pair at 4k with leaves 4k+1, 4k+2 */
-    CHECK(bvh_init(&t, 2 * nt - 1, nt, NULL, 0) == 0);
-    for (uint32_t i = 0; i < nt; i++)
-        t.tris[i] = i;
-    for (uint32_t i = 0; i <= k; i++) {
-        uint32_t pair = i < k ? 4 * i + 1 : 4 * k, par = i < k ? 4 * i : 4 * (k - 1);
-        if (i < k) {
-            bvh_node *sp = &t.nodes[4 * i];
-            sp->parent = i ? 4 * (i - 1) : BVH_NONE;
-            uint32_t next = i + 1 < k ? 4 * (i + 1) : 4 * k;
-            sp->left = mirror ? next : pair;
-            sp->right = mirror ? pair : next;
-            sp->count = 0;
-        }
-        bvh_node *pn = &t.nodes[pair];
-        pn->parent = par;
-        pn->left = pair + 1;
-        pn->right = pair + 2;
-        pn->count = 0;
-        for (uint32_t j = 0; j < 2; j++) {
-            bvh_node *lf = &t.nodes[pair + 1 + j];
-            lf->parent = pair;
-            lf->left = 2 * i + j;
-            lf->right = BVH_NONE;
-            lf->count = 1;
-        }
-    }
-    t.nnodes = 2 * nt - 1;
-    t.root = 0;
-    bvh_refit_all(&t, &m);
-    CHECKF(bvh_validate(&t, &m, err, sizeof err) == 0, "%s", err);
+    char err[256];
+    CHECKF(mk_spine(k, mirror, s, &m, &t, err, sizeof err) == 0, "%s", err);
+    s++; /* ray stream distinct from the mesh's */
     trace_bvh tb;
     CHECKF(trace_bvh_build(&tb, &t, &m, err, sizeof err) == 0, "%s", err);
     CHECKF(tb.stack2 == k, "stack bound %u for a spine of %u", tb.stack2, k);
@@ -658,12 +614,7 @@ static void spine_case(uint32_t k, int mirror)
     const char *want = k <= TRACE_STACK ? "bvh2" : "bvh2-stackless";
     CHECK(!strcmp(trace_walk_kind(&tb, 0, 0), want) && !strcmp(trace_walk_kind(&tb, 0, 1), want));
     cmp_stats cs = {0};
-    int fail = 0;
-    for (int i = 0; i < 400 && !fail; i++) {
-        trace_ray r;
-        rand_ray(&m, &s, mesh_scale(&m), &r);
-        fail = check_ray(&m, &tb, &r, mesh_scale(&m), &cs);
-    }
+    int fail = check_rand_rays(&m, &tb, s, 400, &cs);
     trace_bvh_free(&tb);
     bvh_free(&t);
     mesh_free(&m);
@@ -695,13 +646,7 @@ static void t_duplicates_scene(void)
     trace_bvh tb;
     CHECKF(trace_bvh_build(&tb, &t, &m, err, sizeof err) == 0, "%s", err);
     cmp_stats cs = {0};
-    uint64_t s = 3;
-    int fail = 0;
-    for (int i = 0; i < 40 && !fail; i++) {
-        trace_ray r;
-        rand_ray(&m, &s, mesh_scale(&m), &r);
-        fail = check_ray(&m, &tb, &r, mesh_scale(&m), &cs);
-    }
+    int fail = check_rand_rays(&m, &tb, 3, 40, &cs);
     trace_bvh_free(&tb);
     bvh_free(&t);
     mesh_free(&m);

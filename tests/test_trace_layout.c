@@ -217,52 +217,10 @@ static void t_subsets_single_leaf(void)
  * Random soup, 2k + 2 triangles. */
 static void t_subsets_deep_spine(void)
 {
-    const uint32_t k = 1000, nt = 2 * k + 2;
-    double *v = malloc(9 * sizeof *v * nt);
-    uint32_t *idx = malloc(3 * sizeof *idx * nt);
-    uint64_t s = 1077;
-    for (uint32_t i = 0; i < 9 * nt; i++)
-        v[i] = (test_randf(&s) - 0.5) * 4;
-    for (uint32_t i = 0; i < 3 * nt; i++)
-        idx[i] = i;
     mesh_t m;
-    char err[256];
-    int rc = mesh_from_doubles(v, 3 * nt, idx, nt, &m, err, sizeof err);
-    free(v);
-    free(idx);
-    CHECKF(rc == 0, "%s", err);
     bvh_t t;
-    /* spine i at node 4i (i < k), its pair at 4i+1 with leaves 4i+2, 4i+3;
-     * the last spine node's second child is a pair at 4k (leaves 4k+1, 4k+2) */
-    CHECK(bvh_init(&t, 2 * nt - 1, nt, NULL, 0) == 0);
-    for (uint32_t i = 0; i < nt; i++)
-        t.tris[i] = i;
-    for (uint32_t i = 0; i <= k; i++) {
-        uint32_t pair = i < k ? 4 * i + 1 : 4 * k, par = i < k ? 4 * i : 4 * (k - 1);
-        if (i < k) {
-            bvh_node *sp = &t.nodes[4 * i];
-            sp->parent = i ? 4 * (i - 1) : BVH_NONE;
-            sp->left = i + 1 < k ? 4 * (i + 1) : 4 * k;
-            sp->right = pair;
-            sp->count = 0;
-        }
-        bvh_node *pn = &t.nodes[pair];
-        pn->parent = par;
-        pn->left = pair + 1;
-        pn->right = pair + 2;
-        pn->count = 0;
-        for (uint32_t j = 0; j < 2; j++) {
-            bvh_node *lf = &t.nodes[pair + 1 + j];
-            lf->parent = pair;
-            lf->left = 2 * i + j;
-            lf->right = BVH_NONE;
-            lf->count = 1;
-        }
-    }
-    t.nnodes = 2 * nt - 1;
-    t.root = 0;
-    bvh_refit_all(&t, &m);
-    CHECKF(bvh_validate(&t, &m, err, sizeof err) == 0, "%s", err);
+    char err[256];
+    CHECKF(mk_spine(1000, 1, 1077, &m, &t, err, sizeof err) == 0, "%s", err);
     trace_bvh full;
     CHECKF(trace_bvh_build(&full, &t, &m, err, sizeof err) == 0, "%s", err);
     CHECKF(full.stack4_any > TRACE_STACK4_ANY, "4-wide any-hit bound %u", full.stack4_any);

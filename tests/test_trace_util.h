@@ -192,6 +192,73 @@ static inline int mk_tree(const mesh_t *m, bvh_builder b, uint32_t max_leaf, bvh
 }
 
 /* Half the largest extent of the mesh (mesh frame is centred). */
+/* A spine of k >= 1 nodes each with two inner children (the spine's next
+ * node and a pair of leaves; the last holds two pairs) over 2k + 2 random
+ * soup triangles drawn from seed: the binary walks push at every spine node,
+ * so its stack bound is exactly k. mirror: the spine's next node is the left
+ * child (else the pair is). Node layout: spine i at 4i (i < k), its pair at
+ * 4i + 1 with leaves 4i + 2, 4i + 3; the last spine node's second pair at 4k
+ * with leaves 4k + 1, 4k + 2. Returns 0, or -1 with a message in err. */
+static inline int mk_spine(uint32_t k, int mirror, uint64_t seed, mesh_t *m, bvh_t *t, char *err,
+                           size_t errlen)
+{
+    uint32_t nt = 2 * k + 2;
+    double *v = malloc(9 * sizeof *v * nt);
+    uint32_t *idx = malloc(3 * sizeof *idx * nt);
+    if (!v || !idx) {
+        free(v);
+        free(idx);
+        return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory"), -1;
+    }
+    for (uint32_t i = 0; i < 9 * nt; i++)
+        v[i] = (test_randf(&seed) - 0.5) * 4;
+    for (uint32_t i = 0; i < 3 * nt; i++)
+        idx[i] = i;
+    int rc = mesh_from_doubles(v, 3 * nt, idx, nt, m, err, errlen);
+    free(v);
+    free(idx);
+    if (rc)
+        return -1;
+    if (bvh_init(t, 2 * nt - 1, nt, err, errlen)) {
+        mesh_free(m);
+        return -1;
+    }
+    for (uint32_t i = 0; i < nt; i++)
+        t->tris[i] = i;
+    for (uint32_t i = 0; i <= k; i++) {
+        uint32_t pair = i < k ? 4 * i + 1 : 4 * k, par = i < k ? 4 * i : 4 * (k - 1);
+        if (i < k) {
+            bvh_node *sp = &t->nodes[4 * i];
+            sp->parent = i ? 4 * (i - 1) : BVH_NONE;
+            uint32_t next = i + 1 < k ? 4 * (i + 1) : 4 * k;
+            sp->left = mirror ? next : pair;
+            sp->right = mirror ? pair : next;
+            sp->count = 0;
+        }
+        bvh_node *pn = &t->nodes[pair];
+        pn->parent = par;
+        pn->left = pair + 1;
+        pn->right = pair + 2;
+        pn->count = 0;
+        for (uint32_t j = 0; j < 2; j++) {
+            bvh_node *lf = &t->nodes[pair + 1 + j];
+            lf->parent = pair;
+            lf->left = 2 * i + j;
+            lf->right = BVH_NONE;
+            lf->count = 1;
+        }
+    }
+    t->nnodes = 2 * nt - 1;
+    t->root = 0;
+    bvh_refit_all(t, m);
+    if (bvh_validate(t, m, err, errlen)) {
+        bvh_free(t);
+        mesh_free(m);
+        return -1;
+    }
+    return 0;
+}
+
 static inline double mesh_scale(const mesh_t *m)
 {
     double s = 0;
@@ -421,6 +488,21 @@ static inline void rand_ray(const mesh_t *m, uint64_t *s, double sc, trace_ray *
         r->d[k] = p[k] - r->o[k];
     }
     r->tmax = test_rand(s) % 4 == 0 ? (float)(2 * test_randf(s)) : INFINITY;
+}
+
+/* check_ray on n random rays (rand_ray from seed) through tb; stops at the
+ * first disagreement and returns non-zero with cs->msg filled. */
+static inline int check_rand_rays(const mesh_t *m, const trace_bvh *tb, uint64_t seed, uint32_t n,
+                                  cmp_stats *cs)
+{
+    double sc = mesh_scale(m);
+    for (uint32_t i = 0; i < n; i++) {
+        trace_ray r;
+        rand_ray(m, &seed, sc, &r);
+        if (check_ray(m, tb, &r, sc, cs))
+            return 1;
+    }
+    return 0;
 }
 
 #endif

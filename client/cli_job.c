@@ -27,6 +27,8 @@ void cli_job_usage(FILE *f)
             "Render (before and after optimization):\n"
             "  --render WxH       render at this size and report render statistics\n"
             "  --shadows on|off   shadow rays towards the light (default on)\n"
+            "  --tracer T         fast | binary: walk for the timed renders (default fast: 8-wide\n"
+            "                     with AVX2, else 4-wide; binary: the portable robust one)\n"
             "  --repeats N        renders per tree; the median time is reported (default 3)\n"
             "  --eye X,Y,Z --target X,Y,Z --up X,Y,Z --fov DEG   camera (default: fits the geometry, see\n"
             "                     core/camera.h)\n"
@@ -149,6 +151,15 @@ int cli_job_option(int argc, char **argv, int *i, job_params *p)
             return -1;
         }
         p->rp.shadows = !strcmp(v, "on");
+        return 1;
+    }
+    if (!strcmp(a, "--tracer")) {
+        if (!(v = cli_value(argc, argv, i)))
+            return -1;
+        if (render_tracer_parse(v, &p->rp.tracer)) {
+            fprintf(stderr, "bvhopt: --tracer: '%s' is not fast or binary\n", v);
+            return -1;
+        }
         return 1;
     }
     if (!strcmp(a, "--repeats")) {

@@ -59,6 +59,7 @@ cJSON *remote_job_request(const job_params *p, const char *mesh_id, int heatmap,
              cJSON_AddNumberToObject(x, "width", rp->width) &&
              cJSON_AddNumberToObject(x, "height", rp->height) &&
              cJSON_AddBoolToObject(x, "shadows", rp->shadows) &&
+             cJSON_AddStringToObject(x, "tracer", render_tracer_name(rp->tracer)) &&
              cJSON_AddNumberToObject(x, "repeats", rp->repeats) &&
              cJSON_AddNumberToObject(x, "fov", rp->fov_deg) &&
              cJSON_AddBoolToObject(x, "image", 1) && cJSON_AddBoolToObject(x, "heatmap", heatmap);

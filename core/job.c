@@ -272,6 +272,7 @@ void job_write_json(json_out *j, const mesh_t *m, const job_params *p, const job
         json_key(j, "width"), json_uint(j, p->rp.width);
         json_key(j, "height"), json_uint(j, p->rp.height);
         json_key(j, "shadows"), json_bool(j, p->rp.shadows);
+        json_key(j, "tracer"), json_str(j, render_tracer_name(p->rp.tracer));
         json_key(j, "threads"), json_uint(j, p->rp.threads);
         json_key(j, "repeats"), json_uint(j, p->rp.repeats);
         write_render_stats(j, "before", &r->before);

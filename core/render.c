@@ -30,6 +30,22 @@ void render_params_default(render_params *p)
     p->tracer = RENDER_TRACER_WIDE;
 }
 
+const char *render_tracer_name(render_tracer t)
+{
+    return t == RENDER_TRACER_BINARY ? "binary" : "fast";
+}
+
+int render_tracer_parse(const char *name, render_tracer *out)
+{
+    if (!strcmp(name, "fast"))
+        *out = RENDER_TRACER_WIDE;
+    else if (!strcmp(name, "binary"))
+        *out = RENDER_TRACER_BINARY;
+    else
+        return -1;
+    return 0;
+}
+
 void render_default_light(const mesh_t *m, double light[3])
 {
     double r2 = 0;

@@ -62,6 +62,11 @@ typedef struct render_params {
 
 void render_params_default(render_params *p);
 
+/* "fast" (RENDER_TRACER_WIDE) and "binary" (RENDER_TRACER_BINARY); parse
+ * returns 0, or -1 for an unknown name (out untouched). */
+const char *render_tracer_name(render_tracer t);
+int render_tracer_parse(const char *name, render_tracer *out);
+
 typedef struct render_stats {
     uint64_t primary_rays, shadow_rays;
     uint64_t primary_hits, shadow_hits; /* shadow_hits: shadow rays occluded */

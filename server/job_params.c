@@ -217,7 +217,7 @@ static const char *const CONV_KEYS[] = {"window", "epsilon", NULL};
 static const char *const COST_KEYS[] = {"ct", "ci", NULL};
 static const char *const RENDER_KEYS[] = {"width", "height", "shadows", "repeats", "eye",
                                           "target", "up", "fov", "light", "image", "heatmap",
-                                          NULL};
+                                          "tracer", NULL};
 
 static int parse_optimizer(ctx *c, const cJSON *root, job_params *p)
 {
@@ -296,6 +296,12 @@ static int parse_render(ctx *c, const cJSON *root, jp_result *out)
         get_bool(c, r, "image", "render", &out->want_image, NULL) ||
         get_bool(c, r, "heatmap", "render", &out->want_heatmap, NULL))
         return -1;
+    const char *tr;
+    if (get_str(c, r, "tracer", "render", &tr))
+        return -1;
+    if (tr && render_tracer_parse(tr, &p->rp.tracer))
+        return fail(c, "invalid_value", "render.tracer",
+                    "unknown render.tracer '%.40s' (fast, binary)", tr);
     if (pe || pt || pu)
         p->rp.has_camera = 1;
     if (pl)
@@ -368,6 +374,7 @@ static cJSON *effective_json(const jp_result *r)
         cJSON_AddNumberToObject(x, "width", p->rp.width);
         cJSON_AddNumberToObject(x, "height", p->rp.height);
         cJSON_AddBoolToObject(x, "shadows", p->rp.shadows);
+        cJSON_AddStringToObject(x, "tracer", render_tracer_name(p->rp.tracer));
         cJSON_AddNumberToObject(x, "repeats", p->rp.repeats);
         cJSON_AddNumberToObject(x, "fov", p->rp.fov_deg);
         if (p->rp.has_camera) {

@@ -70,6 +70,10 @@ check run_render_exit0 [ "$rc" -eq 0 ]
 check run_render_json sh -c "grep -q '\"improvement_pct\"' '$T/rr.json' && grep -q '\"mrays_per_s\"' '$T/rr.json' && grep -q '\"nodes_per_ray\"' '$T/rr.json'"
 check run_image_png sh -c "head -c 4 '$T/img.png' | grep -q PNG"
 check run_heatmap_png sh -c "head -c 4 '$T/heat.png' | grep -q PNG"
+"$B" run "$T/s.obj" --max-iters 2 --render 32x24 --tracer binary --json > "$T/rb.json" 2>/dev/null; rc=$?
+check run_tracer_binary sh -c "[ $rc -eq 0 ] && grep -q '\"tracer\": *\"binary\"' '$T/rb.json' && grep -q '\"tracer\": *\"bvh2' '$T/rb.json'"
+"$B" run "$T/s.obj" --render 32x24 --tracer wide 2> "$T/err" > /dev/null; rc=$?
+check run_bad_tracer_exit2 sh -c "[ $rc -eq 2 ] && grep -q -- --tracer '$T/err'"
 
 # trace: one ray straight through the sphere's centre must hit; one pointing away must miss.
 printf '\000\000\000\000\000\000\000\000\000\000\240\300\000\000\000\000\000\000\000\000\000\000\200\077\000\000\200\177' > "$T/rays.bin"

@@ -138,7 +138,7 @@ static void t_params_every_field(void)
         "\"cost_model\": {\"ct\": 1.5, \"ci\": 2}, \"collapse\": true, \"collapse_leaf\": 4,"
         "\"render\": {\"width\": 64, \"height\": 32, \"shadows\": false, \"repeats\": 2,"
         "  \"eye\": [0, 0, 5], \"target\": [0, 0, 0], \"up\": [0, 1, 0], \"fov\": 30,"
-        "  \"light\": [1, 2, 3], \"image\": false, \"heatmap\": true},"
+        "  \"light\": [1, 2, 3], \"image\": false, \"heatmap\": true, \"tracer\": \"binary\"},"
         "\"seed\": 9007199254740991, \"threads\": 3}";
     jp_result r;
     jp_error e;
@@ -153,6 +153,7 @@ static void t_params_every_field(void)
     CHECK(p->render && p->rp.width == 64 && p->rp.height == 32 && !p->rp.shadows);
     CHECK(p->rp.repeats == 2 && p->rp.has_camera && p->rp.eye[2] == 5 && p->rp.fov_deg == 30);
     CHECK(p->rp.has_light && p->rp.light[1] == 2 && !p->want_image && p->want_heatmap);
+    CHECK(p->rp.tracer == RENDER_TRACER_BINARY);
     CHECK(p->opt.seed == 9007199254740991ull && p->opt.threads == 3 && p->rp.threads == 3);
     jp_free(&r);
 }
@@ -180,7 +181,7 @@ static void t_params_round_trip(void)
 {
     const char *txt = "{" MID ", \"builder\": \"sah_sweep\", \"optimizer\": {\"batch\": 0.3},"
                       "\"termination\": {\"target_cost\": 3}, \"collapse_leaf\": 6,"
-                      "\"render\": {\"width\": 10, \"height\": 20, \"eye\": [1, 2, 3]},"
+                      "\"render\": {\"width\": 10, \"height\": 20, \"eye\": [1, 2, 3], \"tracer\": \"binary\"},"
                       "\"seed\": 42}";
     jp_result a, b;
     jp_error e;
@@ -193,7 +194,7 @@ static void t_params_round_trip(void)
     CHECKF(!strcmp(eff, eff2), "%s\n%s", eff, eff2);
     CHECK(b.p.build.builder == BVH_BUILD_SAH_SWEEP && b.p.opt.batch == 0.3);
     CHECK(b.p.collapse && b.p.collapse_leaf == 6 && b.p.rp.has_camera && b.p.rp.eye[1] == 2);
-    CHECK(b.p.opt.seed == 42 && b.p.opt.target_cost == 3);
+    CHECK(b.p.opt.seed == 42 && b.p.opt.target_cost == 3 && b.p.rp.tracer == RENDER_TRACER_BINARY);
     free(eff);
     free(eff2);
     jp_free(&a);
@@ -231,6 +232,8 @@ static void t_params_rejections(void)
         {"{" MID ", \"cost_model\": {\"ci\": 1e999}}", 422, "out_of_range", "cost_model.ci"},
         {"{" MID ", \"leaf_size\": 256}", 422, "out_of_range", "leaf_size"},
         {"{" MID ", \"leaf_size\": 2}", 422, "invalid_value", "leaf_size"},
+        {"{" MID ", \"render\": {\"tracer\": \"wide\"}}", 422, "invalid_value", "render.tracer"},
+        {"{" MID ", \"render\": {\"tracer\": 1}}", 422, "invalid_type", "render.tracer"},
         {"{" MID ", \"render\": {\"light\": [1, 2, \"3\"]}}", 422, "invalid_type", "render.light"},
         {"{" MID ", \"render\": {\"fov\": 180}}", 422, "out_of_range", "render.fov"},
         {"{" MID ", \"render\": true}", 422, "invalid_type", "render"},

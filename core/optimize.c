@@ -16,12 +16,20 @@
  * recounted in full (bvh_cost), so the best cost and the returned tree's cost
  * are exact full recounts, and every history entry is >= the best.
  *
- * Threads: every method runs on one thread whatever `threads` says. The
- * searches of a batch read a tree that the previous steps of the same batch
- * have just edited (that is what makes the batch improve), so a parallel
- * version needs Meister & Bittner's search-then-apply-with-conflict-checks
- * scheme; it was not built, and threads > 1 runs the same sequential code (so
- * results do not depend on the thread count). */
+ * Threads: every method runs on one thread whatever `threads` says, so
+ * results do not depend on the thread count. Two parallel schemes were built
+ * and measured on 2 cores (one thread, C_T = C_I = 1) and not kept:
+ * - Meister & Bittner's batch: plan every search of a batch in parallel on the
+ *   batch-start tree, apply in selection order with conflict checks, re-search
+ *   on conflict. Equal cost per batch, but the planning costs 25-37 % more CPU
+ *   and only the searches (48 % of a batch; treelet sweeps 34 %) run in
+ *   parallel: oa_thor 2.34 ms per batch sequential, 2.79 two-phase on 2 threads.
+ * - Disjoint subtrees optimized independently (each thread its own subtrees,
+ *   whose internal cost does not depend on the rest): most of the gain on a big
+ *   scene comes from moving triangles across subtrees, which this forbids.
+ *   city_composite, 20 s: global 60.87 -> 53.60; 30 % global then 70 % on 12
+ *   subtrees of <= n/8 triangles 54.06 -> 53.89 (from the SAH tree at once:
+ *   55.41), so doubling the local part's speed would still lose. */
 #include "optimize.h"
 
 #include <math.h>
@@ -58,7 +66,11 @@
  * node above 0.1 % of the root area of a converged tree gains 0.1 % (oa_thor
  * 28.598 -> 28.574 in 4 s), and the lowest cost passed inside batches is
  * 0.02 % below the best batch end: the trees are close to optimal for these
- * neighbourhoods. */
+ * neighbourhoods. Larger ones do not change that (oa_thor converged at 28.585,
+ * each subproblem re-optimized from scratch from binned and sweep SAH, the
+ * better kept): every subtree of 1k-2k triangles 0.05 % in total, of 4k-8k
+ * 0.02 %, of 16-32 0.007 %; the top of the tree above a cut of 80-4300
+ * subtrees, rebuilt over their boxes and optimized, 0.02 % at best. */
 #define DEF_RANDOM_MIX 0.5
 #define DEF_STALL_MIX 1.0
 #define DEF_STALL_BATCHES 5

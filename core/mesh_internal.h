@@ -9,7 +9,9 @@
  * index array is never copied and the peak is about 24 bytes/vertex +
  * 12 bytes/triangle over the input. When the input is our own file mapping
  * (mesh_load_file), the loaders also drop the pages they have parsed, so only
- * a window of the file stays resident.
+ * a window of the file stays resident. (OBJ files are not mapped: they are
+ * read through mesh_stream, and the OBJ loader sizes its arrays itself, see
+ * mesh_obj.c.)
  *
  * mesh_text hands out the lines of a text buffer such that every line ends
  * with '\n' and is followed by at least MESH_TEXT_PAD readable bytes: the
@@ -164,11 +166,51 @@ MESH_INLINE int mesh_isdelim(char c)
  * for messages ("'3.1+e2'"). */
 const char *mesh_token_excerpt(const char *p, char *buf, size_t n);
 
+/* mesh_stream reads a file descriptor in blocks and hands out regions of
+ * whole lines with the guarantees of mesh_text (each region ends with '\n',
+ * a missing final '\n' is added, MESH_TEXT_PAD readable bytes follow), so
+ * a text parser sees a file the way it sees memory, while only one block of
+ * the file is ever in memory: reading into a small reused buffer is also
+ * cheaper than mapping the file (no page-table work per 4 KiB page) and
+ * leaves the text in the cache for the parser. A line longer than the block
+ * grows the buffer (it holds at most about twice the longest line). */
+typedef struct mesh_stream {
+    int fd;
+    char *buf;         /* cap + 1 + MESH_TEXT_PAD bytes */
+    size_t cap;        /* bytes of file data the buffer holds */
+    size_t have;       /* bytes in buf */
+    size_t next;       /* start in buf of what the last region left (a partial line) */
+    uint64_t consumed; /* file bytes before the current region */
+    int eof;
+    int added_nl;      /* the last region ends with a '\n' the file lacks */
+    int rerr;          /* errno of a failed read, 0 if none */
+} mesh_stream;
+
+/* Default block size (mesh_stream_init with block 0): a quarter of the file,
+ * clamped to [MESH_STREAM_MIN, MESH_STREAM_MAX]. */
+#define MESH_STREAM_MIN ((size_t)16 << 10)
+#define MESH_STREAM_MAX ((size_t)128 << 10)
+
+/* Starts reading fd (at its current offset) in blocks of `block` bytes (0:
+ * the default for a file of file_len bytes). Returns 0 or BVH_ENOMEM. */
+int mesh_stream_init(mesh_stream *s, int fd, uint64_t file_len, size_t block);
+/* The next region [*p, *end) of whole lines: 1, or 0 at the end of the file,
+ * or BVH_EIO (s->rerr says why) / BVH_ENOMEM (a line too long to buffer). */
+int mesh_stream_next(mesh_stream *s, const char **p, const char **end);
+void mesh_stream_free(mesh_stream *s);
+
 /* The loaders (data need not be NUL-terminated; *out is zeroed on entry).
  * mapped: data is a private read-only file mapping of our own, whose parsed
- * part the OBJ loader may drop from memory as it goes (MADV_DONTNEED). */
+ * part the loader may drop from memory as it goes (MADV_DONTNEED); the OBJ
+ * loader ignores it (files reach it through mesh_load_obj_fd). */
 int mesh_load_obj(const char *data, size_t len, const mesh_limits *lim, int mapped, mesh_t *out,
                   char *err, size_t errlen);
+/* The OBJ loader on an open file of about file_len bytes (a size hint: the
+ * file is read to its end), streamed in blocks of `block` bytes (0: the
+ * default). Gives exactly the mesh and the messages of mesh_load_obj on the
+ * file's bytes. */
+int mesh_load_obj_fd(int fd, uint64_t file_len, size_t block, const mesh_limits *lim,
+                     mesh_t *out, char *err, size_t errlen);
 int mesh_load_ply(const char *data, size_t len, const mesh_limits *lim, int mapped, mesh_t *out,
                   char *err, size_t errlen);
 

@@ -1,5 +1,6 @@
 /* mesh_load.c - loader entry points: format dispatch, memory-mapped files,
- * and the line reader the text loaders share. */
+ * the line reader the text loaders share and the streamed reader of OBJ
+ * files. */
 #include <errno.h>
 #include <fcntl.h>
 #include <stdlib.h>
@@ -70,6 +71,90 @@ void mesh_text_free(mesh_text *t)
 {
     free(t->tail_copy);
     memset(t, 0, sizeof *t);
+}
+
+/* ---- streamed text ------------------------------------------------------- */
+
+int mesh_stream_init(mesh_stream *s, int fd, uint64_t file_len, size_t block)
+{
+    memset(s, 0, sizeof *s);
+    s->fd = fd;
+    if (!block) {
+        uint64_t q = file_len / 4;
+        block = q < MESH_STREAM_MIN ? MESH_STREAM_MIN : q > MESH_STREAM_MAX ? MESH_STREAM_MAX
+                                                                           : (size_t)q;
+    }
+    s->cap = block;
+#if defined(POSIX_FADV_SEQUENTIAL)
+    (void)posix_fadvise(fd, 0, 0, POSIX_FADV_SEQUENTIAL); /* a larger read-ahead */
+#endif
+    s->buf = malloc(s->cap + 1 + MESH_TEXT_PAD);
+    return s->buf ? 0 : BVH_ENOMEM;
+}
+
+/* Reads until the buffer is full or the file ends; 0 or BVH_EIO. */
+static int mesh_stream_fill(mesh_stream *s)
+{
+    while (!s->eof && s->have < s->cap) {
+        ssize_t r = read(s->fd, s->buf + s->have, s->cap - s->have);
+        if (r < 0 && errno == EINTR)
+            continue;
+        if (r < 0) {
+            s->rerr = errno;
+            return BVH_EIO;
+        }
+        if (r == 0)
+            s->eof = 1;
+        s->have += (size_t)r;
+    }
+    return 0;
+}
+
+int mesh_stream_next(mesh_stream *s, const char **p, const char **end)
+{
+    if (s->next) { /* keep the partial line the last region left */
+        s->consumed += s->next;
+        s->have -= s->next;
+        memmove(s->buf, s->buf + s->next, s->have);
+        s->next = 0;
+    }
+    for (;;) {
+        int rc = mesh_stream_fill(s);
+        if (rc)
+            return rc;
+        size_t n = s->have; /* the region ends after the last '\n' */
+        while (n > 0 && s->buf[n - 1] != '\n')
+            n--;
+        if (n > 0) {
+            s->next = n;
+        } else if (s->eof) {
+            if (s->have == 0)
+                return 0;
+            s->buf[s->have++] = '\n'; /* room: the buffer has cap + 1 bytes */
+            s->added_nl = 1;
+            s->next = s->have;
+        } else { /* no '\n' in a full buffer: one line longer than it */
+            size_t ncap = s->cap * 2;
+            char *nb = ncap > s->cap ? realloc(s->buf, ncap + 1 + MESH_TEXT_PAD) : NULL;
+            if (!nb)
+                return BVH_ENOMEM;
+            s->buf = nb;
+            s->cap = ncap;
+            continue;
+        }
+        /* What follows the region is readable: the partial next line, then
+         * zeros (never uninitialized bytes). */
+        memset(s->buf + s->have, 0, MESH_TEXT_PAD); /* have <= cap + 1 */
+        *p = s->buf;
+        *end = s->buf + s->next;
+        return 1;
+    }
+}
+
+void mesh_stream_free(mesh_stream *s)
+{
+    free(s->buf);
+    memset(s, 0, sizeof *s);
 }
 
 const char *mesh_token_excerpt(const char *p, char *buf, size_t n)
@@ -188,7 +273,19 @@ int mesh_load_file(const char *path, mesh_format fmt, const mesh_limits *lim, me
             return bvh_seterr(err, errlen, BVH_ELIMIT, "%s: file too large", path);
         }
         size_t len = (size_t)st.st_size;
+        if (fmt == MESH_FMT_OBJ) {
+            int rc = mesh_load_obj_fd(fd, len, 0, lim, out, err, errlen);
+            close(fd);
+            return rc;
+        }
         void *map = mmap(NULL, len, PROT_READ, MAP_PRIVATE, fd, 0);
+        if (map != MAP_FAILED && fmt == MESH_FMT_AUTO && mesh_detect(map, len) == MESH_FMT_OBJ) {
+            /* OBJ is streamed (mesh_stream); the mapping only served detection */
+            munmap(map, len);
+            int rc = mesh_load_obj_fd(fd, len, 0, lim, out, err, errlen);
+            close(fd);
+            return rc;
+        }
         if (map != MAP_FAILED) {
             close(fd);
             (void)madvise(map, len, MADV_SEQUENTIAL);

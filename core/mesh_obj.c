@@ -6,17 +6,63 @@
  * usemtl, mtllib, l, p, ...) and comments are skipped. Built for speed: one
  * pass, numbers by parse_num.h, memchr only to skip ignored lines, and no
  * bounds checks inside a line because every line ends with '\n' (see
- * mesh_text). Positive indices may refer to vertices defined later; the
- * largest one is checked at the end and reported with its line. */
+ * mesh_text and mesh_stream). Positive indices may refer to vertices defined
+ * later; the largest one is checked at the end and reported with its line.
+ *
+ * Memory. Issue #2 bounds the peak at file size + 1.5 x the final mesh
+ * (12 bytes a vertex, 12 a triangle), i.e. the parser may hold the file plus
+ * 18 bytes a vertex and 18 a triangle. It holds 24 a vertex (doubles, turned
+ * into floats in place by mesh_acc_finish) and 12 a triangle, while a file
+ * is read in blocks (mesh_stream), so the file itself is never resident.
+ * What else the arrays may cost is decided here rather than by mesh_acc's
+ * growth:
+ * - They are reserved once for the most the input can hold (a vertex line
+ *   has at least 8 bytes, a triangle at least 2), so they never move; pages
+ *   never written cost nothing.
+ * - Fresh 4 KiB pages are expensive to fault in one at a time (most of the
+ *   time of a small load on a VM), so the next window of each array (1/8 of
+ *   what it holds, 16 KiB to 256 KiB) is faulted in one madvise call
+ *   (MADV_POPULATE_WRITE); the window is all the memory this adds.
+ * - 2 MiB pages are far cheaper still, but the last one of an array may be
+ *   mostly unused. An array switches to them (for its part past the next
+ *   2 MiB boundary) only once the budget covers that page whatever the rest
+ *   of the input holds: with r bytes left, at most r/8 more vertices, each
+ *   6 bytes over its share of the budget, and triangles only add to it. So
+ *   obj_huge_ok asks file + 6 nt >= block + OBJ_RESERVE + 6 nv + 0.75 r +
+ *   2 MiB per array on large pages (block: the read buffer). A file of
+ *   20 MB qualifies from its first byte, smaller ones once enough of the
+ *   input has been parsed, or never (then the mesh is small, and so is the
+ *   cost of its 4 KiB pages). */
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
+#include <unistd.h>
 
 #include "err.h"
 #include "mesh_internal.h"
 #include "parse_num.h"
 
+#define OBJ_HUGE ((size_t)2 << 20)      /* a large page */
+#define OBJ_WIN_MIN ((size_t)16 << 10)  /* populate window bounds */
+#define OBJ_WIN_MAX ((size_t)256 << 10)
+#define OBJ_RESERVE ((uint64_t)1 << 20) /* kept back for windows, malloc and code pages */
+
+/* One of the two arrays (vertices: 3 doubles an entry, triangles: 3 indices);
+ * its pointer, count and prepared end (the hot loop's limit) live in mesh_acc. */
+typedef struct obj_arr {
+    size_t res;       /* entries reserved */
+    size_t huge_from; /* first entry of the part advised to large pages (res: none) */
+    int huge_refused; /* the kernel refused the advice: do not ask again */
+} obj_arr;
+
 typedef struct obj_ctx {
-    mesh_acc acc;
+    mesh_acc acc; /* acc.vcap / acc.tcap: entries prepared (see obj_room) */
+    obj_arr va, ta;
+    uint64_t file_len; /* input bytes (for files: the size when opened) */
+    uint64_t block;    /* bytes of the read buffer (0 for input in memory) */
+    uint64_t consumed; /* input bytes before the region being parsed */
+    const char *rbase, *cur; /* that region's start; where the parser is (for obj_room) */
     uint64_t line;
     uint64_t max_idx; /* largest positive (1-based) index seen */
     uint64_t max_idx_line;
@@ -24,6 +70,107 @@ typedef struct obj_ctx {
     size_t errlen;
 } obj_ctx;
 
+static uintptr_t obj_page(void)
+{
+    long ps = sysconf(_SC_PAGESIZE);
+    return ps > 0 ? (uintptr_t)ps : 4096;
+}
+
+/* See the top of the file. nhuge: arrays on large pages if this one switches. */
+static int obj_huge_ok(const obj_ctx *c, int nhuge)
+{
+    uint64_t done = c->consumed + (uint64_t)(c->cur - c->rbase);
+    uint64_t r = c->file_len > done ? c->file_len - done : 0;
+    double have = (double)c->file_len + 6.0 * (double)c->acc.nt;
+    double need = (double)(c->block + OBJ_RESERVE) + 6.0 * (double)c->acc.nv +
+                  0.75 * (double)(r + 8) + (double)OBJ_HUGE * nhuge;
+    return have >= need;
+}
+
+/* Reserves room for about `want` entries (at least n + 1, at most max) of
+ * esz bytes for *arr, which holds n; on failure retries with less. */
+static int obj_reserve(void **arr, obj_arr *A, size_t n, uint64_t want, uint64_t max, size_t esz)
+{
+    const uint64_t fallback[2] = {want, (uint64_t)n + n / 8 + 256};
+    for (int k = 0; k < 2; k++) {
+        uint64_t w = fallback[k] > max ? max : fallback[k];
+        if (w <= n)
+            w = (uint64_t)n + 1;
+        if (w > SIZE_MAX / esz)
+            continue;
+        void *p = realloc(*arr, (size_t)w * esz);
+        if (p) {
+            *arr = p;
+            A->res = (size_t)w;
+            A->huge_from = A->res;
+            return 0;
+        }
+    }
+    return BVH_ENOMEM;
+}
+
+/* Slow path of the hot loop: entry n of an array is the first not prepared.
+ * Reserves on first use (or when the reservation is full), switches to large
+ * pages when obj_huge_ok allows, and prepares the next window. */
+static int obj_room(obj_ctx *c, int tri)
+{
+    mesh_acc *a = &c->acc;
+    void **arr = tri ? (void **)&a->t : (void **)&a->v;
+    obj_arr *A = tri ? &c->ta : &c->va, *B = tri ? &c->va : &c->ta;
+    size_t n = tri ? a->nt : a->nv, *prep = tri ? &a->tcap : &a->vcap;
+    uint64_t max = tri ? a->max_t : a->max_v;
+    size_t esz = tri ? 3 * sizeof(uint32_t) : 3 * sizeof(double);
+    if (n >= max)
+        return BVH_ELIMIT;
+    if (!*arr || n == A->res) {
+        /* most the input can hold (vertex lines >= 8 bytes, triangles >= 2),
+         * plus what a growing file may add; later, 1.5x */
+        uint64_t want = !*arr ? (tri ? c->file_len / 2 : c->file_len / 8) + 256
+                              : (uint64_t)A->res + A->res / 2 + 256;
+        if (obj_reserve(arr, A, n, want, max, esz))
+            return BVH_ENOMEM;
+    }
+    char *base = *arr;
+    uintptr_t pg = obj_page();
+    if (A->huge_from == A->res && !A->huge_refused && (uint64_t)A->res * esz >= 2 * OBJ_HUGE &&
+        obj_huge_ok(c, 1 + (B->huge_from < B->res))) {
+        uintptr_t h = ((uintptr_t)(base + n * esz) + OBJ_HUGE - 1) & ~(uintptr_t)(OBJ_HUGE - 1);
+        uintptr_t e = (uintptr_t)(base + A->res * esz) & ~(uintptr_t)(OBJ_HUGE - 1);
+#if defined(MADV_HUGEPAGE)
+        if (e > h && madvise((void *)h, e - h, MADV_HUGEPAGE) == 0)
+            A->huge_from = (size_t)((h - (uintptr_t)base + esz - 1) / esz);
+        else
+            A->huge_refused = 1;
+#else
+        (void)e;
+        A->huge_refused = 1;
+#endif
+    }
+    size_t next;
+    if (n >= A->huge_from) {
+        next = A->res; /* large pages: faults are rare, nothing to prepare */
+    } else {
+        size_t win = n * esz / 8;
+        win = win < OBJ_WIN_MIN ? OBJ_WIN_MIN : win > OBJ_WIN_MAX ? OBJ_WIN_MAX : win;
+        next = n + win / esz;
+        if (next > A->huge_from)
+            next = A->huge_from;
+        if (next > A->res)
+            next = A->res;
+#if defined(MADV_POPULATE_WRITE)
+        uintptr_t s0 = (uintptr_t)(base + n * esz) & ~(pg - 1);
+        uintptr_t e0 = ((uintptr_t)(base + next * esz) + pg - 1) & ~(pg - 1);
+        uintptr_t lim = (uintptr_t)(base + A->res * esz) & ~(pg - 1);
+        if (e0 > lim)
+            e0 = lim;
+        if (e0 > s0) /* a failure (old kernel) only means ordinary faults */
+            (void)madvise((void *)s0, e0 - s0, MADV_POPULATE_WRITE);
+#endif
+    }
+    (void)pg;
+    *prep = next;
+    return 0;
+}
 
 static int obj_fail_grow(obj_ctx *c, int rc, const char *what, uint64_t lim)
 {
@@ -145,7 +292,8 @@ static int obj_region(obj_ctx *c, const char *p, const char *end)
             p++;
             if (nv == vcap) {
                 OBJ_SYNC();
-                if ((rc = mesh_acc_vgrow(a)) != 0)
+                c->cur = p;
+                if ((rc = obj_room(c, 0)) != 0)
                     return obj_fail_grow(c, rc, "vertices", a->max_v);
                 V = a->v;
                 vcap = a->vcap;
@@ -254,7 +402,8 @@ static int obj_region(obj_ctx *c, const char *p, const char *end)
                 if (n >= 2) {
                     if (nt == tcap) {
                         OBJ_SYNC();
-                        if ((rc = mesh_acc_tgrow(a)) != 0)
+                        c->cur = p;
+                        if ((rc = obj_room(c, 1)) != 0)
                             return obj_fail_grow(c, rc, "triangles", a->max_t);
                         T = a->t;
                         tcap = a->tcap;
@@ -306,80 +455,110 @@ static int obj_region(obj_ctx *c, const char *p, const char *end)
 #undef OBJ_SYNC
 }
 
-/* Parses [p, end) in blocks of about OBJ_BLOCK bytes; with a file mapping,
- * the pages of each finished block are dropped (they are clean file pages, so
- * this only lowers the resident size; the kernel can reread them). */
-#define OBJ_BLOCK ((size_t)8 << 20)
-
-static int obj_blocks(obj_ctx *c, const char *data, const char *p, const char *end, int mapped)
+/* Parses one region of whole lines that starts `consumed` bytes into the input. */
+static int obj_parse(obj_ctx *c, const char *p, const char *end, uint64_t consumed)
 {
-    const char *dropped = data;
-    while (p < end) {
-        const char *be = end;
-        if (mapped && (size_t)(end - p) > OBJ_BLOCK + OBJ_BLOCK / 2) {
-            be = p + OBJ_BLOCK;
-            while (be > p && be[-1] != '\n')
-                be--;
-            if (be == p) /* one line longer than a block */
-                be = (const char *)memchr(p + OBJ_BLOCK, '\n', (size_t)(end - p - OBJ_BLOCK)) + 1;
+    c->consumed = consumed;
+    c->rbase = c->cur = p;
+    return obj_region(c, p, end);
+}
+
+static void obj_init(obj_ctx *c, const mesh_limits *lim, uint64_t file_len, uint64_t block,
+                     char *err, size_t errlen)
+{
+    memset(c, 0, sizeof *c);
+    c->err = err;
+    c->errlen = errlen;
+    c->file_len = file_len;
+    c->block = block;
+    mesh_acc_init(&c->acc, lim, 0, 0); /* arrays: obj_room */
+}
+
+/* The end of a load: the checks that need the whole file, then the mesh. */
+static int obj_finish(obj_ctx *c, int rc, mesh_t *out)
+{
+    char *err = c->err;
+    size_t errlen = c->errlen;
+    if (!rc) {
+        uint64_t nv = c->acc.nv;
+        if (c->max_idx > nv) {
+            rc = bvh_seterr(err, errlen, BVH_EINVAL,
+                            "line %llu: vertex index %llu out of range (the file has %llu "
+                            "vertices)",
+                            (unsigned long long)c->max_idx_line, (unsigned long long)c->max_idx,
+                            (unsigned long long)nv);
+        } else if (c->acc.nt == 0) {
+            rc = bvh_seterr(err, errlen, BVH_EINVAL,
+                            "line %llu: end of file and no faces: the mesh is empty",
+                            (unsigned long long)c->line);
         }
-        if (mapped)
-            mesh_map_prefault(p, be);
-        int rc = obj_region(c, p, be);
-        if (rc)
-            return rc;
-        p = be;
-        if (mapped)
-            mesh_map_drop(&dropped, be);
     }
-    return 0;
+    if (!rc) {
+        rc = mesh_acc_finish(&c->acc, out);
+        if (rc)
+            return bvh_seterr(err, errlen, rc, "line %llu: out of memory building the mesh",
+                              (unsigned long long)c->line);
+        return 0;
+    }
+    mesh_acc_free(&c->acc);
+    memset(out, 0, sizeof *out);
+    return rc;
+}
+
+static int obj_has_bom(const char *p, const char *end)
+{
+    return end - p >= 3 && memcmp(p, "\xEF\xBB\xBF", 3) == 0;
 }
 
 int mesh_load_obj(const char *data, size_t len, const mesh_limits *lim, int mapped, mesh_t *out,
                   char *err, size_t errlen)
 {
-    const char *file = data;
+    (void)mapped; /* files are streamed (mesh_load_obj_fd), not mapped */
     memset(out, 0, sizeof *out);
     obj_ctx c;
-    memset(&c, 0, sizeof c);
-    c.err = err;
-    c.errlen = errlen;
-    if (len >= 3 && memcmp(data, "\xEF\xBB\xBF", 3) == 0) { /* UTF-8 byte-order mark */
-        data += 3;
-        len -= 3;
-    }
+    obj_init(&c, lim, len, 0, err, errlen);
+    size_t skip = obj_has_bom(data, data + len) ? 3 : 0; /* UTF-8 byte-order mark */
     mesh_text txt;
-    if (mesh_text_init(&txt, data, len, 0)) /* blocks drop pages themselves */
+    if (mesh_text_init(&txt, data + skip, len - skip, 0))
         return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory");
-    /* Reserve for a typical text density (>= 24 bytes a vertex, >= 12 bytes a
-     * triangle); the arrays grow past it if needed. */
-    mesh_acc_init(&c.acc, lim, len / 24 + 16, len / 12 + 16);
-    int rc = obj_blocks(&c, file, txt.p, txt.end, mapped);
+    int rc = obj_parse(&c, txt.p, txt.end, skip);
     if (!rc && txt.tail_copy)
-        rc = obj_region(&c, txt.tail_copy, txt.tail_copy + txt.tail_len);
+        rc = obj_parse(&c, txt.tail_copy, txt.tail_copy + txt.tail_len,
+                       skip + (uint64_t)(txt.end - txt.p));
     mesh_text_free(&txt);
-    if (!rc) {
-        uint64_t nv = c.acc.nv;
-        if (c.max_idx > nv) {
-            rc = bvh_seterr(err, errlen, BVH_EINVAL,
-                            "line %llu: vertex index %llu out of range (the file has %llu "
-                            "vertices)",
-                            (unsigned long long)c.max_idx_line, (unsigned long long)c.max_idx,
-                            (unsigned long long)nv);
-        } else if (c.acc.nt == 0) {
-            rc = bvh_seterr(err, errlen, BVH_EINVAL,
-                            "line %llu: end of file and no faces: the mesh is empty",
-                            (unsigned long long)c.line);
-        }
-    }
-    if (!rc) {
-        rc = mesh_acc_finish(&c.acc, out);
-        if (rc)
-            return bvh_seterr(err, errlen, rc, "line %llu: out of memory building the mesh",
-                              (unsigned long long)c.line);
-        return 0;
-    }
-    mesh_acc_free(&c.acc);
+    return obj_finish(&c, rc, out);
+}
+
+int mesh_load_obj_fd(int fd, uint64_t file_len, size_t block, const mesh_limits *lim,
+                     mesh_t *out, char *err, size_t errlen)
+{
     memset(out, 0, sizeof *out);
-    return rc;
+    mesh_stream st;
+    if (mesh_stream_init(&st, fd, file_len, block))
+        return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory");
+    obj_ctx c;
+    obj_init(&c, lim, file_len, 0, err, errlen);
+    const char *p, *end;
+    int rc = 0, got, first = 1;
+    while ((got = mesh_stream_next(&st, &p, &end)) == 1) {
+        uint64_t at = st.consumed;
+        if (first && obj_has_bom(p, end)) {
+            p += 3;
+            at += 3;
+            if (st.added_nl && end - p == 1)
+                break; /* nothing but the mark: no line at all, as in mesh_load_obj */
+        }
+        first = 0;
+        c.block = st.cap + 1 + MESH_TEXT_PAD; /* a long line may have grown it */
+        if ((rc = obj_parse(&c, p, end, at)) != 0)
+            break;
+    }
+    if (got == BVH_EIO)
+        rc = bvh_seterr(err, errlen, BVH_EIO, "line %llu: read error: %s",
+                        (unsigned long long)c.line + 1, strerror(st.rerr));
+    else if (got == BVH_ENOMEM)
+        rc = bvh_seterr(err, errlen, BVH_ENOMEM, "line %llu: out of memory reading a line",
+                        (unsigned long long)c.line + 1);
+    mesh_stream_free(&st);
+    return obj_finish(&c, rc, out);
 }

@@ -10,6 +10,7 @@
 
 #include "err.h"
 #include "mesh.h"
+#include "mesh_internal.h"
 #include "parse_num.h"
 #include "testlib.h"
 
@@ -946,6 +947,152 @@ static void test_large_files(void)
     free(s);
 }
 
+/* OBJ files are streamed (mesh_load_obj_fd: blocks of whole lines, a partial
+ * line carried over, a line longer than the block grows the buffer, a missing
+ * final '\n' added) and the arrays are reserved and prepared by obj_room. For
+ * every block size, including 1, the text's own length and one off it, and
+ * for a size hint that forces the arrays to grow: the same return code,
+ * message and mesh, bit for bit, as mesh_load_memory on the same bytes. */
+static char g_spath[64];
+
+static int stream_same(const char *buf, size_t len, size_t block, uint64_t hint,
+                       const mesh_limits *lim, char *why, size_t whylen)
+{
+    int fd = open(g_spath, O_RDWR | O_TRUNC);
+    if (fd < 0 || (len && write(fd, buf, len) != (ssize_t)len) || lseek(fd, 0, SEEK_SET) != 0) {
+        snprintf(why, whylen, "cannot write %s", g_spath);
+        if (fd >= 0)
+            close(fd);
+        return 0;
+    }
+    mesh_t a, b;
+    char ea[sizeof g_err] = "", eb[sizeof g_err] = "";
+    memset(&a, 0x5a, sizeof a);
+    int ra = mesh_load_obj_fd(fd, hint, block, lim, &a, ea, sizeof ea);
+    close(fd);
+    int rb = load_lim(buf, len, MESH_FMT_OBJ, lim, &b);
+    snprintf(eb, sizeof eb, "%s", g_err);
+    int ok = ra == rb && strcmp(ea, eb) == 0;
+    if (ok && ra == 0)
+        ok = same_mesh(&a, &b) && !memcmp(a.lo, b.lo, sizeof a.lo) &&
+             !memcmp(a.hi, b.hi, sizeof a.hi);
+    else if (ok)
+        ok = is_zeroed(&a);
+    if (!ok)
+        snprintf(why, whylen, "block %zu hint %llu: stream %d '%s' vs memory %d '%s'", block,
+                 (unsigned long long)hint, ra, ea, rb, eb);
+    if (ra == 0)
+        mesh_free(&a);
+    if (rb == 0)
+        mesh_free(&b);
+    return ok;
+}
+
+static void test_obj_stream(void)
+{
+    snprintf(g_spath, sizeof g_spath, "/tmp/test_mesh_stream_XXXXXX");
+    int fd = mkstemp(g_spath);
+    CHECK(fd >= 0);
+    close(fd);
+#define T(lit) {lit, sizeof lit - 1}
+    static const struct {
+        const char *t;
+        size_t len;
+    } texts[] = {
+        T("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"),
+        T("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3"),
+        T("\xEF\xBB\xBFv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"),
+        T("v 0 0 0\r\nv 1 0 0\r\n\r\nv 0 1 0 \r\nf 1 2 3\r\n"),
+        T("# a comment line that is longer than the small blocks\n\n\nv 1e3 -2.5 .5\n"
+          "v 1 2 3 1\nv 4 5 6 0.1 0.2 0.3\nv 7 8 9\nvt 0 0\nvn 0 0 1\ng x\n"
+          "f 1/1/1 2/2/2 3//3 4\nf -1 -2 -3\n"),
+        T("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nv 2 1 0\nf 1 2 3 4 5 1 2 3 4 5\n"),
+        T("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1.5e\nf 1 2 3\n"),
+        T("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"),
+        T("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n"),
+        T("v 0 0 0\nv 1 0 0\nv 0 1 0\n"),
+        T("v 0 0 0\nv 1 0\x00 0\nv 0 1 0\nf 1 2 3\n"),
+        T("f 1 2 3\nv 0 0 0\nv 1 0 0\nv 0 1 0"),
+        T("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n"),
+        T("\n"),
+        T("v"),
+        T("\xEF\xBB\xBF"),
+        T("\xEF\xBB\xBF\n"),
+        T("\xEF\xBB\xBFv"),
+    };
+#undef T
+    char why[1200];
+    for (size_t i = 0; i < sizeof texts / sizeof texts[0]; i++) {
+        const char *t = texts[i].t;
+        size_t len = texts[i].len; /* one holds a NUL */
+        size_t blocks[] = {1, 2, 3, 7, 8, 9, 16, 17, 63, 64, 65, len - 1, len, len + 1, 0}; /* 0: default */
+        for (size_t k = 0; k < sizeof blocks / sizeof blocks[0]; k++) {
+            CHECKF(stream_same(t, len, blocks[k], len, NULL, why, sizeof why), "text %zu: %s", i,
+                   why);
+            CHECKF(stream_same(t, len, blocks[k], 0, NULL, why, sizeof why), "text %zu: %s", i,
+                   why);
+        }
+    }
+    /* a mid-size text: the arrays' windows and reservation growth (size hint
+     * 0), limits at the exact counts, and random edits */
+    size_t cap = 200000, len = 0;
+    char *s = malloc(cap);
+    uint64_t seed = 17;
+    const uint32_t nv = 2000, nt = 3000;
+    for (uint32_t i = 0; i < nv; i++)
+        len += (size_t)snprintf(s + len, cap - len, "v %.7f %u -%.3f\n", test_randf(&seed), i,
+                                test_randf(&seed) * 1e3);
+    for (uint32_t t = 0; t < nt; t++)
+        len += (size_t)snprintf(s + len, cap - len, "f %u %u/%u %u\n", t % nv + 1,
+                                (t * 7) % nv + 1, t, (t * 13 + 1) % nv + 1);
+    const size_t mid_blocks[] = {0, 100, 4096, len - 1, len, len + 1};
+    for (size_t k = 0; k < sizeof mid_blocks / sizeof mid_blocks[0]; k++) {
+        CHECKF(stream_same(s, len, mid_blocks[k], len, NULL, why, sizeof why), "%s", why);
+        CHECKF(stream_same(s, len, mid_blocks[k], 0, NULL, why, sizeof why), "%s", why);
+    }
+    const mesh_limits lims[] = {{nt, nv}, {nt - 1, 0}, {0, nv - 1}, {1, 1}, {256, 256}, {257, 0}};
+    for (size_t k = 0; k < sizeof lims / sizeof lims[0]; k++)
+        CHECKF(stream_same(s, len, 512, k & 1 ? 0 : len, &lims[k], why, sizeof why),
+               "limits %zu: %s", k, why);
+    char *b = malloc(len);
+    for (int round = 0; round < 200; round++) {
+        memcpy(b, s, len);
+        size_t n = round < 20 ? (size_t)(round + 1) * len / 21 : len; /* never empty */
+        int flips = 1 + (int)(test_rand(&seed) % 4);
+        for (int k = 0; round >= 20 && k < flips; k++) {
+            size_t at = test_rand(&seed) % len;
+            uint64_t r = test_rand(&seed);
+            b[at] = (r & 1) ? (char)(r >> 8) : "0 \n-.e9/#\r"[r % 10];
+        }
+        size_t block = 1 + (size_t)(test_rand(&seed) % 300);
+        CHECKF(stream_same(b, n, block, round & 1 ? 0 : n, NULL, why, sizeof why), "round %d: %s",
+               round, why);
+    }
+    free(b);
+    free(s);
+    /* 4 MB of triangles over few vertices: the triangle array earns large
+     * pages part way (obj_huge_ok), in both paths */
+    cap = (size_t)5 << 20;
+    s = malloc(cap);
+    len = (size_t)snprintf(s, cap, "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 1\n");
+    while (len + 32 < ((size_t)4 << 20))
+        len += (size_t)snprintf(s + len, cap - len, "f %u %u %u\n",
+                                (unsigned)(test_rand(&seed) % 4) + 1,
+                                (unsigned)(test_rand(&seed) % 4) + 1, 4u);
+    CHECKF(stream_same(s, len, 0, len, NULL, why, sizeof why), "%s", why);
+    free(s);
+    unlink(g_spath);
+    /* a descriptor that cannot be read: BVH_EIO with the reason */
+    fd = open("/tmp", O_RDONLY);
+    CHECK(fd >= 0);
+    mesh_t m;
+    char err[256];
+    memset(&m, 0x5a, sizeof m);
+    CHECK(mesh_load_obj_fd(fd, 0, 0, NULL, &m, err, sizeof err) == BVH_EIO);
+    close(fd);
+    CHECKF(strstr(err, "line 1: read error") && is_zeroed(&m), "%s", err);
+}
+
 static int load_path(const char *path, mesh_t *m)
 {
     memset(m, 0x5a, sizeof *m);
@@ -1156,6 +1303,7 @@ static const test_case cases[] = {
     {"format_names_and_detect", test_format_names_and_detect},
     {"load_file", test_load_file},
     {"large_files", test_large_files},
+    {"obj_stream", test_obj_stream},
     {"fixtures", test_fixtures},
     {"assimp_invalid", test_assimp_invalid},
     {"assimp_good", test_assimp_good},

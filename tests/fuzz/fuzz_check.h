@@ -29,7 +29,11 @@
 #include "err.h"
 #include "json_out.h"
 #include "mesh.h"
+#include "mesh_internal.h"
 #include "parse_num.h"
+
+#include <sys/mman.h>
+#include <unistd.h>
 
 /* Meshes up to this many triangles are also built, validated, serialized. */
 #define FZ_BUILD_MAX_TRIS 64
@@ -224,6 +228,55 @@ static inline int fz_build_mesh(const mesh_t *m, unsigned pick, char *why, size_
 /* One input through mesh_load_memory with a fixed format or MESH_FMT_AUTO,
  * under limits like the daemon's, or (one input size in 8) tight limits of
  * a few vertices and triangles so the limit paths are exercised too. */
+/* Files reach the OBJ parser through mesh_stream (mesh_load_file), memory
+ * through mesh_load_obj: the same bytes must give the same code, message and
+ * mesh. The input goes to a memfd and is read in blocks of 1-97 bytes, so
+ * region boundaries fall everywhere a fuzzer can put a line. want is the
+ * memory load's result (NULL when it failed). Empty files never get there
+ * (mesh_load_file refuses them first). */
+static inline int fz_obj_fd_same(const uint8_t *data, size_t size, const mesh_limits *lim,
+                                 int want_rc, const char *want_err, const mesh_t *want,
+                                 char *why, size_t n)
+{
+    if (size == 0)
+        return 0;
+    int fd = memfd_create("fz_obj", 0);
+    if (fd < 0)
+        return 0; /* no memfd here: nothing to compare */
+    size_t off = 0;
+    while (off < size) {
+        ssize_t w = write(fd, data + off, size - off);
+        if (w <= 0) {
+            close(fd);
+            return 0;
+        }
+        off += (size_t)w;
+    }
+    lseek(fd, 0, SEEK_SET);
+    char err[512] = "";
+    mesh_t m;
+    int rc = mesh_load_obj_fd(fd, size, 1 + size % 97, lim, &m, err, sizeof err);
+    close(fd);
+    int bad = 0;
+    if (rc != want_rc)
+        bad = fz_fail(why, n, "streamed OBJ load returned %d (%s), memory load %d (%s)", rc,
+                      err, want_rc, want_err);
+    else if (rc && strcmp(err, want_err))
+        bad = fz_fail(why, n, "streamed OBJ load says '%s', memory load '%s'", err, want_err);
+    else if (!rc &&
+             (m.nverts != want->nverts || m.ntris != want->ntris ||
+              m.degenerate != want->degenerate ||
+              memcmp(m.pos, want->pos, (size_t)m.nverts * 3 * sizeof *m.pos) ||
+              memcmp(m.idx, want->idx, (size_t)m.ntris * 3 * sizeof *m.idx) ||
+              memcmp(m.offset, want->offset, sizeof m.offset) ||
+              memcmp(m.lo, want->lo, sizeof m.lo) || memcmp(m.hi, want->hi, sizeof m.hi)))
+        bad = fz_fail(why, n, "streamed OBJ load gives another mesh (%u/%u vs %u/%u)",
+                      m.nverts, m.ntris, want->nverts, want->ntris);
+    if (!rc)
+        mesh_free(&m);
+    return bad;
+}
+
 static inline int fz_mesh(const uint8_t *data, size_t size, mesh_format fmt, char *why,
                           size_t n)
 {
@@ -236,6 +289,11 @@ static inline int fz_mesh(const uint8_t *data, size_t size, mesh_format fmt, cha
     mesh_t m;
     memset(&m, 0x5a, sizeof m); /* the loader must zero it */
     int rc = mesh_load_memory(data, size, fmt, &lim, &m, err, sizeof err);
+    if (fmt == MESH_FMT_OBJ && fz_obj_fd_same(data, size, &lim, rc, err, rc ? NULL : &m, why, n)) {
+        if (!rc)
+            mesh_free(&m);
+        return 1;
+    }
     if (rc) {
         if (rc != BVH_EINVAL && rc != BVH_ENOMEM && rc != BVH_ELIMIT)
             return fz_fail(why, n, "mesh_load_memory returned unexpected code %d: %s", rc, err);

@@ -77,7 +77,9 @@ typedef struct trace_counters {
  * ref[k] with TRACE_LEAF set is a leaf: (ref & ~TRACE_LEAF) is the first
  * stored triangle (tv, tid) and cnt[k] the number of triangles (0 possible
  * when all its triangles were degenerate); otherwise ref[k] is an inner node
- * index. */
+ * index. Slot 0 holds the child whose box (as the tree stores it) has the
+ * smaller surface area, the tree's left child on a tie; the binary walks
+ * enter it first where they have no other order (trace_layout.c). */
 #define TRACE_LEAF 0x80000000u
 
 typedef struct trace_node2 {

@@ -1,8 +1,8 @@
 /* trace_layout.c - builds the compact traversal copy of a bvh_t (trace.h):
- * binary nodes holding their children's boxes (64 bytes), parent links for
- * the stackless fallback, the triangle vertices copied in leaf order
- * (degenerate triangles left out), and, as the caller asks
- * (TRACE_LAYOUT_*), 4-wide and 8-wide trees collapsed from the binary one
+ * binary nodes holding their children's boxes (64 bytes; the smaller box
+ * first, slot_swap), parent links for the stackless fallback, the triangle
+ * vertices copied in leaf order (degenerate triangles left out), and, as the
+ * caller asks (TRACE_LAYOUT_*), 4-wide and 8-wide trees collapsed from the binary one
  * (small subtrees merged into leaves of SIMD triangle packs: of four
  * triangles for the 4-wide tree, eight for the 8-wide one). */
 #include <math.h>
@@ -124,8 +124,29 @@ static void copy_leaf(trace_bvh *tb, const bvh_t *t, const mesh_t *m, const bvh_
     *cnt = tb->ntris - first;
 }
 
-static int build_binary(trace_bvh *tb, const bvh_t *t, const mesh_t *m, uint32_t ninner, char *err,
-                        size_t errlen)
+/* Slot order of the binary nodes: the child with the smaller box (surface
+ * area, as the tree stores it; the left child on a tie) goes to slot 0, which
+ * the any-hit walk enters first and the closest-hit walk enters first on equal
+ * entry distances (a ray starting inside both boxes). A smaller box holds less
+ * empty space around its triangles, so a ray that meets it is more likely to
+ * hit one early. Measured with the bench's rays (binned SAH, leaf 1): oa_thor
+ * inside view, shadow rays 25.7 -> 21.5 nodes and 2.66 -> 2.17 triangles per
+ * ray, primary 17.5 -> 16.4 nodes; armadillo unchanged (27.8 nodes, 3.81 ->
+ * 3.71 triangles per shadow ray). Results do not depend on the order
+ * (trace_common.h). swapped[i] records that inner node i holds the tree's
+ * right child in slot 0; the wide builds undo it (wide_child), so the wide
+ * trees keep the tree's own order: with the binary order the 8-wide any-hit
+ * walk visited more nodes on oa_thor. */
+static int slot_swap(const bvh_t *t, const bvh_node *n)
+{
+    if (n->left >= t->nnodes || n->right >= t->nnodes)
+        return 0; /* reported when the child is reached */
+    const bvh_node *l = &t->nodes[n->left], *r = &t->nodes[n->right];
+    return aabb_area(r->lo, r->hi) < aabb_area(l->lo, l->hi);
+}
+
+static int build_binary(trace_bvh *tb, const bvh_t *t, const mesh_t *m, uint32_t ninner,
+                        unsigned char *swapped, char *err, size_t errlen)
 {
     int rc = BVH_OK;
     unsigned char *seen = calloc(t->nnodes, 1);
@@ -195,9 +216,11 @@ static int build_binary(trace_bvh *tb, const bvh_t *t, const mesh_t *m, uint32_t
                 }
                 st = ns;
             }
-            /* right pushed first: the left child gets the next index */
-            st[sp++] = (dfs_item){n->right, ref, 1, it.depth + 1};
-            st[sp++] = (dfs_item){n->left, ref, 0, it.depth + 1};
+            /* slot 1 pushed first: slot 0 gets the next index */
+            int sw = slot_swap(t, n);
+            swapped[ref] = (unsigned char)sw;
+            st[sp++] = (dfs_item){sw ? n->left : n->right, ref, 1, it.depth + 1};
+            st[sp++] = (dfs_item){sw ? n->right : n->left, ref, 0, it.depth + 1};
         }
         if (it.pidx == BVH_NONE) {
             memcpy(tb->root_box, box, sizeof box);
@@ -298,11 +321,19 @@ static int wide_is_leaf(const wide_ent *e, const wide_kind *wk)
     return (e->ref & TRACE_LEAF) || e->num <= wk->max_leaf;
 }
 
-/* Slot k of binary inner node bin as an entry; sub holds (first, count) of
- * every inner node's triangles. */
-static wide_ent wide_child(const trace_bvh *tb, const uint32_t *sub, uint32_t bin, int k)
+/* The work arrays of the wide builds. */
+typedef struct wide_ctx {
+    uint32_t *sub;                /* first, count per binary inner node */
+    const unsigned char *swapped; /* per binary inner node, see slot_swap */
+} wide_ctx;
+
+/* Child k (in the tree's own order) of binary inner node bin as an entry;
+ * wc->sub holds (first, count) of every inner node's triangles. */
+static wide_ent wide_child(const trace_bvh *tb, const wide_ctx *wc, uint32_t bin, int k)
 {
+    const uint32_t *sub = wc->sub;
     const trace_node2 *b = &tb->n2[bin];
+    k ^= wc->swapped[bin];
     wide_ent e;
     slot_get(b, k, e.box);
     e.ref = b->ref[k];
@@ -323,11 +354,6 @@ static wide_ent wide_root(const trace_bvh *tb, const uint32_t *sub)
     e.num = (e.ref & TRACE_LEAF) ? e.cnt : sub[2 * e.ref + 1];
     return e;
 }
-
-/* The work arrays of the wide builds. */
-typedef struct wide_ctx {
-    uint32_t *sub;    /* first, count per binary inner node */
-} wide_ctx;
 
 typedef struct wide_item {
     uint32_t bin;   /* binary inner node */
@@ -437,8 +463,8 @@ static int make_wide_packs(trace_bvh *tb, wide_ctx *wc, const wide_kind *wk, uin
             }
             st = ns;
         }
-        st[sp++] = wide_child(tb, wc->sub, e.ref, 1);
-        st[sp++] = wide_child(tb, wc->sub, e.ref, 0);
+        st[sp++] = wide_child(tb, wc, e.ref, 1);
+        st[sp++] = wide_child(tb, wc, e.ref, 0);
     }
     free(st);
     return BVH_OK;
@@ -474,8 +500,8 @@ static int build_wide(trace_bvh *tb, const wide_ctx *wc, const wide_kind *wk, ui
             *depth = it.depth;
         wide_ent e[8];
         int ne = 2;
-        e[0] = wide_child(tb, wc->sub, it.bin, 0);
-        e[1] = wide_child(tb, wc->sub, it.bin, 1);
+        e[0] = wide_child(tb, wc, it.bin, 0);
+        e[1] = wide_child(tb, wc, it.bin, 1);
         do {
             while (ne < width) {
                 int best = -1;
@@ -488,8 +514,8 @@ static int build_wide(trace_bvh *tb, const wide_ctx *wc, const wide_kind *wk, ui
                 if (best < 0)
                     break;
                 uint32_t bin = e[best].ref;
-                e[best] = wide_child(tb, wc->sub, bin, 0);
-                e[ne++] = wide_child(tb, wc->sub, bin, 1);
+                e[best] = wide_child(tb, wc, bin, 0);
+                e[ne++] = wide_child(tb, wc, bin, 1);
             }
         } while (merge_leaves(e, &ne, wk)); /* merged slots free room to open more */
         if (sp + (size_t)width > cap) {
@@ -690,7 +716,8 @@ static int all_stack_bounds(trace_bvh *tb, char *err, size_t errlen)
  * TRACE_LAYOUT_FAST on an AVX2 CPU the 4-wide tree is added only when the
  * 8-wide walks' fixed stacks cannot hold this tree, so that trace_closest4 /
  * trace_occluded4 take the same walk as with every layout built. */
-static int build_wides(trace_bvh *tb, unsigned layouts, char *err, size_t errlen)
+static int build_wides(trace_bvh *tb, unsigned layouts, const unsigned char *swapped, char *err,
+                       size_t errlen)
 {
     int avx2 = trace_cpu_avx2(), fast = (layouts & TRACE_LAYOUT_FAST) != 0;
     int want8 = avx2 && (fast || (layouts & TRACE_LAYOUT_WIDE8));
@@ -698,6 +725,7 @@ static int build_wides(trace_bvh *tb, unsigned layouts, char *err, size_t errlen
     if (!want4 && !want8)
         return BVH_OK;
     wide_ctx wc;
+    wc.swapped = swapped;
     wc.sub = subtree_spans(tb);
     if (!wc.sub)
         return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
@@ -731,13 +759,16 @@ int trace_bvh_build_layout(trace_bvh *out, const bvh_t *t, const mesh_t *m, unsi
     out->parent2 = malloc((size_t)ninner * sizeof *out->parent2);
     out->tv = alloc64(m->ntris, TRACE_TRI_FLOATS * sizeof(float));
     out->tid = malloc((size_t)(m->ntris ? m->ntris : 1) * sizeof(uint32_t));
-    if (!out->n2 || !out->parent2 || !out->tv || !out->tid) {
+    unsigned char *swapped = malloc(ninner); /* see slot_swap; freed before returning */
+    if (!out->n2 || !out->parent2 || !out->tv || !out->tid || !swapped) {
+        free(swapped);
         trace_bvh_free(out);
         return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory for the trace layout");
     }
-    int rc = build_binary(out, t, m, ninner, err, errlen);
+    int rc = build_binary(out, t, m, ninner, swapped, err, errlen);
     if (!rc)
-        rc = build_wides(out, layouts, err, errlen);
+        rc = build_wides(out, layouts, swapped, err, errlen);
+    free(swapped);
     if (!rc)
         rc = all_stack_bounds(out, err, errlen);
     if (rc)

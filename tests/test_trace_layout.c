@@ -6,6 +6,7 @@
  * the arrays not asked for are not allocated. */
 #include <string.h>
 
+#include "aabb.h"
 #include "test_trace_util.h"
 
 enum { W_BIN, W_STACKLESS, W_BVH4, W_BVH8, W_FAST, W_COUNT };
@@ -232,6 +233,110 @@ static void t_subsets_deep_spine(void)
     mesh_free(&m);
 }
 
+static double slot_area(const trace_node2 *n, int k)
+{
+    float lo[3], hi[3];
+    for (int a = 0; a < 3; a++)
+        lo[a] = n->lo[a][k], hi[a] = n->hi[a][k];
+    return aabb_area(lo, hi);
+}
+
+/* Binary slot order (trace_layout.c, slot_swap): the child with the smaller
+ * box is slot 0 whatever the tree's own order, so a tree and its mirror
+ * (every node's children swapped) give the same binary layout; both trace
+ * like brute force in every layout subset (the wide builds undo the swap).
+ * The soup's boxes are all distinct, so no node keeps its order by a tie. */
+static void t_slot_order(void)
+{
+    mesh_t m;
+    CHECK(mk_soup(&m, 400, 31, 0.3) == 0);
+    bvh_t t, mt;
+    bvh_build_opts o;
+    bvh_build_opts_default(&o);
+    char err[256];
+    CHECKF(bvh_build(&m, &o, &t, err, sizeof err) == 0, "%s", err);
+    CHECKF(bvh_build(&m, &o, &mt, err, sizeof err) == 0, "%s", err);
+    for (uint32_t i = 0; i < mt.nnodes; i++)
+        if (!bvh_is_leaf(&mt.nodes[i])) {
+            uint32_t l = mt.nodes[i].left;
+            mt.nodes[i].left = mt.nodes[i].right;
+            mt.nodes[i].right = l;
+        }
+    trace_bvh a, b;
+    CHECKF(trace_bvh_build(&a, &t, &m, err, sizeof err) == 0, "%s", err);
+    CHECKF(trace_bvh_build(&b, &mt, &m, err, sizeof err) == 0, "%s", err);
+    int smaller_first = 1;
+    for (uint32_t i = 0; i < a.n2count; i++)
+        smaller_first &= slot_area(&a.n2[i], 0) <= slot_area(&a.n2[i], 1);
+    CHECK(smaller_first && a.n2count > 100);
+    CHECK(a.n2count == b.n2count && a.ntris == b.ntris && a.root_ref == b.root_ref);
+    CHECK(!memcmp(a.n2, b.n2, a.n2count * sizeof *a.n2) &&
+          !memcmp(a.tid, b.tid, a.ntris * sizeof *a.tid));
+    trace_bvh_free(&a);
+    trace_bvh_free(&b);
+    compare_subsets(&m, &t, 300, 51);
+    if (!test_failed())
+        compare_subsets(&m, &mt, 300, 52);
+    bvh_free(&t);
+    bvh_free(&mt);
+    mesh_free(&m);
+}
+
+/* A leaf smaller than its inner sibling goes first: the root of three
+ * triangles, a large pair on the tree's left and a small one on its right. */
+static void t_slot_order_leaf_first(void)
+{
+    const double v[27] = {-4, -4, 0, 4, -4, 0, -4, 4, 0, /* large pair, left */
+                          -4, 4, 0, 4, -4, 0, 4, 4, 0,
+                          0, 0, 1, 0.1, 0, 1, 0, 0.1, 1}; /* small, right */
+    const uint32_t idx[9] = {0, 1, 2, 3, 4, 5, 6, 7, 8};
+    mesh_t m;
+    char err[256];
+    CHECKF(mesh_from_doubles(v, 9, idx, 3, &m, err, sizeof err) == 0, "%s", err);
+    bvh_t t;
+    CHECKF(bvh_init(&t, 5, 3, err, sizeof err) == 0, "%s", err);
+    for (uint32_t i = 0; i < 3; i++)
+        t.tris[i] = i;
+    bvh_node *n = t.nodes;
+    n[0] = (bvh_node){{0}, {0}, BVH_NONE, 1, 4, 0};
+    n[1] = (bvh_node){{0}, {0}, 0, 2, 3, 0};
+    n[2] = (bvh_node){{0}, {0}, 1, 0, BVH_NONE, 1};
+    n[3] = (bvh_node){{0}, {0}, 1, 1, BVH_NONE, 1};
+    n[4] = (bvh_node){{0}, {0}, 0, 2, BVH_NONE, 1};
+    /* boxes in the mesh frame: of the triangles below each node */
+    const uint32_t first[5] = {0, 0, 0, 1, 2}, count[5] = {3, 2, 1, 1, 1};
+    for (int i = 0; i < 5; i++)
+        for (int a = 0; a < 3; a++) {
+            n[i].lo[a] = INFINITY, n[i].hi[a] = -INFINITY;
+            for (uint32_t j = 3 * first[i]; j < 3 * (first[i] + count[i]); j++) {
+                float x = m.pos[3 * (size_t)m.idx[j] + (size_t)a];
+                n[i].lo[a] = x < n[i].lo[a] ? x : n[i].lo[a];
+                n[i].hi[a] = x > n[i].hi[a] ? x : n[i].hi[a];
+            }
+        }
+    t.nnodes = 5;
+    t.root = 0;
+    CHECKF(bvh_validate(&t, &m, err, sizeof err) == 0, "%s", err);
+    trace_bvh tb;
+    CHECKF(trace_bvh_build(&tb, &t, &m, err, sizeof err) == 0, "%s", err);
+    CHECK(tb.n2count == 2 && tb.n2[0].ref[0] == (TRACE_LEAF | 0) && tb.n2[0].cnt[0] == 1 &&
+          tb.tid[0] == 2 && tb.n2[0].ref[1] == 1);
+    /* straight down through the small triangle onto the large pair */
+    trace_ray r = {{0.02f, 0.02f, 5}, {0, 0, -1}, INFINITY};
+    for (int k = 0; k < 3; k++)
+        r.o[k] -= (float)m.offset[k];
+    trace_hit h;
+    trace_counters c = {0};
+    CHECK(trace_closest(&tb, &r, &h, NULL) && h.tri == 2);
+    CHECK(trace_occluded(&tb, &r, &h, &c) && c.tris == 1); /* the small one, first */
+    cmp_stats cs = {0};
+    CHECKF(!check_rand_rays(&m, &tb, 7, 300, &cs), "%s", cs.msg);
+    trace_bvh_free(&tb);
+    compare_subsets(&m, &t, 200, 61);
+    bvh_free(&t);
+    mesh_free(&m);
+}
+
 /* Unknown flag bits are refused, *out zeroed; a freed layout is a miss for
  * every walk (n2 NULL), never a crash. */
 static void t_bad_flags(void)
@@ -264,6 +369,8 @@ static const test_case cases[] = {
     {"subsets_soup", t_subsets_soup},
     {"subsets_single_leaf", t_subsets_single_leaf},
     {"subsets_deep_spine", t_subsets_deep_spine},
+    {"slot_order", t_slot_order},
+    {"slot_order_leaf_first", t_slot_order_leaf_first},
     {"bad_flags", t_bad_flags},
     {NULL, NULL},
 };

@@ -2,7 +2,8 @@
  * Hapala, Havran 2013): for each selected inner node X with parent P, remove X
  * and P (X's sibling takes P's place, boxes refit up to the root), then
  * reinsert X's two children, the one of larger area first, each at the place
- * the branch-and-bound search finds best, reusing X and P as the new parents.
+ * the branch-and-bound search finds best (among exact ties, one that keeps
+ * runs of identical boxes balanced), reusing X and P as the new parents.
  *
  * Within a batch a selected node whose slot was already reused (as X or P) by
  * an earlier step now stands for a different node and is skipped; any other
@@ -16,11 +17,44 @@
 
 #include "optimize_internal.h"
 
+/* On a run of identical boxes the search walks down to a leaf (see
+ * optimize_search.c), right for a single leaf I but not for a subtree: I's
+ * leaves would end up as deep as the walk went plus I's own height. Moving the
+ * place from n up to its parent P is an exact tie when box(n u I) = box(P)
+ * (I is inside P; either way the new parent has P's box and nothing above
+ * changes), so the place climbs back while that holds, as many levels as a
+ * path from I down to a leaf is long: I then joins a part of the run about
+ * its own height. The path takes a child by a hash of the node index (no
+ * random draws, so runs without ties keep their random stream) and is only
+ * followed when the first climb step is possible. */
+static inline int tie_up(const bvh_node *nodes, uint32_t P, uint32_t n, uint32_t I)
+{
+    return P != BVH_NONE &&
+           opt_union_is(&nodes[P], nodes[n].lo, nodes[n].hi, nodes[I].lo, nodes[I].hi);
+}
+
+static uint32_t climb_ties(const bvh_node *nodes, uint32_t n, uint32_t I)
+{
+    uint32_t P = nodes[n].parent;
+    if (bvh_is_leaf(&nodes[I]) || !tie_up(nodes, P, n, I))
+        return n;
+    uint32_t h = 0;
+    for (uint32_t m = I; !bvh_is_leaf(&nodes[m]); h++) {
+        uint64_t z = (uint64_t)m * 0x9E3779B97F4A7C15ull;
+        m = (z >> 32) & 1 ? nodes[m].right : nodes[m].left;
+    }
+    while (h-- && tie_up(nodes, P, n, I)) {
+        n = P;
+        P = nodes[n].parent;
+    }
+    return n;
+}
+
 /* Makes free node I and tree node N (found by the search) children of Q. */
 static void insert_at(opt_ctx *c, uint32_t I, uint32_t Q)
 {
     bvh_node *nodes = c->t->nodes;
-    uint32_t N = opt_search(c, nodes[I].lo, nodes[I].hi);
+    uint32_t N = climb_ties(nodes, opt_search(c, nodes[I].lo, nodes[I].hi), I);
     uint32_t pn = nodes[N].parent;
     opt_touch(c, Q);
     bvh_node *q = &nodes[Q];

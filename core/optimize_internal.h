@@ -145,6 +145,20 @@ static inline void opt_refit_up(opt_ctx *c, uint32_t i)
 
 static inline double opt_area(const bvh_node *n) { return aabb_area(n->lo, n->hi); }
 
+/* 1 if the union of boxes a and b is exactly n's box (every bound compared
+ * in float): placing one next to the other inside n then changes no box. */
+static inline int opt_union_is(const bvh_node *n, const float alo[3], const float ahi[3],
+                               const float blo[3], const float bhi[3])
+{
+    for (int k = 0; k < 3; k++) {
+        float l = alo[k] < blo[k] ? alo[k] : blo[k];
+        float h = ahi[k] > bhi[k] ? ahi[k] : bhi[k];
+        if (l != n->lo[k] || h != n->hi[k])
+            return 0;
+    }
+    return 1;
+}
+
 /* --- optimize_select.c --- */
 int opt_set_init(opt_set *s, size_t want);          /* sized for `want` keys */
 void opt_set_free(opt_set *s);

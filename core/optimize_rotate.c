@@ -154,12 +154,49 @@ uint64_t opt_rotate_sweep(opt_ctx *c, double temperature)
 
 #define TL_MAX 10
 
+/* Re-chooses the splits part[] of a solved treelet program (cost[] over the
+ * subsets of `full`, singletons 0) so that of splits of exactly equal cost the
+ * one giving the lower tree wins. The program tries first the split of one
+ * leaf against the rest, so keeping its first minimum turns every run of
+ * identical boxes into a chain. The minimum of each subset is the same value
+ * whichever split attains it, so cost[] stands. It runs outside the
+ * program's hot loop, only for treelets that are applied and can have ties. */
+static void treelet_retie(int full, const double *cost, uint16_t *part)
+{
+    unsigned char ht[1 << TL_MAX]; /* height of the chosen tree over a subset */
+    for (int m = 1; m <= full; m++) {
+        int low = m & -m;
+        if (m == low) {
+            ht[m] = 0;
+            continue;
+        }
+        int rest = m ^ low;
+        double best = INFINITY;
+        int bp = part[m], bh = 255;
+        for (int sub = (rest - 1) & rest;; sub = (sub - 1) & rest) {
+            int a = sub | low;
+            double v = cost[a] + cost[m ^ a];
+            int h = ht[a] > ht[m ^ a] ? ht[a] : ht[m ^ a];
+            if (v < best || (v == best && h < bh)) {
+                best = v;
+                bp = a;
+                bh = h;
+            }
+            if (!sub)
+                break;
+        }
+        part[m] = (uint16_t)bp;
+        ht[m] = (unsigned char)(bh + 1);
+    }
+}
+
 /* Treelet under r: starting from r's two children, the treelet leaf of largest
  * area is replaced by its children until there are n (Karras & Aila 2013).
  * A dynamic program over the 2^n leaf subsets finds the binary tree over these
  * leaves with the least sum of inner areas (each subset's box area plus the
- * best split of it); when that beats the present shape by more than rounding,
- * the treelet's inner slots are rewired to it. Returns 1 when applied. */
+ * best split of it; of equal sums the lowest tree, see treelet_retie); when
+ * that beats the present shape by more than rounding, the treelet's inner
+ * slots are rewired to it. Returns 1 when applied. */
 int opt_treelet_at(opt_ctx *c, uint32_t r, int n)
 {
     bvh_node *nodes = c->t->nodes;
@@ -249,6 +286,17 @@ int opt_treelet_at(opt_ctx *c, uint32_t r, int n)
         old += opt_area(&nodes[in[i]]);
     if (!(cost[full] < old - 1e-12 * old))
         return 0;
+    /* exact ties need coinciding areas; in practice they come from a leaf box
+     * inside another (identical boxes above all), so only then re-tie */
+    for (int i = 0, done = 0; i < k && !done; i++)
+        for (int j = i + 1; j < k && !done; j++) {
+            const bvh_node *a = &nodes[tl[i]], *b = &nodes[tl[j]];
+            if (aabb_contains(a->lo, a->hi, b->lo, b->hi) ||
+                aabb_contains(b->lo, b->hi, a->lo, a->hi)) {
+                treelet_retie(full, cost, part);
+                done = 1;
+            }
+        }
     /* rebuild: masks with two or more leaves get the internal slots in order */
     int stack[TL_MAX * 2], sp = 0;
     uint32_t slot_of[TL_MAX * 2];

@@ -23,7 +23,26 @@
  *
  * The queue has no fixed capacity (many identical boxes make it wide); if it
  * cannot grow, the search keeps the best place found so far, which is still a
- * valid place. */
+ * valid place.
+ *
+ * Ties. Among places of equal cost the queue keeps the first one found, which
+ * for a run of identical boxes is the top of the run (a node whose area equals
+ * SA(I) is costed but never queued). Putting I there stacks every reinsertion
+ * on top of the same run: with the old rule hard_duplicate_10k went from depth
+ * 18 to 366 in 300 batches. So when the place found is an inner node N and
+ * the box of (child u I) equals N's box for BOTH children, the search walks
+ * down, taking a child by a coin flip from the run's random state, while that
+ * holds, and returns the node where it stops. Such a step is an exact tie: I
+ * lies inside N, so next to N or next to the child, the new parent has N's box
+ * and no ancestor's box changes; the tree gains one inner node of the same
+ * area either way (same boxes, not merely equal computed costs). A fair coin
+ * ends at a leaf at depth d below N with probability 2^-d, so shallow leaves
+ * are the likely targets and a run filled one leaf at a time stays within a
+ * few levels of log2 of its size (tests/test_optimize_ties.c; for a subtree I
+ * the insertion move climbs back up, see optimize_insert.c). The walk costs
+ * one box comparison per level and no queue pops, and happens only when such
+ * ties exist; it draws one random word per 64 levels, so runs stay
+ * reproducible for a seed. */
 #include <math.h>
 #include <stdlib.h>
 
@@ -104,6 +123,29 @@ static inline opt_heap_item heap_pop(opt_heap_item *h, size_t *n)
     return top;
 }
 
+/* The tie walk described at the top: from n down while both children of the
+ * current node are exact ties, one coin flip per level. */
+static uint32_t tie_walk(opt_ctx *c, uint32_t n, const float lo[3], const float hi[3])
+{
+    const bvh_node *nodes = c->t->nodes;
+    uint64_t bits = 0;
+    int left = 0;
+    while (!bvh_is_leaf(&nodes[n])) {
+        const bvh_node *nd = &nodes[n];
+        if (!opt_union_is(nd, nodes[nd->left].lo, nodes[nd->left].hi, lo, hi) ||
+            !opt_union_is(nd, nodes[nd->right].lo, nodes[nd->right].hi, lo, hi))
+            break;
+        if (!left) {
+            bits = opt_rand(c);
+            left = 64;
+        }
+        n = bits & 1 ? nd->right : nd->left;
+        bits >>= 1;
+        left--;
+    }
+    return n;
+}
+
 uint32_t opt_search(opt_ctx *c, const float lo[3], const float hi[3])
 {
     const bvh_node *nodes = c->t->nodes;
@@ -153,7 +195,7 @@ uint32_t opt_search(opt_ctx *c, const float lo[3], const float hi[3])
     }
 out:
     c->search_pops += pops;
-    return bestn;
+    return tie_walk(c, bestn, lo, hi);
 }
 
 void opt_search_free(opt_ctx *c)

@@ -1,9 +1,9 @@
 /* build.c - builder options and names, bvh_build dispatch, and what the
  * builders share (build_internal.h): the triangle references and their
- * bounds, tree and large-array allocation, and an explicit task stack. */
+ * bounds, tree and large-array allocation, and an explicit task stack.
+ * The depth-first loop itself is build_drive.c. */
 #include "build.h"
 
-#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -56,76 +56,50 @@ void build_refs_init(const mesh_t *m, build_ref *refs)
     }
 }
 
+/* Each loop keeps its boxes in registers (build_box) and stores them once;
+ * small ranges are common, so the loops stay separate rather than one loop
+ * with flags. */
 void build_cent_bounds(const build_ref *refs, uint32_t b, uint32_t e, float clo[3], float chi[3])
 {
-    /* scalar accumulators stay in registers (a vectorized one went through memory) */
-    float l0 = FLT_MAX, l1 = FLT_MAX, l2 = FLT_MAX, h0 = -FLT_MAX, h1 = -FLT_MAX, h2 = -FLT_MAX;
+    build_box c;
+    build_box_empty(&c);
     for (uint32_t i = b; i < e; i++) {
         const build_ref *r = &refs[i];
-        float c0 = r->lo[0] + r->hi[0], c1 = r->lo[1] + r->hi[1], c2 = r->lo[2] + r->hi[2];
-        l0 = c0 < l0 ? c0 : l0;
-        l1 = c1 < l1 ? c1 : l1;
-        l2 = c2 < l2 ? c2 : l2;
-        h0 = c0 > h0 ? c0 : h0;
-        h1 = c1 > h1 ? c1 : h1;
-        h2 = c2 > h2 ? c2 : h2;
+        const float s[3] = {r->lo[0] + r->hi[0], r->lo[1] + r->hi[1], r->lo[2] + r->hi[2]};
+        build_box_grow(&c, s, s);
     }
-    clo[0] = l0;
-    clo[1] = l1;
-    clo[2] = l2;
-    chi[0] = h0;
-    chi[1] = h1;
-    chi[2] = h2;
+    build_box_store(&c, clo, chi);
 }
 
 void build_range_bounds(const build_ref *refs, uint32_t b, uint32_t e, float lo[3], float hi[3],
                         float clo[3], float chi[3])
 {
-    float l0 = FLT_MAX, l1 = FLT_MAX, l2 = FLT_MAX, h0 = -FLT_MAX, h1 = -FLT_MAX, h2 = -FLT_MAX;
+    build_box x, c;
+    build_box_empty(&x);
     if (!clo) {
-        for (uint32_t i = b; i < e; i++) {
-            const build_ref *r = &refs[i];
-            l0 = r->lo[0] < l0 ? r->lo[0] : l0;
-            l1 = r->lo[1] < l1 ? r->lo[1] : l1;
-            l2 = r->lo[2] < l2 ? r->lo[2] : l2;
-            h0 = r->hi[0] > h0 ? r->hi[0] : h0;
-            h1 = r->hi[1] > h1 ? r->hi[1] : h1;
-            h2 = r->hi[2] > h2 ? r->hi[2] : h2;
-        }
+        for (uint32_t i = b; i < e; i++)
+            build_box_grow(&x, refs[i].lo, refs[i].hi);
     } else {
-        float cl0 = FLT_MAX, cl1 = FLT_MAX, cl2 = FLT_MAX;
-        float ch0 = -FLT_MAX, ch1 = -FLT_MAX, ch2 = -FLT_MAX;
+        build_box_empty(&c);
         for (uint32_t i = b; i < e; i++) {
             const build_ref *r = &refs[i];
-            float a0 = r->lo[0], a1 = r->lo[1], a2 = r->lo[2];
-            float d0 = r->hi[0], d1 = r->hi[1], d2 = r->hi[2];
-            float c0 = a0 + d0, c1 = a1 + d1, c2 = a2 + d2;
-            l0 = a0 < l0 ? a0 : l0;
-            l1 = a1 < l1 ? a1 : l1;
-            l2 = a2 < l2 ? a2 : l2;
-            h0 = d0 > h0 ? d0 : h0;
-            h1 = d1 > h1 ? d1 : h1;
-            h2 = d2 > h2 ? d2 : h2;
-            cl0 = c0 < cl0 ? c0 : cl0;
-            cl1 = c1 < cl1 ? c1 : cl1;
-            cl2 = c2 < cl2 ? c2 : cl2;
-            ch0 = c0 > ch0 ? c0 : ch0;
-            ch1 = c1 > ch1 ? c1 : ch1;
-            ch2 = c2 > ch2 ? c2 : ch2;
+            const float s[3] = {r->lo[0] + r->hi[0], r->lo[1] + r->hi[1], r->lo[2] + r->hi[2]};
+            build_box_grow(&x, r->lo, r->hi);
+            build_box_grow(&c, s, s);
         }
-        clo[0] = cl0;
-        clo[1] = cl1;
-        clo[2] = cl2;
-        chi[0] = ch0;
-        chi[1] = ch1;
-        chi[2] = ch2;
+        build_box_store(&c, clo, chi);
     }
-    lo[0] = l0;
-    lo[1] = l1;
-    lo[2] = l2;
-    hi[0] = h0;
-    hi[1] = h1;
-    hi[2] = h2;
+    build_box_store(&x, lo, hi);
+}
+
+void build_task_split(const build_ref *refs, uint32_t b, uint32_t m, uint32_t e, int cent,
+                      build_task *L, build_task *R)
+{
+    build_range_bounds(refs, b, m, L->lo, L->hi, cent ? L->clo : NULL, cent ? L->chi : NULL);
+    build_range_bounds(refs, m, e, R->lo, R->hi, cent ? R->clo : NULL, cent ? R->chi : NULL);
+    L->b = b;
+    L->e = R->b = m;
+    R->e = e;
 }
 
 void *build_big_alloc(size_t bytes)

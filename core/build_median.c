@@ -1,19 +1,13 @@
 /* build_median.c - top-down spatial-median builder: split the longest axis
  * of the centroid bounds at its middle; when every centroid falls on one side
  * split at the object median along that axis, and when all centroids coincide
- * split the range in half in its current order. Iterative (explicit stack),
- * depth-first node order, leaves of at most max_leaf triangles. */
+ * split the range in half in its current order. Leaves of at most max_leaf
+ * triangles; the tree itself is built by build_drive. */
 #include <stdlib.h>
 #include <string.h>
 
 #include "build_internal.h"
 #include "err.h"
-
-typedef struct med_task {
-    uint32_t b, e, parent;
-    float lo[3], hi[3];   /* box of refs [b, e) */
-    float clo[3], chi[3]; /* bounds of their lo + hi */
-} med_task;
 
 /* Total order along axis a: centroid, then triangle index. */
 static inline int ref_less(const build_ref *p, const build_ref *q, int a)
@@ -84,91 +78,52 @@ static uint32_t partition_mid(build_ref *r, uint32_t b, uint32_t e, int a, float
     return j;
 }
 
+typedef struct med_ctx {
+    const build_cfg *cfg;
+    build_ref *refs;
+} med_ctx;
+
+/* build_split_fn: a leaf at max_leaf refs or fewer, else the split above. */
+static int med_split(void *ctx, const build_task *task, build_task *L, build_task *R)
+{
+    const med_ctx *x = ctx;
+    build_ref *refs = x->refs;
+    const uint32_t b = task->b, e = task->e, cnt = e - b;
+    if (cnt <= x->cfg->max_leaf)
+        return 0;
+    int a = 0;
+    float ext[3];
+    for (int k = 0; k < 3; k++)
+        ext[k] = task->chi[k] - task->clo[k];
+    if (ext[1] > ext[a])
+        a = 1;
+    if (ext[2] > ext[a])
+        a = 2;
+    uint32_t split;
+    if (ext[a] > 0) {
+        split = partition_mid(refs, b, e, a, 0.5f * task->clo[a] + 0.5f * task->chi[a]);
+        if (split == b || split == e) {
+            split = b + cnt / 2;
+            select_kth(refs, b, e, split, a);
+        }
+    } else {
+        split = b + cnt / 2; /* all centroids coincide */
+    }
+    build_task_split(refs, b, split, e, 1, L, R);
+    return 1;
+}
+
 int build_median(const mesh_t *m, const build_cfg *cfg, bvh_t *t, char *err, size_t errlen)
 {
     const uint32_t n = m->ntris;
-    build_ref *refs = build_big_alloc((size_t)n * sizeof *refs);
-    build_stack st;
-    build_stack_init(&st, sizeof(med_task));
-    int rc = BVH_OK;
-    if (!refs) {
-        rc = bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory for %u triangle references", n);
-        goto out;
-    }
-    build_refs_init(m, refs);
-    med_task task;
-    task.b = 0;
-    task.e = n;
-    task.parent = BVH_NONE;
-    build_range_bounds(refs, 0, n, task.lo, task.hi, task.clo, task.chi);
-    med_task *slot = build_stack_push(&st);
-    if (!slot) {
-        rc = bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory for the build stack");
-        goto out;
-    }
-    *slot = task;
-    t->nnodes = 0;
-    while (build_stack_pop(&st, &task)) {
-        uint32_t ni = t->nnodes++;
-        t->nodes[ni].parent = task.parent;
-        if (task.parent == BVH_NONE)
-            t->root = ni;
-        else
-            t->nodes[task.parent].right = ni;
-        for (;;) {
-            bvh_node *nd = &t->nodes[ni];
-            memcpy(nd->lo, task.lo, sizeof nd->lo);
-            memcpy(nd->hi, task.hi, sizeof nd->hi);
-            const uint32_t b = task.b, e = task.e, cnt = e - b;
-            if (cnt <= cfg->max_leaf) {
-                nd->left = b;
-                nd->right = BVH_NONE;
-                nd->count = cnt;
-                break;
-            }
-            int a = 0;
-            float ext[3];
-            for (int k = 0; k < 3; k++)
-                ext[k] = task.chi[k] - task.clo[k];
-            if (ext[1] > ext[a])
-                a = 1;
-            if (ext[2] > ext[a])
-                a = 2;
-            uint32_t split;
-            if (ext[a] > 0) {
-                split = partition_mid(refs, b, e, a, 0.5f * task.clo[a] + 0.5f * task.chi[a]);
-                if (split == b || split == e) {
-                    split = b + cnt / 2;
-                    select_kth(refs, b, e, split, a);
-                }
-            } else {
-                split = b + cnt / 2; /* all centroids coincide */
-            }
-            med_task L, R;
-            build_range_bounds(refs, b, split, L.lo, L.hi, L.clo, L.chi);
-            build_range_bounds(refs, split, e, R.lo, R.hi, R.clo, R.chi);
-            L.b = b;
-            L.e = R.b = split;
-            R.e = e;
-            R.parent = ni;
-            slot = build_stack_push(&st);
-            if (!slot) {
-                rc = bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory for the build stack");
-                goto out;
-            }
-            *slot = R;
-            uint32_t li = t->nnodes++;
-            nd->left = li;
-            nd->count = 0;
-            t->nodes[li].parent = ni;
-            ni = li;
-            task = L;
-        }
-    }
-    for (uint32_t i = 0; i < n; i++)
-        t->tris[i] = build_ref_id(&refs[i]);
-out:
-    build_stack_free(&st);
-    free(refs);
+    med_ctx x;
+    x.cfg = cfg;
+    x.refs = build_big_alloc((size_t)n * sizeof *x.refs);
+    if (!x.refs)
+        return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory for %u triangle references", n);
+    build_refs_init(m, x.refs);
+    build_driver d = {t, cfg, x.refs, 0, 1, med_split, &x};
+    int rc = build_drive(&d, err, errlen);
+    free(x.refs);
     return rc;
 }

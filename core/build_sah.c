@@ -7,7 +7,6 @@
  * most BUILD_SMALL triangles are finished by the exact sweep build_small
  * (cheaper than binning there, and never worse). Coincident centroids are
  * split in half in their current order. */
-#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -17,19 +16,12 @@
 
 #define MAX_BINS 1024
 
-typedef struct sah_task {
-    uint32_t b, e, parent;
-    float lo[3], hi[3];   /* box of refs [b, e) */
-    float clo[3], chi[3]; /* bounds of lo + hi (ranges over BUILD_SMALL only) */
-} sah_task;
-
 typedef struct sah_bin {
     float lo[4], hi[4];
 } sah_bin;
 
 typedef struct sah_ctx {
     const build_cfg *cfg;
-    bvh_t *t;
     build_ref *refs;
     uint32_t nb;
     sah_bin *bins;  /* 3 axes * nb */
@@ -48,7 +40,7 @@ static inline uint32_t bin_of(float c, float off, float s, float maxf)
 }
 
 /* Adds refs[b, e) to the bins (bins/cnt: 3 axes of nb bins each). */
-static void bin_refs(sah_ctx *x, const sah_task *t, const float off[3], const float scale[3])
+static void bin_refs(sah_ctx *x, const build_task *t, const float off[3], const float scale[3])
 {
     const uint32_t nb = x->nb;
     const float maxf = (float)(nb - 1);
@@ -61,14 +53,18 @@ static void bin_refs(sah_ctx *x, const sah_task *t, const float off[3], const fl
     const build_ref *refs = x->refs;
     const float o0 = off[0], o1 = off[1], o2 = off[2];
     const float s0 = scale[0], s1 = scale[1], s2 = scale[2];
-    for (uint32_t i = t->b; i < t->e; i++) {
+    const uint32_t b = t->b, e = t->e; /* locals: the cnt stores could alias *t */
+    for (uint32_t i = b; i < e; i++) {
         const build_ref *r = &refs[i];
         uint32_t k0 = bin_of(r->lo[0] + r->hi[0], o0, s0, maxf);
         uint32_t k1 = nb + bin_of(r->lo[1] + r->hi[1], o1, s1, maxf);
         uint32_t k2 = 2 * nb + bin_of(r->lo[2] + r->hi[2], o2, s2, maxf);
-        build_grow4(bins[k0].lo, bins[k0].hi, r->lo, r->hi);
-        build_grow4(bins[k1].lo, bins[k1].hi, r->lo, r->hi);
-        build_grow4(bins[k2].lo, bins[k2].hi, r->lo, r->hi);
+        float lo[4], hi[4]; /* loaded once for the three bins */
+        memcpy(lo, r->lo, sizeof lo);
+        memcpy(hi, r->hi, sizeof hi);
+        build_grow4(bins[k0].lo, bins[k0].hi, lo, hi);
+        build_grow4(bins[k1].lo, bins[k1].hi, lo, hi);
+        build_grow4(bins[k2].lo, bins[k2].hi, lo, hi);
         cnt[k0]++;
         cnt[k1]++;
         cnt[k2]++;
@@ -82,8 +78,7 @@ static inline float sweep_step(float lo[4], float hi[4], uint32_t *c, const sah_
 {
     build_grow4(lo, hi, bin->lo, bin->hi);
     *c += n;
-    float dx = (hi[0] - lo[0]) * inv, dy = (hi[1] - lo[1]) * inv, dz = (hi[2] - lo[2]) * inv;
-    return *c ? (dx * dy + dy * dz + dz * dx) * (float)*c : 0.0f;
+    return *c ? build_half_area(lo, hi, inv) * (float)*c : 0.0f;
 }
 
 /* Bins refs[b, e) on all three axes and returns the best plane's
@@ -91,7 +86,7 @@ static inline float sweep_step(float lo[4], float hi[4], uint32_t *c, const sah_
  * bin, or INFINITY when no plane has triangles on both sides. The three
  * axes are swept side by side (independent chains); an axis without
  * centroid extent has every triangle in bin 0 and so offers no plane. */
-static double bin_split(sah_ctx *x, const sah_task *t, float off[3], float scale[3], int *axis,
+static double bin_split(sah_ctx *x, const build_task *t, float off[3], float scale[3], int *axis,
                         uint32_t *split)
 {
     const uint32_t nb = x->nb;
@@ -104,17 +99,14 @@ static double bin_split(sah_ctx *x, const sah_task *t, float off[3], float scale
     bin_refs(x, t, off, scale);
     /* Costs in float on extents normalized by the node's largest extent
      * (no overflow for any coordinate range; areas are at most 3 * n). */
-    float ext = 0;
-    for (int k = 0; k < 3; k++) {
-        float d = t->hi[k] - t->lo[k];
-        ext = d > ext ? d : ext;
-    }
-    const int norm = ext > 0 && isfinite(1.0f / ext);
-    const float inv = norm ? 1.0f / ext : 1.0f;
-    const sah_bin *b0 = x->bins, *b1 = b0 + nb, *b2 = b1 + nb;
-    const uint32_t *n0 = x->cnt, *n1 = n0 + nb, *n2 = n1 + nb;
-    float *lc0 = x->lcost, *lc1 = lc0 + nb, *lc2 = lc1 + nb;
-    uint32_t *ln0 = x->lcnt, *ln1 = ln0 + nb, *ln2 = ln1 + nb;
+    double unscale;
+    const float inv = build_cost_scale(t->lo, t->hi, &unscale);
+    /* restrict: the scratch arrays are separate allocations (and each axis
+     * its own part of them) */
+    const sah_bin *restrict b0 = x->bins, *restrict b1 = b0 + nb, *restrict b2 = b1 + nb;
+    const uint32_t *restrict n0 = x->cnt, *restrict n1 = n0 + nb, *restrict n2 = n1 + nb;
+    float *restrict lc0 = x->lcost, *restrict lc1 = lc0 + nb, *restrict lc2 = lc1 + nb;
+    uint32_t *restrict ln0 = x->lcnt, *restrict ln1 = ln0 + nb, *restrict ln2 = ln1 + nb;
     float lo0[4], hi0[4], lo1[4], hi1[4], lo2[4], hi2[4];
     uint32_t c0 = 0, c1 = 0, c2 = 0;
     build_empty4(lo0, hi0);
@@ -155,21 +147,20 @@ static double bin_split(sah_ctx *x, const sah_task *t, float off[3], float scale
             *split = i;
         }
     }
-    if (best == INFINITY)
-        return INFINITY;
-    double e = norm ? (double)ext : 1.0;
-    return 2.0 * (double)best * e * e;
+    /* 2 best ext^2 rounded once: unscale = 2 ext^2 is exact in double */
+    return best == INFINITY ? INFINITY : (double)best * unscale;
 }
 
 /* Partitions refs[b, e) by bin < split on axis a, branch-free (each element
  * is swapped with the first right-side one); returns the first right index. */
-static uint32_t partition_bins(sah_ctx *x, const sah_task *t, int a, float off, float scale,
+static uint32_t partition_bins(sah_ctx *x, const build_task *t, int a, float off, float scale,
                                uint32_t split)
 {
     const float maxf = (float)(x->nb - 1);
     build_ref *refs = x->refs;
+    const uint32_t e = t->e;
     uint32_t j = t->b;
-    for (uint32_t i = t->b; i < t->e; i++) {
+    for (uint32_t i = t->b; i < e; i++) {
         build_ref r = refs[i];
         uint32_t left = bin_of(r.lo[a] + r.hi[a], off, scale, maxf) < split;
         refs[i] = refs[j];
@@ -182,7 +173,7 @@ static uint32_t partition_bins(sah_ctx *x, const sah_task *t, int a, float off, 
 /* Splits a large range (more than BUILD_SMALL refs): binned, or in half when the
  * centroids coincide or no plane separates. Fills L and R (with centroid
  * bounds) and returns the unnormalized child cost. */
-static double split_large(sah_ctx *x, const sah_task *t, sah_task *L, sah_task *R)
+static double split_large(sah_ctx *x, const build_task *t, build_task *L, build_task *R)
 {
     int same = t->clo[0] == t->chi[0] && t->clo[1] == t->chi[1] && t->clo[2] == t->chi[2];
     if (!same) {
@@ -212,14 +203,16 @@ static double split_large(sah_ctx *x, const sah_task *t, sah_task *L, sah_task *
             return cost;
         }
     }
-    uint32_t mid = t->b + (t->e - t->b) / 2;
-    build_range_bounds(x->refs, t->b, mid, L->lo, L->hi, L->clo, L->chi);
-    build_range_bounds(x->refs, mid, t->e, R->lo, R->hi, R->clo, R->chi);
-    L->b = t->b;
-    L->e = R->b = mid;
-    R->e = t->e;
-    return build_area(L->lo, L->hi) * (double)(mid - t->b) +
-           build_area(R->lo, R->hi) * (double)(t->e - mid);
+    build_task_split(x->refs, t->b, t->b + (t->e - t->b) / 2, t->e, 1, L, R);
+    return build_child_cost(L, R);
+}
+
+/* build_split_fn: the split above, or a leaf where SAH prefers one. */
+static int sah_split(void *ctx, const build_task *task, build_task *L, build_task *R)
+{
+    sah_ctx *x = ctx;
+    double cost = split_large(x, task, L, R);
+    return !build_want_leaf(x->cfg, task->e - task->b, aabb_area(task->lo, task->hi), cost);
 }
 
 int build_sah_binned(const mesh_t *m, const build_cfg *cfg, bvh_t *t, char *err, size_t errlen)
@@ -228,76 +221,20 @@ int build_sah_binned(const mesh_t *m, const build_cfg *cfg, bvh_t *t, char *err,
     sah_ctx x;
     memset(&x, 0, sizeof x);
     x.cfg = cfg;
-    x.t = t;
     x.nb = cfg->bins < MAX_BINS ? cfg->bins : MAX_BINS;
     x.refs = build_big_alloc((size_t)n * sizeof *x.refs);
     x.bins = malloc((size_t)3 * x.nb * sizeof *x.bins);
     x.cnt = malloc((size_t)3 * x.nb * sizeof *x.cnt);
     x.lcost = malloc((size_t)3 * x.nb * sizeof *x.lcost);
     x.lcnt = malloc((size_t)3 * x.nb * sizeof *x.lcnt);
-    build_stack st;
-    build_stack_init(&st, sizeof(sah_task));
-    int rc = BVH_OK;
+    int rc;
     if (!x.refs || !x.bins || !x.cnt || !x.lcost || !x.lcnt) {
         rc = bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory for %u triangle references", n);
-        goto out;
+    } else {
+        build_refs_init(m, x.refs);
+        build_driver d = {t, cfg, x.refs, 1, 1, sah_split, &x};
+        rc = build_drive(&d, err, errlen);
     }
-    build_refs_init(m, x.refs);
-    sah_task task;
-    build_range_bounds(x.refs, 0, n, task.lo, task.hi, task.clo, task.chi);
-    task.b = 0;
-    task.e = n;
-    task.parent = BVH_NONE;
-    sah_task *slot = build_stack_push(&st);
-    if (!slot) {
-        rc = bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory for the build stack");
-        goto out;
-    }
-    *slot = task;
-    t->nnodes = 0;
-    while (build_stack_pop(&st, &task)) {
-        uint32_t ni = t->nnodes++;
-        t->nodes[ni].parent = task.parent;
-        if (task.parent == BVH_NONE)
-            t->root = ni;
-        else
-            t->nodes[task.parent].right = ni;
-        for (;;) {
-            uint32_t cnt = task.e - task.b;
-            if (cnt <= BUILD_SMALL) {
-                build_small(t, cfg, x.refs, task.b, task.e, ni, task.lo, task.hi);
-                break;
-            }
-            bvh_node *nd = &t->nodes[ni];
-            memcpy(nd->lo, task.lo, sizeof nd->lo);
-            memcpy(nd->hi, task.hi, sizeof nd->hi);
-            sah_task L, R;
-            double cost = split_large(&x, &task, &L, &R);
-            if (build_want_leaf(cfg, cnt, build_area(task.lo, task.hi), cost)) {
-                nd->left = task.b;
-                nd->right = BVH_NONE;
-                nd->count = cnt;
-                break;
-            }
-            R.parent = ni;
-            slot = build_stack_push(&st);
-            if (!slot) {
-                rc = bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory for the build stack");
-                goto out;
-            }
-            *slot = R;
-            uint32_t li = t->nnodes++;
-            nd->left = li;
-            nd->count = 0;
-            t->nodes[li].parent = ni;
-            ni = li;
-            task = L;
-        }
-    }
-    for (uint32_t i = 0; i < n; i++)
-        t->tris[i] = build_ref_id(&x.refs[i]);
-out:
-    build_stack_free(&st);
     free(x.refs);
     free(x.bins);
     free(x.cnt);
@@ -305,4 +242,3 @@ out:
     free(x.lcnt);
     return rc;
 }
-

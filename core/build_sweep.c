@@ -8,7 +8,6 @@
  * build is O(n log n) for balanced trees and every sweep streams memory.
  * Coincident centroids are split in half. Costs are evaluated in float on
  * extents divided by the node's largest extent (no overflow at any scale). */
-#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -58,14 +57,8 @@ void build_small(bvh_t *t, const build_cfg *cfg, build_ref *refs, uint32_t b0, u
             ord[a][rank] = (uint8_t)i;
         }
     }
-    float ext = 0;
-    for (int k = 0; k < 3; k++) {
-        float d = hi0[k] - lo0[k];
-        ext = d > ext ? d : ext;
-    }
-    const int norm = ext > 0 && isfinite(1.0f / ext);
-    const float inv = norm ? 1.0f / ext : 1.0f;
-    const double unscale = norm ? 2.0 * (double)ext * ext : 2.0;
+    double unscale;
+    const float inv = build_cost_scale(lo0, hi0, &unscale);
     mini_task stack[BUILD_SMALL];
     uint32_t sp = 0;
     mini_task cur;
@@ -74,9 +67,7 @@ void build_small(bvh_t *t, const build_cfg *cfg, build_ref *refs, uint32_t b0, u
     memcpy(cur.lo, lo0, sizeof cur.lo);
     memcpy(cur.hi, hi0, sizeof cur.hi);
     for (;;) {
-        bvh_node *nd = &t->nodes[ni];
-        memcpy(nd->lo, cur.lo, sizeof nd->lo);
-        memcpy(nd->hi, cur.hi, sizeof nd->hi);
+        build_node_box(t, ni, cur.lo, cur.hi);
         const uint32_t b = cur.b, e = cur.e, cnt = e - b;
         mini_task L, R;
         int leaf = cnt <= 1, ba = 0;
@@ -95,41 +86,22 @@ void build_small(bvh_t *t, const build_cfg *cfg, build_ref *refs, uint32_t b0, u
                 const uint8_t *o = ord[a];
                 if (key[a][o[e - 1]] == key[a][o[b]])
                     continue; /* no extent along this axis */
-                float l0 = FLT_MAX, l1 = FLT_MAX, l2 = FLT_MAX;
-                float h0 = -FLT_MAX, h1 = -FLT_MAX, h2 = -FLT_MAX;
+                build_box x;
+                build_box_empty(&x);
                 for (uint32_t i = e - 1; i > b; i--) {
-                    const build_ref *p = &r[o[i]];
-                    l0 = p->lo[0] < l0 ? p->lo[0] : l0;
-                    l1 = p->lo[1] < l1 ? p->lo[1] : l1;
-                    l2 = p->lo[2] < l2 ? p->lo[2] : l2;
-                    h0 = p->hi[0] > h0 ? p->hi[0] : h0;
-                    h1 = p->hi[1] > h1 ? p->hi[1] : h1;
-                    h2 = p->hi[2] > h2 ? p->hi[2] : h2;
-                    float dx = (h0 - l0) * inv, dy = (h1 - l1) * inv, dz = (h2 - l2) * inv;
-                    rc[i - b] = (dx * dy + dy * dz + dz * dx) * (float)(e - i);
+                    build_box_grow(&x, r[o[i]].lo, r[o[i]].hi);
+                    rc[i - b] = build_half_area(x.lo, x.hi, inv) * (float)(e - i);
                 }
-                l0 = l1 = l2 = FLT_MAX;
-                h0 = h1 = h2 = -FLT_MAX;
+                build_box_empty(&x);
                 for (uint32_t i = b; i + 1 < e; i++) {
-                    const build_ref *p = &r[o[i]];
-                    l0 = p->lo[0] < l0 ? p->lo[0] : l0;
-                    l1 = p->lo[1] < l1 ? p->lo[1] : l1;
-                    l2 = p->lo[2] < l2 ? p->lo[2] : l2;
-                    h0 = p->hi[0] > h0 ? p->hi[0] : h0;
-                    h1 = p->hi[1] > h1 ? p->hi[1] : h1;
-                    h2 = p->hi[2] > h2 ? p->hi[2] : h2;
-                    float dx = (h0 - l0) * inv, dy = (h1 - l1) * inv, dz = (h2 - l2) * inv;
-                    float c = (dx * dy + dy * dz + dz * dx) * (float)(i - b + 1) + rc[i + 1 - b];
+                    build_box_grow(&x, r[o[i]].lo, r[o[i]].hi);
+                    float c = build_half_area(x.lo, x.hi, inv) * (float)(i - b + 1) + rc[i + 1 - b];
                     if (c < best) {
                         best = c;
                         ba = a;
                         split = i + 1;
-                        L.lo[0] = l0;
-                        L.lo[1] = l1;
-                        L.lo[2] = l2;
-                        L.hi[0] = h0;
-                        L.hi[1] = h1;
-                        L.hi[2] = h2;
+                        memcpy(L.lo, x.lo, sizeof L.lo);
+                        memcpy(L.hi, x.hi, sizeof L.hi);
                     }
                 }
             }
@@ -149,21 +121,17 @@ void build_small(bvh_t *t, const build_cfg *cfg, build_ref *refs, uint32_t b0, u
                 build_grow4(lo, hi, r[o[i]].lo, r[o[i]].hi);
             memcpy(R.lo, lo, sizeof R.lo);
             memcpy(R.hi, hi, sizeof R.hi);
-            double cost = best == INFINITY ? build_area(L.lo, L.hi) * (double)(split - b) +
-                                                 build_area(R.lo, R.hi) * (double)(e - split)
+            double cost = best == INFINITY ? aabb_area(L.lo, L.hi) * (double)(split - b) +
+                                                 aabb_area(R.lo, R.hi) * (double)(e - split)
                                            : (double)best * unscale;
-            leaf = build_want_leaf(cfg, cnt, build_area(cur.lo, cur.hi), cost);
+            leaf = build_want_leaf(cfg, cnt, aabb_area(cur.lo, cur.hi), cost);
         }
         if (leaf) {
-            nd->left = b0 + b;
-            nd->right = BVH_NONE;
-            nd->count = cnt;
+            build_node_leaf(t, ni, b0 + b, cnt);
             if (!sp)
                 break;
             cur = stack[--sp];
-            ni = t->nnodes++;
-            t->nodes[ni].parent = cur.parent;
-            t->nodes[cur.parent].right = ni;
+            ni = build_node_open(t, cur.parent);
             continue;
         }
         if (ba >= 0) {
@@ -190,11 +158,7 @@ void build_small(bvh_t *t, const build_cfg *cfg, build_ref *refs, uint32_t b0, u
         stack[sp++] = R;
         L.b = b;
         L.e = split;
-        uint32_t li = t->nnodes++;
-        nd->left = li;
-        nd->count = 0;
-        t->nodes[li].parent = ni;
-        ni = li;
+        ni = build_node_descend(t, ni);
         cur = L;
     }
     build_ref out[BUILD_SMALL];
@@ -205,10 +169,13 @@ void build_small(bvh_t *t, const build_cfg *cfg, build_ref *refs, uint32_t b0, u
 
 /* ---- the full-sweep builder ------------------------------------------------ */
 
-typedef struct sw_task {
-    uint32_t b, e, parent;
-    float lo[3], hi[3];
-} sw_task;
+typedef struct sw_ctx {
+    const build_cfg *cfg;
+    build_ref *ord[3];   /* the refs sorted by centroid on each axis; leaves index ord[0] */
+    build_ref *tmp;      /* n refs of scratch for the stable partitions */
+    float *rc;           /* n: cost right of each position */
+    unsigned char *flag; /* per triangle: left of the chosen split */
+} sw_ctx;
 
 /* Stable LSD radix sort of ids[0..n) by keys (keys[i] belongs to ids[i]),
  * 8 bits at a time; digits where all keys agree are skipped. The result is
@@ -263,23 +230,104 @@ static inline uint32_t float_key(float f)
     return (u & 0x80000000u) ? ~u : (u | 0x80000000u);
 }
 
+/* build_split_fn: the best of all positions on all three axes (or halves
+ * when the centroids coincide), or a leaf where SAH prefers one; on a split
+ * the other two orders are partitioned stably so all three stay sorted. */
+static int sw_split(void *ctx, const build_task *task, build_task *L, build_task *R)
+{
+    sw_ctx *x = ctx;
+    /* locals, so the compiler knows the arrays apart (restrict) and keeps
+     * the best box in registers rather than storing through L */
+    build_ref *const ord[3] = {x->ord[0], x->ord[1], x->ord[2]};
+    build_ref *restrict tmp = x->tmp;
+    float *restrict rc = x->rc;
+    unsigned char *restrict flag = x->flag;
+    float llo[3], lhi[3];
+    const uint32_t b = task->b, e = task->e, cnt = e - b;
+    double unscale;
+    const float inv = build_cost_scale(task->lo, task->hi, &unscale);
+    float best = INFINITY;
+    int ba = 0;
+    uint32_t split = b + cnt / 2;
+    for (int a = 0; a < 3; a++) {
+        const build_ref *o = ord[a];
+        if (!(o[e - 1].lo[a] + o[e - 1].hi[a] > o[b].lo[a] + o[b].hi[a]))
+            continue; /* no extent along this axis */
+        float lo[4], hi[4];
+        build_empty4(lo, hi);
+        for (uint32_t i = e - 1; i > b; i--) {
+            build_grow4(lo, hi, o[i].lo, o[i].hi);
+            rc[i] = build_half_area(lo, hi, inv) * (float)(e - i);
+        }
+        build_empty4(lo, hi);
+        for (uint32_t i = b; i + 1 < e; i++) {
+            build_grow4(lo, hi, o[i].lo, o[i].hi);
+            float c = build_half_area(lo, hi, inv) * (float)(i - b + 1) + rc[i + 1];
+            if (c < best) {
+                best = c;
+                ba = a;
+                split = i + 1;
+                memcpy(llo, lo, sizeof llo);
+                memcpy(lhi, hi, sizeof lhi);
+            }
+        }
+    }
+    double cost;
+    if (best == INFINITY) {
+        /* coincident centroids: halve (order 0 keeps triangle order) */
+        build_task_split(ord[0], b, split, e, 0, L, R);
+        cost = build_child_cost(L, R);
+    } else {
+        memcpy(L->lo, llo, sizeof L->lo);
+        memcpy(L->hi, lhi, sizeof L->hi);
+        build_range_bounds(ord[ba], split, e, R->lo, R->hi, NULL, NULL);
+        cost = (double)best * unscale;
+    }
+    if (build_want_leaf(x->cfg, cnt, aabb_area(task->lo, task->hi), cost))
+        return 0; /* leaf ranges index order 0, which becomes tris */
+    /* Keep the other two orders sorted: stable partition by side. */
+    for (uint32_t i = b; i < e; i++)
+        flag[build_ref_id(&ord[ba][i])] = i < split;
+    for (int a = 0; a < 3; a++) {
+        if (a == ba)
+            continue;
+        build_ref *o = ord[a];
+        uint32_t l = b, k = 0;
+        for (uint32_t i = b; i < e; i++) {
+            build_ref v = o[i];
+            uint32_t s = flag[build_ref_id(&v)];
+            o[l] = v;
+            tmp[k] = v;
+            l += s;
+            k += 1u - s;
+        }
+        memcpy(o + l, tmp, (size_t)k * sizeof *tmp);
+    }
+    L->b = b;
+    L->e = R->b = split;
+    R->e = e;
+    return 1;
+}
+
 int build_sah_sweep(const mesh_t *m, const build_cfg *cfg, bvh_t *t, char *err, size_t errlen)
 {
     const uint32_t n = m->ntris;
     build_ref *mem = build_big_alloc((size_t)4 * n * sizeof *mem);
     uint32_t *u32 = malloc((size_t)4 * n * sizeof *u32);
-    float *rc = malloc((size_t)n * sizeof *rc);
-    unsigned char *flag = malloc(n);
-    build_stack st;
-    build_stack_init(&st, sizeof(sw_task));
-    int rc_ = BVH_OK;
-    if (!mem || !u32 || !rc || !flag) {
-        rc_ = bvh_seterr(err, errlen, BVH_ENOMEM,
-                         "out of memory for a sweep build of %u triangles", n);
+    sw_ctx x;
+    x.cfg = cfg;
+    x.rc = malloc((size_t)n * sizeof *x.rc);
+    x.flag = malloc(n);
+    int rc;
+    if (!mem || !u32 || !x.rc || !x.flag) {
+        rc = bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory for a sweep build of %u triangles",
+                        n);
         goto out;
     }
     /* base (triangle order) -> three sorted copies; base then serves as tmp */
-    build_ref *base = mem, *ord[3] = {mem + n, mem + 2 * (size_t)n, mem + 3 * (size_t)n};
+    build_ref *base = mem;
+    for (int a = 0; a < 3; a++)
+        x.ord[a] = mem + (size_t)(a + 1) * n;
     build_refs_init(m, base);
     for (int a = 0; a < 3; a++) {
         uint32_t *ids = u32, *keys = u32 + n, *tid = u32 + 2 * (size_t)n,
@@ -290,139 +338,15 @@ int build_sah_sweep(const mesh_t *m, const build_cfg *cfg, bvh_t *t, char *err, 
         }
         radix_sort(ids, keys, tid, tkey, n);
         for (uint32_t i = 0; i < n; i++)
-            ord[a][i] = base[ids[i]];
+            x.ord[a][i] = base[ids[i]];
     }
-    build_ref *tmp = base;
-
-    sw_task task;
-    task.b = 0;
-    task.e = n;
-    task.parent = BVH_NONE;
-    build_range_bounds(ord[0], 0, n, task.lo, task.hi, NULL, NULL);
-    sw_task *slot = build_stack_push(&st);
-    if (!slot) {
-        rc_ = bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory for the build stack");
-        goto out;
-    }
-    *slot = task;
-    t->nnodes = 0;
-    while (build_stack_pop(&st, &task)) {
-        uint32_t ni = t->nnodes++;
-        t->nodes[ni].parent = task.parent;
-        if (task.parent == BVH_NONE)
-            t->root = ni;
-        else
-            t->nodes[task.parent].right = ni;
-        for (;;) {
-            const uint32_t b = task.b, e = task.e, cnt = e - b;
-            if (cnt <= BUILD_SMALL) {
-                build_small(t, cfg, ord[0], b, e, ni, task.lo, task.hi);
-                break;
-            }
-            bvh_node *nd = &t->nodes[ni];
-            memcpy(nd->lo, task.lo, sizeof nd->lo);
-            memcpy(nd->hi, task.hi, sizeof nd->hi);
-            float ext = 0;
-            for (int k = 0; k < 3; k++) {
-                float d = task.hi[k] - task.lo[k];
-                ext = d > ext ? d : ext;
-            }
-            const int norm = ext > 0 && isfinite(1.0f / ext);
-            const float inv = norm ? 1.0f / ext : 1.0f;
-            sw_task L, R;
-            float best = INFINITY;
-            int ba = 0;
-            uint32_t split = b + cnt / 2;
-            for (int a = 0; a < 3; a++) {
-                const build_ref *o = ord[a];
-                if (!(o[e - 1].lo[a] + o[e - 1].hi[a] > o[b].lo[a] + o[b].hi[a]))
-                    continue; /* no extent along this axis */
-                float lo[4], hi[4];
-                build_empty4(lo, hi);
-                for (uint32_t i = e - 1; i > b; i--) {
-                    build_grow4(lo, hi, o[i].lo, o[i].hi);
-                    float dx = (hi[0] - lo[0]) * inv, dy = (hi[1] - lo[1]) * inv,
-                          dz = (hi[2] - lo[2]) * inv;
-                    rc[i] = (dx * dy + dy * dz + dz * dx) * (float)(e - i);
-                }
-                build_empty4(lo, hi);
-                for (uint32_t i = b; i + 1 < e; i++) {
-                    build_grow4(lo, hi, o[i].lo, o[i].hi);
-                    float dx = (hi[0] - lo[0]) * inv, dy = (hi[1] - lo[1]) * inv,
-                          dz = (hi[2] - lo[2]) * inv;
-                    float c = (dx * dy + dy * dz + dz * dx) * (float)(i - b + 1) + rc[i + 1];
-                    if (c < best) {
-                        best = c;
-                        ba = a;
-                        split = i + 1;
-                        memcpy(L.lo, lo, sizeof L.lo);
-                        memcpy(L.hi, hi, sizeof L.hi);
-                    }
-                }
-            }
-            double cost;
-            if (best == INFINITY) {
-                /* coincident centroids: halve (order 0 keeps triangle order) */
-                build_range_bounds(ord[0], b, split, L.lo, L.hi, NULL, NULL);
-                build_range_bounds(ord[0], split, e, R.lo, R.hi, NULL, NULL);
-                cost = build_area(L.lo, L.hi) * (double)(split - b) +
-                       build_area(R.lo, R.hi) * (double)(e - split);
-            } else {
-                build_range_bounds(ord[ba], split, e, R.lo, R.hi, NULL, NULL);
-                cost = (double)best * (norm ? 2.0 * (double)ext * ext : 2.0);
-            }
-            if (build_want_leaf(cfg, cnt, build_area(task.lo, task.hi), cost)) {
-                nd->left = b;
-                nd->right = BVH_NONE;
-                nd->count = cnt;
-                /* leaf ranges index order 0, which becomes tris */
-                break;
-            }
-            /* Keep the other two orders sorted: stable partition by side. */
-            for (uint32_t i = b; i < e; i++)
-                flag[build_ref_id(&ord[ba][i])] = i < split;
-            for (int a = 0; a < 3; a++) {
-                if (a == ba)
-                    continue;
-                build_ref *o = ord[a];
-                uint32_t l = b, k = 0;
-                for (uint32_t i = b; i < e; i++) {
-                    build_ref v = o[i];
-                    uint32_t s = flag[build_ref_id(&v)];
-                    o[l] = v;
-                    tmp[k] = v;
-                    l += s;
-                    k += 1u - s;
-                }
-                memcpy(o + l, tmp, (size_t)k * sizeof *tmp);
-            }
-            R.b = split;
-            R.e = e;
-            R.parent = ni;
-            slot = build_stack_push(&st);
-            if (!slot) {
-                rc_ = bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory for the build stack");
-                goto out;
-            }
-            *slot = R;
-            uint32_t li = t->nnodes++;
-            nd->left = li;
-            nd->count = 0;
-            t->nodes[li].parent = ni;
-            ni = li;
-            task.b = b;
-            task.e = split;
-            memcpy(task.lo, L.lo, sizeof task.lo);
-            memcpy(task.hi, L.hi, sizeof task.hi);
-        }
-    }
-    for (uint32_t i = 0; i < n; i++)
-        t->tris[i] = build_ref_id(&ord[0][i]);
+    x.tmp = base;
+    build_driver d = {t, cfg, x.ord[0], 1, 0, sw_split, &x};
+    rc = build_drive(&d, err, errlen);
 out:
-    build_stack_free(&st);
     free(mem);
     free(u32);
-    free(rc);
-    free(flag);
-    return rc_;
+    free(x.rc);
+    free(x.flag);
+    return rc;
 }

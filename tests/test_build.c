@@ -1,12 +1,14 @@
 /* test_build.c - the three BVH builders (build.h): validity on random soups,
  * grids, duplicates, coplanar, coincident-centroid, sliver and tiny meshes,
  * leaf sizes, node order, determinism, hand-computed SAH costs, relative
- * quality, and the armadillo cost targets when the scene is present. */
+ * quality, the armadillo cost targets when the scene is present, and the
+ * depth-first driver the builders share (build_drive). */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "build.h"
+#include "build_internal.h"
 #include "bvh.h"
 #include "err.h"
 #include "mesh.h"
@@ -702,6 +704,106 @@ static void test_armadillo(void)
     CHECKF(cs <= cb && cb < cm, "median %.4f binned %.4f sweep %.4f", cm, cb, cs);
 }
 
+/* ---- the depth-first driver (build_drive, build_internal.h) --------------- */
+
+/* A split step for the driver test: leaves of at most leaf refs; otherwise
+ * splits off the last ref (peel_last: the right child is one ref, so every
+ * level waits on the task stack and it grows to n entries) or the first one. */
+typedef struct drive_probe {
+    build_ref *refs;
+    uint32_t leaf, calls, smallest;
+    int peel_last;
+} drive_probe;
+
+static int probe_split(void *ctx, const build_task *task, build_task *L, build_task *R)
+{
+    drive_probe *p = ctx;
+    uint32_t cnt = task->e - task->b;
+    p->calls++;
+    p->smallest = cnt < p->smallest ? cnt : p->smallest;
+    if (cnt <= p->leaf)
+        return 0;
+    uint32_t m = p->peel_last ? task->e - 1 : task->b + 1;
+    build_task_split(p->refs, task->b, m, task->e, 0, L, R);
+    return 1;
+}
+
+/* Checks the depth-first numbering below node i: left child i + 1, right
+ * child after the whole left subtree, parents linked, leaves covering refs
+ * [*next, ...) in order. Returns the subtree's node count, 0 on a defect.
+ * Loops down right children and recurses into left ones (at most n = 3000
+ * small frames here). */
+static uint32_t dfs_check(const bvh_t *t, uint32_t i, uint32_t *next)
+{
+    uint32_t total = 0;
+    for (;;) {
+        const bvh_node *nd = &t->nodes[i];
+        if (bvh_is_leaf(nd)) {
+            if (nd->left != *next)
+                return 0;
+            *next += nd->count;
+            return total + 1;
+        }
+        if (nd->left != i + 1 || t->nodes[nd->left].parent != i ||
+            t->nodes[nd->right].parent != i)
+            return 0;
+        uint32_t nl = dfs_check(t, nd->left, next);
+        if (!nl || nd->right != i + 1 + nl)
+            return 0;
+        total += 1 + nl;
+        i = nd->right;
+    }
+}
+
+static void test_drive(void)
+{
+    const uint32_t n = 3000;
+    mesh_t m;
+    CHECK(mesh_random(n, 11, 0.01, 0, &m) == 0);
+    build_ref *refs = malloc((size_t)n * sizeof *refs);
+    CHECK(refs != NULL);
+    build_refs_init(&m, refs);
+    build_cfg cfg = {1, 32, 1.0, 1.0};
+    char err[256];
+    /* peel last: a chain n levels deep whose right children all wait on the
+     * stack; peel first: the same depth, the stack never above one task;
+     * leaf 3: the split step's leaves; small: ranges of BUILD_SMALL refs or
+     * fewer never reach the split step */
+    const struct {
+        int peel_last, small;
+        uint32_t leaf;
+    } runs[] = {{1, 0, 1}, {0, 0, 1}, {1, 0, 3}, {0, 1, 1}};
+    for (unsigned r = 0; r < sizeof runs / sizeof runs[0]; r++) {
+        bvh_t t;
+        CHECK(build_tree_alloc(&t, n, err, sizeof err) == 0);
+        drive_probe p = {refs, runs[r].leaf, 0, UINT32_MAX, runs[r].peel_last};
+        build_driver d = {&t, &cfg, refs, runs[r].small, 1, probe_split, &p};
+        int rc = build_drive(&d, err, sizeof err);
+        int ok = rc == 0 && bvh_validate(&t, &m, err, sizeof err) == 0;
+        uint32_t next = 0, cnt = ok ? dfs_check(&t, t.root, &next) : 0;
+        uint32_t leaves = 0;
+        for (uint32_t i = 0; i < t.nnodes; i++)
+            leaves += bvh_is_leaf(&t.nodes[i]);
+        int tris_ok = 1;
+        for (uint32_t i = 0; ok && i < n; i++)
+            tris_ok &= t.tris[i] == build_ref_id(&refs[i]);
+        uint32_t root = t.root, nnodes = t.nnodes;
+        bvh_free(&t);
+        CHECKF(ok, "run %u: rc %d: %s", r, rc, err);
+        CHECKF(root == 0 && cnt == nnodes && next == n, "run %u: depth-first order broken", r);
+        CHECKF(tris_ok, "run %u: tris not the refs' order", r);
+        if (runs[r].small) {
+            CHECKF(p.smallest > BUILD_SMALL, "run %u: split saw %u refs", r, p.smallest);
+        } else {
+            uint32_t want = runs[r].leaf == 1 ? n : n - 2; /* one leaf of 3 at the end */
+            CHECKF(leaves == want && nnodes == 2 * leaves - 1 && p.calls == nnodes,
+                   "run %u: %u leaves %u nodes %u calls", r, leaves, nnodes, p.calls);
+        }
+    }
+    free(refs);
+    mesh_free(&m);
+}
+
 static const test_case cases[] = {
     {"build_opts_names", test_opts_and_names},
     {"build_bad_args", test_bad_args},
@@ -724,6 +826,7 @@ static const test_case cases[] = {
     {"build_quality_order", test_quality_order},
     {"build_bins_option", test_bins_option},
     {"build_armadillo", test_armadillo},
+    {"build_drive", test_drive},
     {NULL, NULL},
 };
 

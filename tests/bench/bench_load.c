@@ -10,8 +10,8 @@
  * one-triangle OBJ from memory (freed again). The warm-up pays the costs that
  * do not grow with the file: the loader's and libm's code pages faulted in,
  * malloc's arena set up. So rss - rss0 is the peak growth caused by this load
- * itself: its heap (the mesh and the parser's temporaries) plus the pages of
- * the memory-mapped file it touched. (Before the load the peak and the
+ * itself: its heap (the mesh, the parser's temporaries and its read buffer;
+ * a loader that maps the file also the file pages it touched). (Before the load the peak and the
  * resident set agree to within the warm-up's few pages, so the peak after the
  * load is this load's.) Where /proc is missing, rss0 falls back to the peak
  * before the load. */

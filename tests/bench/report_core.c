@@ -186,14 +186,15 @@ void rep_table5(FILE *f, const db *d)
     fprintf(
         f,
         "One load per process (so each peak RSS is that load's), %s processes per loader "
-        "and file; MB/s = file bytes / 1e6 / process CPU seconds (user + system, so page faults of "
-        "the mapped file count), median [min, max]. Ours: "
-        "`mesh_load_file` (memory-mapped, positions as float in the mesh frame + 32-bit "
-        "indices). tinyobjloader: `tinyobj::LoadObj` (triangulate on) from Debian's "
-        "`libtinyobjloader-dev`, linked as Debian ships it. Peak RSS = `ru_maxrss` after "
-        "the load; *+load* = that peak minus the resident set just before the load, taken "
-        "after a one-triangle warm-up load in the same process (both loaders), which is what "
-        "the limit is checked against; file pages mapped by our loader count as resident. *limit* = file size + 1.5 x the stored mesh (issue #2).\n\n",
+        "and file; MB/s = file bytes / 1e6 / process CPU seconds (user + system, so reading "
+        "the file and faulting in fresh memory count), median [min, max]. Ours: "
+        "`mesh_load_file` (OBJ read in blocks of at most 128 KB into a reused buffer, positions "
+        "as float in the mesh frame + 32-bit indices). tinyobjloader: `tinyobj::LoadObj` "
+        "(triangulate on) from Debian's `libtinyobjloader-dev`, linked as Debian ships it. "
+        "Peak RSS = `ru_maxrss` after the load; *+load* = that peak minus the resident set "
+        "just before the load, taken after a one-triangle warm-up load in the same process "
+        "(both loaders), which is what the limit is checked against. *limit* = file size + "
+        "1.5 x the stored mesh (issue #2).\n\n",
         db_meta(d, "load_reps", "?"));
     fprintf(f, "| scene | MB | ours MB/s | tinyobj MB/s | ours / tinyobj | ours peak MB (+load) | "
                "tinyobj peak MB (+load) | mesh MB | limit MB | ours +load within limit |\n"

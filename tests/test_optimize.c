@@ -749,21 +749,7 @@ static void test_deep_chain_tree(void)
     CHECK(make_soup(&m, n, 63, 0.02, 0) == 0);
     bvh_t t;
     char err[256];
-    CHECK(bvh_init(&t, 2 * n - 1, n, err, sizeof err) == 0);
-    for (uint32_t i = 0; i < n; i++) {
-        t.tris[i] = i;
-        t.nodes[i] = (bvh_node){{0, 0, 0}, {0, 0, 0}, BVH_NONE, i, BVH_NONE, 1};
-    }
-    /* inner n + j joins leaf j with inner n + j + 1 (the last joins two leaves) */
-    for (uint32_t j = 0; j + 1 < n; j++) {
-        uint32_t me = n + j, other = j + 2 < n ? n + j + 1 : n - 1;
-        t.nodes[me] = (bvh_node){{0, 0, 0}, {0, 0, 0}, j ? me - 1 : BVH_NONE, j, other, 0};
-        t.nodes[j].parent = me;
-        t.nodes[other].parent = me;
-    }
-    t.nnodes = 2 * n - 1;
-    t.root = n;
-    bvh_refit_all(&t, &m);
+    CHECK(test_chain_tree(&t, &m, 1, err, sizeof err) == 0);
     CHECK(bvh_validate(&t, &m, err, sizeof err) == 0);
     CHECK(bvh_depth(&t) == n);
     for (int meth = OPT_INSERTION; meth <= OPT_ANNEALING; meth++) {

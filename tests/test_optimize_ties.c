@@ -292,21 +292,7 @@ static void test_treelet_ties_balanced(void)
     const uint32_t n = 7;
     bvh_t t;
     char err[256];
-    CHECK(bvh_init(&t, 2 * n - 1, n, err, sizeof err) == 0);
-    for (uint32_t i = 0; i < n; i++) {
-        t.tris[i] = i;
-        t.nodes[i] = (bvh_node){{0, 0, 0}, {0, 0, 0}, BVH_NONE, i, BVH_NONE, 1};
-    }
-    /* inner n + j joins inner n + j + 1 (or the last two leaves) with leaf j */
-    for (uint32_t j = 0; j + 1 < n; j++) {
-        uint32_t me = n + j, deeper = j + 2 < n ? n + j + 1 : n - 1;
-        t.nodes[me] = (bvh_node){{0, 0, 0}, {0, 0, 0}, j ? me - 1 : BVH_NONE, deeper, j, 0};
-        t.nodes[j].parent = me;
-        t.nodes[deeper].parent = me;
-    }
-    t.nnodes = 2 * n - 1;
-    t.root = n;
-    bvh_refit_all(&t, &m);
+    CHECK(test_chain_tree(&t, &m, 0, err, sizeof err) == 0);
     CHECKF(bvh_validate(&t, &m, err, sizeof err) == 0, "%s", err);
     CHECK(bvh_depth(&t) == n);
 

@@ -66,3 +66,26 @@ uint64_t test_rand(uint64_t *s)
 }
 
 double test_randf(uint64_t *s) { return (double)(test_rand(s) >> 11) * (1.0 / 9007199254740992.0); }
+
+int test_chain_tree(bvh_t *t, const mesh_t *m, int leaf_left, char *err, size_t errlen)
+{
+    const uint32_t n = m->ntris;
+    int rc = bvh_init(t, 2 * n - 1, n, err, errlen);
+    if (rc)
+        return rc;
+    for (uint32_t i = 0; i < n; i++) {
+        t->tris[i] = i;
+        t->nodes[i] = (bvh_node){{0, 0, 0}, {0, 0, 0}, BVH_NONE, i, BVH_NONE, 1};
+    }
+    for (uint32_t j = 0; j + 1 < n; j++) {
+        uint32_t me = n + j, next = j + 2 < n ? n + j + 1 : n - 1;
+        uint32_t l = leaf_left ? j : next, r = leaf_left ? next : j;
+        t->nodes[me] = (bvh_node){{0, 0, 0}, {0, 0, 0}, j ? me - 1 : BVH_NONE, l, r, 0};
+        t->nodes[j].parent = me;
+        t->nodes[next].parent = me;
+    }
+    t->nnodes = 2 * n - 1;
+    t->root = n;
+    bvh_refit_all(t, m);
+    return 0;
+}

@@ -10,6 +10,9 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "bvh.h"
+#include "mesh.h"
+
 typedef struct test_case {
     const char *name;
     void (*fn)(void);
@@ -30,6 +33,12 @@ const char *test_scene(const char *name);
 /* Deterministic generator (splitmix64) for randomized tests. */
 uint64_t test_rand(uint64_t *state);
 double test_randf(uint64_t *state); /* uniform in [0, 1) */
+
+/* A caterpillar over the n = m->ntris >= 2 triangles: inner node n + j has
+ * leaf j and the next inner node (the last: the two last leaves) as children,
+ * the leaf on the left when leaf_left (else on the right); root n, depth n,
+ * boxes refitted. Returns 0, or an error of bvh_init. */
+int test_chain_tree(bvh_t *t, const mesh_t *m, int leaf_left, char *err, size_t errlen);
 
 #define CHECK(c)                                                                                   \
     do {                                                                                           \

@@ -204,11 +204,13 @@ int mesh_from_doubles(const double *v, uint32_t nverts, const uint32_t *idx, uin
 /* ---- the accumulator ------------------------------------------------------- */
 
 #define MESH_ACC_MIN 256u /* smallest capacity, in vertices or triangles */
+#define MESH_HUGE_MIN ((size_t)4 << 20) /* smallest buffer mesh_advise_huge advises */
+#define MESH_HUGE_PAGE ((size_t)2 << 20)
 
 void mesh_advise_huge(void *p, size_t bytes)
 {
 #if defined(MADV_HUGEPAGE)
-    if (bytes < ((size_t)4 << 20))
+    if (bytes < MESH_HUGE_MIN)
         return;
     uintptr_t a = ((uintptr_t)p + 4095) & ~(uintptr_t)4095;
     uintptr_t e = ((uintptr_t)p + bytes) & ~(uintptr_t)4095;
@@ -218,6 +220,18 @@ void mesh_advise_huge(void *p, size_t bytes)
     (void)p;
     (void)bytes;
 #endif
+}
+
+int mesh_acc_drop_due(const mesh_acc *a, size_t resident, size_t file_len)
+{
+    /* 24 bytes a vertex (doubles) and 12 a triangle, against 18 + 18 */
+    size_t over = a->nv > a->nt ? 6 * (a->nv - a->nt) : 0;
+    /* an array on huge pages may have faulted in up to a page past its end */
+    if (a->vcap * 3 * sizeof(double) >= MESH_HUGE_MIN)
+        over += MESH_HUGE_PAGE;
+    if (a->tcap * 3 * sizeof(uint32_t) >= MESH_HUGE_MIN)
+        over += MESH_HUGE_PAGE;
+    return resident + over + MESH_DROP_SLACK > file_len;
 }
 
 void mesh_acc_init(mesh_acc *a, const mesh_limits *lim, uint64_t hint_v, uint64_t hint_t)

@@ -102,6 +102,18 @@ int mesh_acc_finish(mesh_acc *a, mesh_t *out);
  * main cost of filling fresh memory); a no-op where unsupported. */
 void mesh_advise_huge(void *p, size_t bytes);
 
+/* For a loader reading our own file mapping: 1 when the parsed pages must be
+ * dropped now for the load to stay within file size + 1.5x the stored mesh,
+ * i.e. when `resident` bytes of the file, plus what a holds beyond 1.5x the
+ * mesh it would make now (6 bytes for each vertex more than there are
+ * triangles; the unused rest of a huge page), plus MESH_DROP_SLACK (fixed
+ * costs: code pages, buffers, pages mapped ahead of the parser) exceed
+ * file_len. Dropping costs a TLB flush (a hypercall on some VMs), so loaders
+ * ask this every MESH_DROP_CHECK bytes rather than dropping that often. */
+#define MESH_DROP_SLACK ((size_t)128 << 10)
+#define MESH_DROP_CHECK ((size_t)64 << 10)
+int mesh_acc_drop_due(const mesh_acc *a, size_t resident, size_t file_len);
+
 /* 1 if |x| <= MESH_MAX_COORD (false for NaN and infinities). */
 static inline int mesh_coord_ok(double x) { return x >= -MESH_MAX_COORD && x <= MESH_MAX_COORD; }
 

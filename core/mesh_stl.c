@@ -95,6 +95,9 @@ typedef struct stl_ctx {
     mesh_text t;
     const char *q; /* position in the current line, NULL before the first */
     mesh_acc acc;
+    size_t len;        /* file size */
+    size_t next_check; /* offset of the next mesh_acc_drop_due check (mapped input) */
+    size_t next_drop0; /* t.next_drop before mesh_text's first drop */
     char *err;
     size_t errlen;
 } stl_ctx;
@@ -224,6 +227,23 @@ static int stl_facet(stl_ctx *c)
     return 0;
 }
 
+/* A mapped file's parsed pages go when the budget needs it: the doubles and
+ * indices (84 bytes a facet) exceed 1.5x the stored mesh (72), which only
+ * the file's share of the budget covers (a facet takes 70+ bytes of text). */
+static void stl_maybe_drop(stl_ctx *c)
+{
+    mesh_text *t = &c->t;
+    if (!t->mapped || t->in_tail || (size_t)(c->q - t->base) < c->next_check)
+        return;
+    c->next_check = (size_t)(c->q - t->base) + MESH_DROP_CHECK;
+    /* once mesh_text_next has dropped, it has also mapped up to its next drop */
+    size_t res_end = (size_t)(c->q - t->base);
+    if (t->next_drop != c->next_drop0 && t->next_drop > res_end)
+        res_end = t->next_drop < c->len ? t->next_drop : c->len;
+    if (mesh_acc_drop_due(&c->acc, res_end - (size_t)(t->dropped - t->base), c->len))
+        mesh_map_drop(&t->dropped, c->q);
+}
+
 static int stl_ascii_body(stl_ctx *c)
 {
     int rc;
@@ -231,6 +251,7 @@ static int stl_ascii_body(stl_ctx *c)
         return stl_expected(c, "'solid'");
     stl_skip_line(c); /* the solid's name */
     for (;;) {
+        stl_maybe_drop(c);
         if (stl_word(c, "facet")) {
             if ((rc = stl_facet(c)) != 0)
                 return rc;
@@ -256,6 +277,9 @@ static int stl_load_ascii(const char *data, size_t len, const mesh_limits *lim, 
     c.errlen = errlen;
     if (mesh_text_init(&c.t, data, len, mapped))
         return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory");
+    c.len = len;
+    c.next_check = MESH_DROP_CHECK;
+    c.next_drop0 = c.t.next_drop;
     /* an ASCII facet takes at least ~100 bytes */
     mesh_acc_init(&c.acc, lim, len / 100 * 3 + 16, len / 100 + 16);
     int rc = stl_ascii_body(&c);

@@ -947,6 +947,57 @@ static void test_large_files(void)
     free(s);
 }
 
+/* The rule that lets a mapped loader drop the parsed file pages only when its
+ * budget (file + 1.5x the mesh) needs it: exact at its edges; and an ASCII
+ * STL file that drops (checked every 64 KiB) gives the mesh of
+ * mesh_load_memory, bit for bit. */
+static void test_drop_budget(void)
+{
+    mesh_acc a;
+    memset(&a, 0, sizeof a);
+    a.nv = a.nt = a.vcap = a.tcap = 1000;
+    CHECK(!mesh_acc_drop_due(&a, 0, MESH_DROP_SLACK));
+    CHECK(mesh_acc_drop_due(&a, 0, MESH_DROP_SLACK - 1));
+    CHECK(mesh_acc_drop_due(&a, 1, MESH_DROP_SLACK));
+    a.nv = 1100; /* 100 vertices more than triangles: 600 bytes over 1.5x */
+    CHECK(!mesh_acc_drop_due(&a, 0, MESH_DROP_SLACK + 600));
+    CHECK(mesh_acc_drop_due(&a, 0, MESH_DROP_SLACK + 599));
+    a.nv = 1000;
+    a.vcap = (((size_t)4 << 20) + 23) / 24; /* advised huge: up to a 2 MiB page unused */
+    CHECK(!mesh_acc_drop_due(&a, 0, MESH_DROP_SLACK + ((size_t)2 << 20)));
+    CHECK(mesh_acc_drop_due(&a, 0, MESH_DROP_SLACK + ((size_t)2 << 20) - 1));
+
+    const uint32_t nf = 3000; /* ~330 KB of ASCII STL, one facet a pentagon */
+    size_t cap = (size_t)nf * 400 + 64;
+    char *s = malloc(cap);
+    size_t len = (size_t)snprintf(s, cap, "solid t\n");
+    uint64_t seed = 11;
+    for (uint32_t f = 0; f < nf; f++) {
+        len += (size_t)snprintf(s + len, cap - len, "facet normal 0 0 1\n outer loop\n");
+        for (int k = 0; k < (f == 1234 ? 5 : 3); k++)
+            len += (size_t)snprintf(s + len, cap - len, "  vertex %.7g %.7g %.7g\n",
+                                    (double)(test_rand(&seed) % 100000) / 7e2,
+                                    (double)(test_rand(&seed) % 100000) / 9e2, f * 0.01);
+        len += (size_t)snprintf(s + len, cap - len, " endloop\nendfacet\n");
+    }
+    len += (size_t)snprintf(s + len, cap - len, "endsolid t");
+    char path[] = "/tmp/test_mesh_drop_XXXXXX";
+    int fd = mkstemp(path);
+    CHECK(fd >= 0);
+    CHECK(write(fd, s, len) == (ssize_t)len);
+    close(fd);
+    mesh_t m1, m2;
+    char err[256];
+    CHECKF(mesh_load_file(path, MESH_FMT_AUTO, NULL, &m1, err, sizeof err) == 0, "%s", err);
+    CHECKF(mesh_load_memory(s, len, MESH_FMT_AUTO, NULL, &m2, err, sizeof err) == 0, "%s", err);
+    CHECK(m1.ntris == nf + 2 && same_mesh(&m1, &m2) && !memcmp(m1.lo, m2.lo, sizeof m1.lo) &&
+          !memcmp(m1.hi, m2.hi, sizeof m1.hi));
+    mesh_free(&m1);
+    mesh_free(&m2);
+    unlink(path);
+    free(s);
+}
+
 /* OBJ files are streamed (mesh_load_obj_fd: blocks of whole lines, a partial
  * line carried over, a line longer than the block grows the buffer, a missing
  * final '\n' added) and the arrays are reserved and prepared by obj_room. For
@@ -1303,6 +1354,7 @@ static const test_case cases[] = {
     {"format_names_and_detect", test_format_names_and_detect},
     {"load_file", test_load_file},
     {"large_files", test_large_files},
+    {"drop_budget", test_drop_budget},
     {"obj_stream", test_obj_stream},
     {"fixtures", test_fixtures},
     {"assimp_invalid", test_assimp_invalid},

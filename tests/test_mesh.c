@@ -853,6 +853,28 @@ static void test_format_names_and_detect(void)
     mesh_free(&m);
 }
 
+/* Writes len bytes of s to a new file from the mkstemp template path (the
+ * caller unlinks it), then loads it from the file into *a and from memory into
+ * *b. Returns 0, or -1 with a message in err (nothing to free then). */
+static int load_file_and_memory(const char *s, size_t len, char *path, mesh_t *a, mesh_t *b,
+                                char *err, size_t errlen)
+{
+    int fd = mkstemp(path);
+    if (fd < 0)
+        return snprintf(err, errlen, "mkstemp failed"), -1;
+    ssize_t w = write(fd, s, len);
+    close(fd);
+    if (w != (ssize_t)len)
+        return snprintf(err, errlen, "short write"), -1;
+    if (mesh_load_file(path, MESH_FMT_AUTO, NULL, a, err, errlen))
+        return -1;
+    if (mesh_load_memory(s, len, MESH_FMT_AUTO, NULL, b, err, errlen)) {
+        mesh_free(a);
+        return -1;
+    }
+    return 0;
+}
+
 static void test_load_file(void)
 {
     char path[] = "/tmp/test_mesh_XXXXXX";
@@ -900,14 +922,9 @@ static void test_large_files(void)
         len += (size_t)snprintf(s + len, cap - len, "f %u %u %u\n", t + 1, (t + 1) % nv + 1,
                                 (t + 7) % nv + 1);
     char path[] = "/tmp/test_mesh_big_XXXXXX";
-    int fd = mkstemp(path);
-    CHECK(fd >= 0);
-    CHECK(write(fd, s, len) == (ssize_t)len);
-    close(fd);
     mesh_t a, b;
     char err[256];
-    CHECKF(mesh_load_file(path, MESH_FMT_AUTO, NULL, &a, err, sizeof err) == 0, "%s", err);
-    CHECKF(mesh_load_memory(s, len, MESH_FMT_AUTO, NULL, &b, err, sizeof err) == 0, "%s", err);
+    CHECKF(load_file_and_memory(s, len, path, &a, &b, err, sizeof err) == 0, "%s", err);
     CHECK(a.nverts == nv && a.ntris == nt && same_mesh(&a, &b));
     /* the same mesh as binary PLY (big endian, doubles) */
     bytes w = {0};
@@ -933,7 +950,7 @@ static void test_large_files(void)
         for (int k = 0; k < 3; k++)
             put_uint(&w, a.idx[3 * (size_t)t + k], 4);
     }
-    fd = open(path, O_WRONLY | O_TRUNC);
+    int fd = open(path, O_WRONLY | O_TRUNC);
     CHECK(fd >= 0 && write(fd, w.b, w.n) == (ssize_t)w.n);
     close(fd);
     mesh_t c;
@@ -982,14 +999,9 @@ static void test_drop_budget(void)
     }
     len += (size_t)snprintf(s + len, cap - len, "endsolid t");
     char path[] = "/tmp/test_mesh_drop_XXXXXX";
-    int fd = mkstemp(path);
-    CHECK(fd >= 0);
-    CHECK(write(fd, s, len) == (ssize_t)len);
-    close(fd);
     mesh_t m1, m2;
     char err[256];
-    CHECKF(mesh_load_file(path, MESH_FMT_AUTO, NULL, &m1, err, sizeof err) == 0, "%s", err);
-    CHECKF(mesh_load_memory(s, len, MESH_FMT_AUTO, NULL, &m2, err, sizeof err) == 0, "%s", err);
+    CHECKF(load_file_and_memory(s, len, path, &m1, &m2, err, sizeof err) == 0, "%s", err);
     CHECK(m1.ntris == nf + 2 && same_mesh(&m1, &m2) && !memcmp(m1.lo, m2.lo, sizeof m1.lo) &&
           !memcmp(m1.hi, m2.hi, sizeof m1.hi));
     mesh_free(&m1);

@@ -181,34 +181,26 @@ static void t_subsets_sphere(void)
     mesh_free(&m);
 }
 
-static void t_subsets_soup(void)
+/* compare_subsets on the binned SAH tree of a random soup of n triangles. */
+static void subsets_on_soup(uint32_t n, uint64_t seed, double size, uint32_t nrays,
+                            uint64_t ray_seed)
 {
     mesh_t m;
-    CHECK(mk_soup(&m, 3000, 5, 0.2) == 0);
+    CHECK(mk_soup(&m, n, seed, size) == 0);
     bvh_t t;
     bvh_build_opts o;
     bvh_build_opts_default(&o);
     char err[256];
     CHECKF(bvh_build(&m, &o, &t, err, sizeof err) == 0, "%s", err);
-    compare_subsets(&m, &t, 600, 23);
+    compare_subsets(&m, &t, nrays, ray_seed);
     bvh_free(&t);
     mesh_free(&m);
 }
 
+static void t_subsets_soup(void) { subsets_on_soup(3000, 5, 0.2, 600, 23); }
+
 /* One triangle: the root is a leaf in every layout. */
-static void t_subsets_single_leaf(void)
-{
-    mesh_t m;
-    CHECK(mk_soup(&m, 1, 9, 0.5) == 0);
-    bvh_t t;
-    bvh_build_opts o;
-    bvh_build_opts_default(&o);
-    char err[256];
-    CHECKF(bvh_build(&m, &o, &t, err, sizeof err) == 0, "%s", err);
-    compare_subsets(&m, &t, 200, 3);
-    bvh_free(&t);
-    mesh_free(&m);
-}
+static void t_subsets_single_leaf(void) { subsets_on_soup(1, 9, 0.5, 200, 3); }
 
 /* A spine of k nodes, each with the next spine node as its LEFT child and a
  * pair of one-triangle leaves as its right one: every wide node has its

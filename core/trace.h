@@ -70,6 +70,7 @@ typedef struct trace_counters {
     uint64_t nodes; /* inner nodes visited (binary: inner nodes whose two child
                        boxes were tested; 4- and 8-wide: wide nodes visited) */
     uint64_t tris;  /* ray/triangle tests */
+    uint64_t packs; /* 4- and 8-wide walks: SIMD triangle packs tested (binary walks: 0) */
 } trace_counters;
 
 /* Binary node: an inner node holding both children's boxes (one cache line),
@@ -124,12 +125,33 @@ typedef struct trace_tri8 {
     uint32_t id[8];
 } trace_tri8; /* 320 bytes */
 
-/* Subtrees of at most this many triangles become one leaf of the 4-wide
- * tree (one pack), of the 8-wide tree (one pack of eight); leaves of one wide
- * node with adjacent triangles and nested boxes share a pack up to that many
- * (trace_layout.c, merge_leaves). */
+/* The greedy collapse (TRACE_LAYOUT_GREEDY): subtrees of at most this many
+ * triangles become one leaf of the 4-wide tree (one pack), of the 8-wide
+ * tree (one pack of eight); leaves of one wide node with adjacent triangles
+ * and nested boxes share a pack up to that many (trace_collapse.c,
+ * merge_leaves). */
 #define TRACE_WIDE_LEAF 4
 #define TRACE_WIDE8_LEAF 8
+
+/* The cost model of the wide walks, which the default collapse minimizes
+ * (trace_collapse.c: a dynamic program over every binary subtree, Ylitie,
+ * Karras, Laine 2017, section 3) and trace_bvh_wide_cost reports:
+ *   cost = (sum over wide inner nodes N of NODE * SA(N)
+ *          + sum over wide leaves L of SA(L) * (PACK * packs(L) + TRI * |L|)) / SA(root)
+ * with packs(L) = ceil(|L| / lanes). A wide leaf is a binary subtree (its
+ * stored triangles are one contiguous range) of at most MAX_PACKS packs.
+ * Units: one wide node visit = 1. Fitted to this CPU's walks by
+ *   make bench-bins && build/bench/bench_trace fit SCENE...
+ * (least squares of the CPU time per ray on nodes, packs and triangle lanes
+ * per ray, over several collapses of each scene; see bench_trace.c). */
+#define TRACE_WIDE4_COST_NODE 1.0
+#define TRACE_WIDE4_COST_PACK 1.0
+#define TRACE_WIDE4_COST_TRI 0.0
+#define TRACE_WIDE4_MAX_PACKS 4
+#define TRACE_WIDE8_COST_NODE 1.0
+#define TRACE_WIDE8_COST_PACK 1.0
+#define TRACE_WIDE8_COST_TRI 0.0
+#define TRACE_WIDE8_MAX_PACKS 4
 
 typedef struct trace_bvh {
     trace_node2 *n2;     /* inner nodes, depth-first order */
@@ -179,6 +201,11 @@ typedef struct trace_bvh {
  *          tree when this tree is too deep for the 8-wide walks' stacks (so
  *          the fast path takes the same walk as with ALL).
  *  ALL:    BINARY | WIDE4 | WIDE8, what trace_bvh_build builds.
+ *  GREEDY: the wide trees are collapsed greedily (each wide node opens its
+ *          largest-area entry until it has `width`; every subtree of at most
+ *          TRACE_WIDE_LEAF / TRACE_WIDE8_LEAF triangles is a leaf), the
+ *          layout before the cost-optimal collapse; for comparisons. Without
+ *          it the wide trees are the cheapest under the model above.
  * Every walk works on every subset: a wide walk whose tree is absent runs
  * the next narrower walk that exists (8-wide -> 4-wide -> binary), exactly as
  * when its fixed stack is too small; results are the same (only the work
@@ -188,8 +215,9 @@ enum {
     TRACE_LAYOUT_WIDE4 = 1u << 1,
     TRACE_LAYOUT_WIDE8 = 1u << 2,
     TRACE_LAYOUT_FAST = 1u << 3,
+    TRACE_LAYOUT_GREEDY = 1u << 4,
     TRACE_LAYOUT_ALL = TRACE_LAYOUT_BINARY | TRACE_LAYOUT_WIDE4 | TRACE_LAYOUT_WIDE8,
-    TRACE_LAYOUT_ALL_FLAGS = TRACE_LAYOUT_ALL | TRACE_LAYOUT_FAST
+    TRACE_LAYOUT_ALL_FLAGS = TRACE_LAYOUT_ALL | TRACE_LAYOUT_FAST | TRACE_LAYOUT_GREEDY
 };
 
 /* Builds the traversal layout of tree t over mesh m: copies triangle vertices
@@ -204,6 +232,12 @@ int trace_bvh_build_layout(trace_bvh *out, const bvh_t *t, const mesh_t *m, unsi
 int trace_bvh_build(trace_bvh *out, const bvh_t *t, const mesh_t *m, char *err, size_t errlen);
 void trace_bvh_free(trace_bvh *tb);
 size_t trace_bvh_bytes(const trace_bvh *tb);
+
+/* The cost of tb's width-wide tree (4 or 8) under the wide walk's model
+ * (TRACE_WIDE*_COST_*, above), divided by the root box's area like the SAH
+ * cost; 0 for an empty tree, NAN when that tree was not built (or width is
+ * neither 4 nor 8). */
+double trace_bvh_wide_cost(const trace_bvh *tb, int width);
 
 /* Robust binary traversal: closest hit nearer child first (a node's leaf
  * children tested at the node, SSE2 triangle test when the compiler targets

@@ -2,9 +2,8 @@
  * binary nodes holding their children's boxes (64 bytes; the smaller box
  * first, slot_swap), parent links for the stackless fallback, the triangle
  * vertices copied in leaf order (degenerate triangles left out), and, as the
- * caller asks (TRACE_LAYOUT_*), 4-wide and 8-wide trees collapsed from the binary one
- * (small subtrees merged into leaves of SIMD triangle packs: of four
- * triangles for the 4-wide tree, eight for the 8-wide one). */
+ * caller asks (TRACE_LAYOUT_*), the 4-wide and 8-wide trees collapsed from the
+ * binary one (trace_collapse.c), and the stack bounds of every walk. */
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -13,6 +12,7 @@
 #include "aabb.h"
 #include "err.h"
 #include "trace.h"
+#include "trace_collapse.h"
 
 /* aligned_alloc needs a size that is a multiple of the alignment. */
 static void *alloc64(size_t n, size_t size)
@@ -262,376 +262,6 @@ out:
     return rc;
 }
 
-static double box_area(const float *b)
-{
-    return aabb_area(b, b + 3);
-}
-
-/* Copies the stored triangles [first, first + cnt) into packs of `lanes`
- * (4 or 8) triangles; returns the first pack's index. Unused lanes get NaN
- * vertices (never hit) and id UINT32_MAX. With no pack array yet, only
- * counts the packs. */
-static uint32_t make_packs(trace_bvh *tb, int lanes, uint32_t first, uint32_t cnt)
-{
-    uint32_t p0 = lanes == 8 ? tb->p8count : tb->p4count;
-    if (lanes == 8 ? !tb->p8 : !tb->p4) {
-        uint32_t np = cnt / (uint32_t)lanes + (cnt % (uint32_t)lanes != 0);
-        *(lanes == 8 ? &tb->p8count : &tb->p4count) += np;
-        return p0;
-    }
-    for (uint32_t i = 0; i < cnt; i += (uint32_t)lanes) {
-        float *v0;
-        uint32_t *id;
-        if (lanes == 8) {
-            trace_tri8 *p = &tb->p8[tb->p8count++];
-            v0 = &p->v[0][0][0], id = p->id;
-        } else {
-            trace_tri4 *p = &tb->p4[tb->p4count++];
-            v0 = &p->v[0][0][0], id = p->id;
-        }
-        for (uint32_t l = 0; l < (uint32_t)lanes; l++) {
-            int used = i + l < cnt;
-            const float *r = tb->tv + TRACE_TRI_FLOATS * (size_t)(first + i + l);
-            for (int j = 0; j < 3; j++)
-                for (int a = 0; a < 3; a++)
-                    v0[(3 * j + a) * lanes + (int)l] = used ? r[4 * a + j] : NAN;
-            id[l] = used ? tb->tid[first + i + l] : UINT32_MAX;
-        }
-    }
-    return p0;
-}
-
-/* An entry while opening a binary subtree into a wide node. */
-typedef struct wide_ent {
-    float box[6];
-    uint32_t ref, cnt;   /* binary reference */
-    uint32_t first, num; /* its stored triangle range */
-} wide_ent;
-
-/* How one wide tree is made: its width, the largest subtree that becomes one
- * leaf, the triangles per pack. */
-typedef struct wide_kind {
-    int width;
-    uint32_t max_leaf;
-    int lanes;
-} wide_kind;
-
-static int wide_is_leaf(const wide_ent *e, const wide_kind *wk)
-{
-    return (e->ref & TRACE_LEAF) || e->num <= wk->max_leaf;
-}
-
-/* The work arrays of the wide builds. */
-typedef struct wide_ctx {
-    uint32_t *sub;                /* first, count per binary inner node */
-    const unsigned char *swapped; /* per binary inner node, see slot_swap */
-} wide_ctx;
-
-/* Child k (in the tree's own order) of binary inner node bin as an entry;
- * wc->sub holds (first, count) of every inner node's triangles. */
-static wide_ent wide_child(const trace_bvh *tb, const wide_ctx *wc, uint32_t bin, int k)
-{
-    const uint32_t *sub = wc->sub;
-    const trace_node2 *b = &tb->n2[bin];
-    k ^= wc->swapped[bin];
-    wide_ent e;
-    slot_get(b, k, e.box);
-    e.ref = b->ref[k];
-    e.cnt = b->cnt[k];
-    int leaf = (b->ref[k] & TRACE_LEAF) != 0;
-    e.first = leaf ? b->ref[k] & ~TRACE_LEAF : sub[2 * b->ref[k]];
-    e.num = leaf ? b->cnt[k] : sub[2 * b->ref[k] + 1];
-    return e;
-}
-
-static wide_ent wide_root(const trace_bvh *tb, const uint32_t *sub)
-{
-    wide_ent e;
-    memcpy(e.box, tb->root_box, sizeof e.box);
-    e.ref = tb->root_ref;
-    e.cnt = tb->root_cnt;
-    e.first = (e.ref & TRACE_LEAF) ? e.ref & ~TRACE_LEAF : sub[2 * e.ref];
-    e.num = (e.ref & TRACE_LEAF) ? e.cnt : sub[2 * e.ref + 1];
-    return e;
-}
-
-typedef struct wide_item {
-    uint32_t bin;   /* binary inner node */
-    uint32_t widx;  /* its wide index */
-    uint32_t depth; /* wide depth, root = 1 */
-} wide_item;
-
-/* Writes slot k of wide node widx (width 4 or 8); box NULL: an empty slot. */
-static void wide_set(trace_bvh *tb, int width, uint32_t widx, int k, const float *box,
-                     uint32_t ref, uint32_t cnt)
-{
-    float *lo, *hi;
-    uint32_t *r, *c;
-    if (width == 8) {
-        trace_node8 *w = &tb->n8[widx];
-        lo = &w->lo[0][k], hi = &w->hi[0][k], r = &w->ref[k], c = &w->cnt[k];
-    } else {
-        trace_node4 *w = &tb->n4[widx];
-        lo = &w->lo[0][k], hi = &w->hi[0][k], r = &w->ref[k], c = &w->cnt[k];
-    }
-    for (int a = 0; a < 3; a++) {
-        lo[a * width] = box ? box[a] : INFINITY;
-        hi[a * width] = box ? box[3 + a] : -INFINITY;
-    }
-    *r = ref;
-    *c = cnt;
-}
-
-/* A wide leaf's reference; makes its packs (appended: the packs of one wide
- * node end up next to each other). */
-static uint32_t leaf_ref(trace_bvh *tb, const wide_kind *wk, const wide_ent *e)
-{
-    return TRACE_LEAF | (e->num ? make_packs(tb, wk->lanes, e->first, e->num) : 0);
-}
-
-/* Merges leaf entries of one wide node that can share a pack: stored
- * triangle ranges adjacent, at most max_leaf triangles together, and one box
- * (up to rounding) containing the other, so the merged slot has the larger
- * box and a ray never tests more packs than before. Without this, trees over
- * piles of identical triangles (hard_duplicate_10k after insertion: chains
- * with a one-triangle leaf per node) get a one-triangle pack per slot, 2.55
- * triangles per 8-lane pack instead of 5. Returns how many merges were made;
- * ne shrinks accordingly (entry order otherwise kept). */
-static int merge_leaves(wide_ent *e, int *ne, const wide_kind *wk)
-{
-    int merged = 0;
-    for (int a = 0; a < *ne; a++) {
-        if (!wide_is_leaf(&e[a], wk) || !e[a].num)
-            continue;
-        for (int b = 0; b < *ne; b++) {
-            if (b == a || !wide_is_leaf(&e[b], wk) || !e[b].num ||
-                e[a].num + e[b].num > wk->max_leaf)
-                continue;
-            if (e[a].first + e[a].num != e[b].first && e[b].first + e[b].num != e[a].first)
-                continue;
-            float u[6];
-            memcpy(u, e[a].box, sizeof u);
-            box_grow(u, e[b].box);
-            double au = box_area(u), amax = box_area(e[a].box);
-            if (box_area(e[b].box) > amax)
-                amax = box_area(e[b].box);
-            if (!(au <= amax * (1.0 + 1.0 / 1048576.0)))
-                continue;
-            memcpy(e[a].box, u, sizeof u);
-            e[a].first = e[a].first < e[b].first ? e[a].first : e[b].first;
-            e[a].num += e[b].num;
-            e[a].ref = TRACE_LEAF; /* a leaf made here (wide_is_leaf) */
-            e[a].cnt = e[a].num;
-            for (int k = b; k + 1 < *ne; k++)
-                e[k] = e[k + 1];
-            --*ne;
-            merged++;
-            if (b < a)
-                a--;
-            b = -1; /* e[a] changed: look at every other entry again */
-        }
-    }
-    return merged;
-}
-
-/* Counts the wide leaves (maximal subtrees that are leaves for wk) and
- * their packs (into tb's pack count; an upper bound for build_wide, whose
- * merged leaves need fewer). */
-static int make_wide_packs(trace_bvh *tb, wide_ctx *wc, const wide_kind *wk, uint32_t *nleaves,
-                           char *err, size_t errlen)
-{
-    size_t cap = 64, sp = 0;
-    wide_ent *st = malloc(cap * sizeof *st);
-    if (!st)
-        return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
-    *nleaves = 0;
-    st[sp++] = wide_root(tb, wc->sub);
-    while (sp) {
-        wide_ent e = st[--sp];
-        if (wide_is_leaf(&e, wk)) {
-            ++*nleaves;
-            if (e.num)
-                make_packs(tb, wk->lanes, e.first, e.num); /* counts them */
-            continue;
-        }
-        if (sp + 2 > cap) {
-            cap *= 2;
-            wide_ent *ns = realloc(st, cap * sizeof *ns);
-            if (!ns) {
-                free(st);
-                return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
-            }
-            st = ns;
-        }
-        st[sp++] = wide_child(tb, wc, e.ref, 1);
-        st[sp++] = wide_child(tb, wc, e.ref, 0);
-    }
-    free(st);
-    return BVH_OK;
-}
-
-/* Collapses the binary tree into a wk->width-wide one: each wide node opens
- * its binary subtree, replacing the entry of largest area that is not a wide
- * leaf by its two children until there are `width` entries. */
-static int build_wide(trace_bvh *tb, const wide_ctx *wc, const wide_kind *wk, uint32_t *root_ref,
-                      uint32_t *root_cnt, uint32_t *count, uint32_t *depth, char *err,
-                      size_t errlen)
-{
-    const int width = wk->width;
-    wide_ent root = wide_root(tb, wc->sub);
-    *depth = 1;
-    *count = 0;
-    if (wide_is_leaf(&root, wk)) {
-        *root_ref = leaf_ref(tb, wk, &root);
-        *root_cnt = root.num;
-        return BVH_OK;
-    }
-    size_t cap = 64, sp = 0;
-    wide_item *st = malloc(cap * sizeof *st);
-    if (!st)
-        return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
-    *root_ref = 0;
-    *root_cnt = 0;
-    *count = 1;
-    st[sp++] = (wide_item){root.ref, 0, 1};
-    while (sp) {
-        wide_item it = st[--sp];
-        if (it.depth > *depth)
-            *depth = it.depth;
-        wide_ent e[8];
-        int ne = 2;
-        e[0] = wide_child(tb, wc, it.bin, 0);
-        e[1] = wide_child(tb, wc, it.bin, 1);
-        do {
-            while (ne < width) {
-                int best = -1;
-                double ba = -1.0;
-                for (int k = 0; k < ne; k++)
-                    if (!wide_is_leaf(&e[k], wk) && box_area(e[k].box) > ba) {
-                        ba = box_area(e[k].box);
-                        best = k;
-                    }
-                if (best < 0)
-                    break;
-                uint32_t bin = e[best].ref;
-                e[best] = wide_child(tb, wc, bin, 0);
-                e[ne++] = wide_child(tb, wc, bin, 1);
-            }
-        } while (merge_leaves(e, &ne, wk)); /* merged slots free room to open more */
-        if (sp + (size_t)width > cap) {
-            cap *= 2;
-            wide_item *ns = realloc(st, cap * sizeof *ns);
-            if (!ns) {
-                free(st);
-                return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
-            }
-            st = ns;
-        }
-        for (int k = 0; k < width; k++)
-            wide_set(tb, width, it.widx, k, NULL, TRACE_LEAF, 0);
-        for (int k = 0; k < ne; k++)
-            if (wide_is_leaf(&e[k], wk))
-                wide_set(tb, width, it.widx, k, e[k].box, leaf_ref(tb, wk, &e[k]), e[k].num);
-        for (int k = ne; k-- > 0;)
-            if (!wide_is_leaf(&e[k], wk)) {
-                uint32_t wi = (*count)++;
-                st[sp++] = (wide_item){e[k].ref, wi, it.depth + 1};
-                wide_set(tb, width, it.widx, k, e[k].box, wi, 0);
-            }
-    }
-    free(st);
-    return BVH_OK;
-}
-
-/* p (from alloc64) cut down to its first n elements of size bytes, still
- * 64-byte aligned. Shrinking with realloc usually keeps the block in place
- * (glibc does), so the large pack arrays are not held twice at the peak;
- * realloc does not promise alignment, so a moved block that lost it is
- * copied into a fresh aligned one. NULL only when that copy finds no memory
- * (p freed too); a failed realloc leaves p as it was (valid, untrimmed). */
-static void *shrink64(void *p, size_t n, size_t size)
-{
-    size_t bytes = ((n ? n : 1) * size + 63) & ~(size_t)63;
-    void *r = realloc(p, bytes);
-    if (!r)
-        return p;
-    if (((uintptr_t)r & 63) == 0)
-        return r;
-    void *q = alloc64(n, size);
-    if (q)
-        memcpy(q, r, (n ? n : 1) * size);
-    free(r);
-    return q;
-}
-
-/* One wide tree: packs, nodes (a wide tree has fewer inner nodes than
- * leaves), blocks trimmed to size. */
-static int build_one_wide(trace_bvh *tb, wide_ctx *wc, const wide_kind *wk, char *err,
-                          size_t errlen)
-{
-    uint32_t nleaves = 0;
-    int w8 = wk->width == 8;
-    int rc = make_wide_packs(tb, wc, wk, &nleaves, err, errlen); /* counts the packs */
-    if (rc)
-        return rc;
-    void *packs = alloc64(w8 ? tb->p8count : tb->p4count,
-                          w8 ? sizeof(trace_tri8) : sizeof(trace_tri4));
-    if (!packs)
-        return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
-    if (w8)
-        tb->p8 = packs, tb->p8count = 0;
-    else
-        tb->p4 = packs, tb->p4count = 0;
-    /* build_wide makes the packs (no more than counted) */
-    void *nodes = alloc64(nleaves, w8 ? sizeof(trace_node8) : sizeof(trace_node4));
-    if (!nodes)
-        return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
-    if (w8)
-        tb->n8 = nodes;
-    else
-        tb->n4 = nodes;
-    if (w8)
-        rc = build_wide(tb, wc, wk, &tb->root8_ref, &tb->root8_cnt, &tb->n8count, &tb->depth8,
-                        err, errlen);
-    else
-        rc = build_wide(tb, wc, wk, &tb->root4_ref, &tb->root4_cnt, &tb->n4count, &tb->depth4,
-                        err, errlen);
-    if (rc)
-        return rc;
-    int ok;
-    if (w8)
-        ok = (tb->n8 = shrink64(tb->n8, tb->n8count, sizeof *tb->n8)) != NULL &&
-             (tb->p8 = shrink64(tb->p8, tb->p8count, sizeof *tb->p8)) != NULL;
-    else
-        ok = (tb->n4 = shrink64(tb->n4, tb->n4count, sizeof *tb->n4)) != NULL &&
-             (tb->p4 = shrink64(tb->p4, tb->p4count, sizeof *tb->p4)) != NULL;
-    return ok ? BVH_OK
-              : bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
-}
-
-/* The first stored triangle and the triangle count of each binary inner
- * node's subtree (2 per node), which the wide builds read; NULL when out of
- * memory. Each subtree's triangles are contiguous (depth-first leaf order). */
-static uint32_t *subtree_spans(const trace_bvh *tb)
-{
-    uint32_t n = tb->n2count;
-    uint32_t *sub = malloc(2 * (size_t)(n ? n : 1) * sizeof *sub);
-    if (!sub)
-        return NULL;
-    for (uint32_t i = n; i-- > 0;) {
-        const trace_node2 *p = &tb->n2[i];
-        uint32_t f[2], c[2];
-        for (int k = 0; k < 2; k++) {
-            int leaf = (p->ref[k] & TRACE_LEAF) != 0;
-            f[k] = leaf ? p->ref[k] & ~TRACE_LEAF : sub[2 * p->ref[k]];
-            c[k] = leaf ? p->cnt[k] : sub[2 * p->ref[k] + 1];
-        }
-        sub[2 * i] = f[0];
-        sub[2 * i + 1] = c[0] + c[1];
-    }
-    return sub;
-}
-
 /* The children of inner node i of the width-wide array (2: n2): their refs,
  * and whether each slot can be hit at all (an unused wide slot has an empty
  * box, lo = +inf > hi = -inf; a NaN bound counts as usable). */
@@ -720,27 +350,19 @@ static int build_wides(trace_bvh *tb, unsigned layouts, const unsigned char *swa
                        size_t errlen)
 {
     int avx2 = trace_cpu_avx2(), fast = (layouts & TRACE_LAYOUT_FAST) != 0;
+    int greedy = (layouts & TRACE_LAYOUT_GREEDY) != 0;
     int want8 = avx2 && (fast || (layouts & TRACE_LAYOUT_WIDE8));
     int want4 = (layouts & TRACE_LAYOUT_WIDE4) || (fast && !avx2);
-    if (!want4 && !want8)
-        return BVH_OK;
-    wide_ctx wc;
-    wc.swapped = swapped;
-    wc.sub = subtree_spans(tb);
-    if (!wc.sub)
-        return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
-    const wide_kind k4 = {4, TRACE_WIDE_LEAF, 4}, k8 = {8, TRACE_WIDE8_LEAF, 8};
     int rc = BVH_OK;
     if (want8)
-        rc = build_one_wide(tb, &wc, &k8, err, errlen);
+        rc = trace_collapse_wide(tb, swapped, 8, greedy, err, errlen);
     if (!rc && want8 && fast && !want4) {
         if (stack_bounds(tb, 8, tb->n8count, tb->root8_ref, &tb->stack8, &tb->stack8_any))
             rc = bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory for the trace layout");
         want4 = tb->stack8 > 7 * TRACE_STACK8 || tb->stack8_any > TRACE_STACK8_ANY;
     }
     if (!rc && want4)
-        rc = build_one_wide(tb, &wc, &k4, err, errlen);
-    free(wc.sub);
+        rc = trace_collapse_wide(tb, swapped, 4, greedy, err, errlen);
     return rc;
 }
 

@@ -46,8 +46,10 @@ PT_FN int PT_LEAF(const PT_PACK *packs, const trace_rs *s, const PT_CONSTS *k, u
         const PT_PACK *q = &packs[first + p / PT_LANES];
         const float *f = &q->v[0][0][0];
         const uint32_t left = cnt - p;
-        if (c)
+        if (c) {
             c->tris += left < PT_LANES ? left : PT_LANES;
+            c->packs++;
+        }
         PT_V ax0 = V(sub)(V(load)(f + k->fx), k->ox), ay0 = V(sub)(V(load)(f + k->fy), k->oy);
         PT_V az0 = V(sub)(V(load)(f + k->fz), k->oz);
         PT_V bx0 = V(sub)(V(load)(f + vs + k->fx), k->ox);

@@ -32,6 +32,7 @@
 #include "build.h"
 #include "bvh.h"
 #include "mesh.h"
+#include "optimize.h"
 #include "trace.h"
 
 static int cmd_rays(const char *path, int w, int h, const char *out)
@@ -200,14 +201,205 @@ out:
     return status;
 }
 
+/* ---- wide collapse: greedy vs cost-optimal, the cost model's fit ---- */
+
+/* The trees the wide modes compare: binned SAH (leaf 1), the same tree
+ * optimized (insertion, `iters` batches, seed 1, no time limit: the same
+ * tree on every run) and, for the fit only, the binned tree collapsed by SAH
+ * to leaves of up to 4 and 8 triangles (other wide trees). */
+enum { WT_BINNED, WT_OPT, WT_COLL4, WT_COLL8, WT_COUNT };
+static const char *wt_names[WT_COUNT] = {"binned", "optimized", "binned_collapse4",
+                                         "binned_collapse8"};
+
+static int wide_trees(const mesh_t *m, uint64_t iters, int ntrees, bvh_t *trees, char *err,
+                      size_t errlen)
+{
+    bvh_build_opts bo;
+    bvh_build_opts_default(&bo);
+    bo.max_leaf = 1;
+    if (bvh_build(m, &bo, &trees[WT_BINNED], err, errlen))
+        return -1;
+    for (int i = 1; i < ntrees; i++)
+        if (bvh_copy(&trees[i], &trees[WT_BINNED], err, errlen))
+            return -1;
+    opt_params op;
+    opt_params_default(&op);
+    op.max_iterations = iters;
+    op.time_limit_s = 0;
+    op.seed = 1;
+    opt_result r;
+    if (opt_run(&trees[WT_OPT], m, &op, &r, err, errlen))
+        return -1;
+    opt_result_free(&r);
+    for (int i = WT_COLL4; i < ntrees; i++)
+        if (bvh_collapse(&trees[i], m, BVH_COST_DEFAULT, i == WT_COLL4 ? 4 : 8, err, errlen))
+            return -1;
+    return 0;
+}
+
+/* One traced variant: a tree's layout with one collapse. */
+typedef struct wide_var {
+    trace_bvh tb;
+    const char *tree, *collapse;
+    double sah, best_prim, best_shadow, best_bin_prim, best_bin_shadow;
+    bench_trace_res work, bin_work;
+} wide_var;
+
+static double per_ray(uint64_t x, uint64_t rays)
+{
+    return rays ? (double)x / (double)rays : 0.0;
+}
+
+/* bench_trace wide FILE RAYS REPS ITERS [fit]: every variant's wide cost,
+ * bytes per triangle, work per ray and CPU seconds (fast and binary walk, the
+ * variants interleaved REPS times, best sample). With fit: the collapsed
+ * trees too, and a least-squares fit of the fast walk's seconds per ray on
+ * (1, nodes, packs, triangle lanes) per ray over the variants; the ratios
+ * pack/node and tri/node are the model's constants (trace.h). */
+static int cmd_wide(const char *path, const char *rays_path, int reps, uint64_t iters, int fit)
+{
+    char err[512], name[256];
+    mesh_t m;
+    bench_rays rs;
+    if (bench_load_mesh("bench_trace", path, &m, name, sizeof name))
+        return 1;
+    if (bench_rays_read(rays_path, &rs)) {
+        fprintf(stderr, "bench_trace: cannot read %s\n", rays_path);
+        mesh_free(&m);
+        return 1;
+    }
+    int ntrees = fit ? WT_COUNT : 2, nv = 0, status = 1;
+    bvh_t trees[WT_COUNT];
+    wide_var v[2 * WT_COUNT];
+    memset(trees, 0, sizeof trees);
+    memset(v, 0, sizeof v);
+    double t0 = bench_cpu_process();
+    if (wide_trees(&m, iters, ntrees, trees, err, sizeof err)) {
+        fprintf(stderr, "bench_trace: %s: %s\n", path, err);
+        goto out;
+    }
+    bench_rec("wide_trees", "scene=%s iters=%llu sec=%.3f", name, (unsigned long long)iters,
+              bench_cpu_process() - t0);
+    for (int ti = 0; ti < ntrees; ti++)
+        for (int g = 0; g < 2; g++) {
+            wide_var *w = &v[nv];
+            unsigned lay = TRACE_LAYOUT_FAST | (g ? TRACE_LAYOUT_GREEDY : 0);
+            if (trace_bvh_build_layout(&w->tb, &trees[ti], &m, lay, err, sizeof err)) {
+                fprintf(stderr, "bench_trace: %s: %s\n", path, err);
+                goto out;
+            }
+            nv++;
+            w->tree = wt_names[ti];
+            w->collapse = g ? "greedy" : "dp";
+            w->sah = bvh_cost(&trees[ti], BVH_COST_DEFAULT);
+            w->best_prim = w->best_shadow = w->best_bin_prim = w->best_bin_shadow = INFINITY;
+            bench_trace_set(&w->tb, &rs, BENCH_FAST, 1, NULL, NULL, &w->work);
+            bench_trace_set(&w->tb, &rs, BENCH_ROBUST, 1, NULL, NULL, &w->bin_work);
+        }
+    for (int r = 0; r < reps; r++)
+        for (int i = 0; i < nv; i++) {
+            bench_trace_res res;
+            bench_trace_timed(&v[i].tb, &rs, BENCH_FAST, BENCH_MIN_SAMPLE, &res);
+            v[i].best_prim = fmin(v[i].best_prim, res.prim_sec);
+            v[i].best_shadow = fmin(v[i].best_shadow, res.shadow_sec);
+            if (!fit) {
+                bench_trace_timed(&v[i].tb, &rs, BENCH_ROBUST, BENCH_MIN_SAMPLE, &res);
+                v[i].best_bin_prim = fmin(v[i].best_bin_prim, res.prim_sec);
+                v[i].best_bin_shadow = fmin(v[i].best_bin_shadow, res.shadow_sec);
+            }
+        }
+    size_t np = rs.nprimary, ns = rs.n - rs.nprimary;
+    for (int i = 0; i < nv; i++) {
+        const wide_var *w = &v[i];
+        const trace_counters *p = &w->work.prim, *q = &w->work.shadow;
+        int width = w->tb.n8 ? 8 : 4;
+        bench_rec("wide",
+                  "scene=%s tree=%s collapse=%s sah=%.6g wide_cost=%.6g width=%d bytes_per_tri=%.1f "
+                  "wide_nodes=%u packs=%u prim_nodes=%.4g prim_packs=%.4g prim_tris=%.4g "
+                  "shadow_nodes=%.4g shadow_packs=%.4g shadow_tris=%.4g prim_mrays=%.4g "
+                  "shadow_mrays=%.4g bin_prim_mrays=%.4g bin_shadow_mrays=%.4g "
+                  "bin_prim_nodes=%.4g bin_shadow_nodes=%.4g",
+                  name, w->tree, w->collapse, w->sah, trace_bvh_wide_cost(&w->tb, width), width,
+                  (double)trace_bvh_bytes(&w->tb) / (double)(m.ntris ? m.ntris : 1),
+                  width == 8 ? w->tb.n8count : w->tb.n4count,
+                  width == 8 ? w->tb.p8count : w->tb.p4count, per_ray(p->nodes, p->rays),
+                  per_ray(p->packs, p->rays), per_ray(p->tris, p->rays),
+                  per_ray(q->nodes, q->rays), per_ray(q->packs, q->rays),
+                  per_ray(q->tris, q->rays), (double)np / w->best_prim * 1e-6,
+                  (double)ns / w->best_shadow * 1e-6, (double)np / w->best_bin_prim * 1e-6,
+                  (double)ns / w->best_bin_shadow * 1e-6,
+                  per_ray(w->bin_work.prim.nodes, w->bin_work.prim.rays),
+                  per_ray(w->bin_work.shadow.nodes, w->bin_work.shadow.rays));
+    }
+    if (fit) {
+        /* per ray kind: rows (1, nodes, packs, tris) -> ns per ray */
+        for (int kind = 0; kind < 2; kind++) {
+            double a[4][5] = {{0}};
+            for (int i = 0; i < nv; i++) {
+                const trace_counters *c = kind ? &v[i].work.shadow : &v[i].work.prim;
+                double x[4] = {1.0, per_ray(c->nodes, c->rays), per_ray(c->packs, c->rays),
+                               per_ray(c->tris, c->rays)};
+                double y = (kind ? v[i].best_shadow : v[i].best_prim) /
+                           (double)(c->rays ? c->rays : 1) * 1e9;
+                for (int r = 0; r < 4; r++) {
+                    for (int k = 0; k < 4; k++)
+                        a[r][k] += x[r] * x[k];
+                    a[r][4] += x[r] * y;
+                }
+            }
+            for (int c = 0; c < 4; c++) { /* Gauss-Jordan, partial pivoting */
+                int piv = c;
+                for (int r = c + 1; r < 4; r++)
+                    if (fabs(a[r][c]) > fabs(a[piv][c]))
+                        piv = r;
+                for (int k = 0; k < 5; k++) {
+                    double tmp = a[c][k];
+                    a[c][k] = a[piv][k];
+                    a[piv][k] = tmp;
+                }
+                if (a[c][c] == 0.0)
+                    continue;
+                for (int r = 0; r < 4; r++) {
+                    if (r == c)
+                        continue;
+                    double f = a[r][c] / a[c][c];
+                    for (int k = c; k < 5; k++)
+                        a[r][k] -= f * a[c][k];
+                }
+            }
+            double b[4];
+            for (int c = 0; c < 4; c++)
+                b[c] = a[c][c] != 0.0 ? a[c][4] / a[c][c] : 0.0;
+            bench_rec("wide_fit",
+                      "scene=%s rays=%s variants=%d ns_ray=%.4g ns_node=%.4g ns_pack=%.4g "
+                      "ns_tri=%.4g pack_per_node=%.4g tri_per_node=%.4g",
+                      name, kind ? "shadow" : "primary", nv, b[0], b[1], b[2], b[3],
+                      b[1] > 0 ? b[2] / b[1] : 0.0, b[1] > 0 ? b[3] / b[1] : 0.0);
+        }
+    }
+    status = 0;
+out:
+    for (int i = 0; i < nv; i++)
+        trace_bvh_free(&v[i].tb);
+    for (int i = 0; i < WT_COUNT; i++)
+        bvh_free(&trees[i]);
+    bench_rays_free(&rs);
+    mesh_free(&m);
+    return status;
+}
+
 int main(int argc, char **argv)
 {
+    if ((argc == 6 || argc == 7) && !strcmp(argv[1], "wide"))
+        return cmd_wide(argv[2], argv[3], atoi(argv[4]) > 0 ? atoi(argv[4]) : 3,
+                        strtoull(argv[5], NULL, 10), argc == 7 && !strcmp(argv[6], "fit"));
     if (argc == 6 && !strcmp(argv[1], "rays"))
         return cmd_rays(argv[2], atoi(argv[3]), atoi(argv[4]), argv[5]);
     if (argc == 7 && !strcmp(argv[1], "run"))
         return cmd_run(argv[2], argv[3], atoi(argv[4]) > 0 ? atoi(argv[4]) : 5,
                        strtod(argv[5], NULL), argv[6]);
     fprintf(stderr, "usage: bench_trace rays FILE W H OUT.rays\n"
-                    "       bench_trace run FILE RAYS REPS WORK EMBREE_HITS|-\n");
+                    "       bench_trace run FILE RAYS REPS WORK EMBREE_HITS|-\n"
+                    "       bench_trace wide FILE RAYS REPS ITERS [fit]\n");
     return 2;
 }

@@ -140,16 +140,29 @@ typedef struct trace_tri8 {
  *          + sum over wide leaves L of SA(L) * (PACK * packs(L) + TRI * |L|)) / SA(root)
  * with packs(L) = ceil(|L| / lanes). A wide leaf is a binary subtree (its
  * stored triangles are one contiguous range) of at most MAX_PACKS packs.
- * Units: one wide node visit = 1. Fitted to this CPU's walks by
- *   make bench-bins && build/bench/bench_trace fit SCENE...
- * (least squares of the CPU time per ray on nodes, packs and triangle lanes
- * per ray, over several collapses of each scene; see bench_trace.c). */
+ * Units: one wide node visit = 1. Fitted to this CPU's 8-wide walk (AMD EPYC
+ * Zen 5, 2 cores shared, gcc -O2) by
+ *   make bench-bins
+ *   build/bench/bench_trace rays SCENE 256 192 /tmp/s.rays
+ *   build/bench/bench_trace wide SCENE /tmp/s.rays 3 200 fit
+ * which times 28 collapses of the binned and the optimized tree (the DP under
+ * several pack costs and leaf limits, the greedy one) interleaved, and fits
+ * the CPU time per ray by least squares on (1, wide nodes, packs) per ray
+ * (the lanes' own share cannot be told apart from the packs': triangle
+ * tests ~ packs x fill, so TRI = 0). Measured ns per node / per pack, their
+ * ratio (primary rays; shadow rays): oa_thor inside 9.4 / 12.5, 1.33 (8.3 /
+ * 7.6, 0.92); cyberparcour01 inside 8.1 / 5.2, 0.65 (6.0 / 10.8, 1.82).
+ * Armadillo and sphere_100k vary too little between collapses for a fit
+ * (their time per ray is 40-150 ns of ray set-up and memory latency beside
+ * ~2-7 nodes). PACK = 1.2, the mean ratio. A wide node of a 4-wide tree is
+ * cheaper but so is its pack: the 4-wide walk (CPUs without AVX2) was not
+ * fitted on its own and uses the same constants. */
 #define TRACE_WIDE4_COST_NODE 1.0
-#define TRACE_WIDE4_COST_PACK 1.0
+#define TRACE_WIDE4_COST_PACK 1.2
 #define TRACE_WIDE4_COST_TRI 0.0
 #define TRACE_WIDE4_MAX_PACKS 4
 #define TRACE_WIDE8_COST_NODE 1.0
-#define TRACE_WIDE8_COST_PACK 1.0
+#define TRACE_WIDE8_COST_PACK 1.2
 #define TRACE_WIDE8_COST_TRI 0.0
 #define TRACE_WIDE8_MAX_PACKS 4
 
@@ -230,6 +243,22 @@ enum {
 int trace_bvh_build_layout(trace_bvh *out, const bvh_t *t, const mesh_t *m, unsigned layouts,
                            char *err, size_t errlen);
 int trace_bvh_build(trace_bvh *out, const bvh_t *t, const mesh_t *m, char *err, size_t errlen);
+
+/* A cost model of the wide walks (the constants above are the default):
+ * NODE, PACK and TRI as in the formula, leaves of at most max_packs packs. */
+typedef struct trace_wide_model {
+    double node, pack, tri;
+    uint32_t max_packs; /* >= 1 */
+} trace_wide_model;
+
+/* trace_bvh_build_layout with the cost-optimal collapse minimizing other
+ * models (m4 for the 4-wide tree, m8 for the 8-wide one; NULL: the default)
+ * - for fitting and measuring the model (bench_trace fit); the wide cost
+ * reported by trace_bvh_wide_cost stays the default model's. A model with a
+ * negative or non-finite constant or max_packs 0 is BVH_EINVAL. */
+int trace_bvh_build_model(trace_bvh *out, const bvh_t *t, const mesh_t *m, unsigned layouts,
+                          const trace_wide_model *m4, const trace_wide_model *m8, char *err,
+                          size_t errlen);
 void trace_bvh_free(trace_bvh *tb);
 size_t trace_bvh_bytes(const trace_bvh *tb);
 

@@ -435,16 +435,18 @@ typedef struct wide_model {
     uint32_t max_leaf; /* largest leaf made from an inner subtree */
 } wide_model;
 
-static int wide_model_of(int width, wide_model *wm)
+static int wide_model_of(int width, const trace_wide_model *tm, wide_model *wm)
 {
-    if (width == 4)
-        *wm = (wide_model){4, 4, TRACE_WIDE4_COST_NODE, TRACE_WIDE4_COST_PACK,
-                           TRACE_WIDE4_COST_TRI, 4 * TRACE_WIDE4_MAX_PACKS};
-    else if (width == 8)
-        *wm = (wide_model){8, 8, TRACE_WIDE8_COST_NODE, TRACE_WIDE8_COST_PACK,
-                           TRACE_WIDE8_COST_TRI, 8 * TRACE_WIDE8_MAX_PACKS};
-    else
+    const trace_wide_model d4 = {TRACE_WIDE4_COST_NODE, TRACE_WIDE4_COST_PACK,
+                                 TRACE_WIDE4_COST_TRI, TRACE_WIDE4_MAX_PACKS},
+                           d8 = {TRACE_WIDE8_COST_NODE, TRACE_WIDE8_COST_PACK,
+                                 TRACE_WIDE8_COST_TRI, TRACE_WIDE8_MAX_PACKS};
+    if (width != 4 && width != 8)
         return 0;
+    if (!tm)
+        tm = width == 8 ? &d8 : &d4;
+    *wm = (wide_model){width, width, tm->node, tm->pack, tm->tri,
+                       (uint32_t)width * tm->max_packs};
     return 1;
 }
 
@@ -663,10 +665,11 @@ static int dp_emit(trace_bvh *tb, const wide_ctx *wc, const dp_tab *d, int write
 
 /* One cost-optimal wide tree: tables, a counting pass, the arrays, the
  * writing pass. */
-static int build_one_dp(trace_bvh *tb, const wide_ctx *wc, int width, char *err, size_t errlen)
+static int build_one_dp(trace_bvh *tb, const wide_ctx *wc, int width,
+                        const trace_wide_model *model, char *err, size_t errlen)
 {
     dp_tab d = {0};
-    wide_model_of(width, &d.wm);
+    wide_model_of(width, model, &d.wm);
     int w8 = width == 8, rc = dp_solve(tb, wc, &d);
     uint32_t rref, rcnt, count, depth;
     if (!rc) {
@@ -698,7 +701,7 @@ static int build_one_dp(trace_bvh *tb, const wide_ctx *wc, int width, char *err,
 }
 
 int trace_collapse_wide(trace_bvh *tb, const unsigned char *swapped, int width, int greedy,
-                        char *err, size_t errlen)
+                        const trace_wide_model *model, char *err, size_t errlen)
 {
     if (width != 4 && width != 8)
         return bvh_seterr(err, errlen, BVH_EINVAL, "trace: no %d-wide layout", width);
@@ -713,17 +716,18 @@ int trace_collapse_wide(trace_bvh *tb, const unsigned char *swapped, int width, 
     if (greedy) {
         rc = build_one_greedy(tb, &wc, wk, err, errlen);
     } else {
-        rc = build_one_dp(tb, &wc, width, err, errlen);
+        rc = build_one_dp(tb, &wc, width, model, err, errlen);
         /* The greedy tree as well, kept when the model says it is cheaper:
          * its leaf merging (merge_leaves) joins leaves of different binary
          * subtrees, which the dynamic program cannot (deep chains over
-         * nearly nested boxes, e.g. piles of identical triangles). */
+         * nearly nested boxes, e.g. piles of identical triangles). Not with
+         * a caller's model: that is for measuring the DP itself. */
         trace_bvh g = *tb;
         if (width == 8)
             g.n8 = NULL, g.p8 = NULL, g.n8count = g.p8count = 0;
         else
             g.n4 = NULL, g.p4 = NULL, g.n4count = g.p4count = 0;
-        if (!rc && build_one_greedy(&g, &wc, wk, err, errlen) == BVH_OK &&
+        if (!rc && !model && build_one_greedy(&g, &wc, wk, err, errlen) == BVH_OK &&
             trace_bvh_wide_cost(&g, width) < trace_bvh_wide_cost(tb, width)) {
             trace_bvh t = *tb;
             *tb = g;
@@ -741,7 +745,7 @@ int trace_collapse_wide(trace_bvh *tb, const unsigned char *swapped, int width, 
 double trace_bvh_wide_cost(const trace_bvh *tb, int width)
 {
     wide_model wm;
-    if (!wide_model_of(width, &wm) || (width == 8 ? !tb->n8 : !tb->n4))
+    if (!wide_model_of(width, NULL, &wm) || (width == 8 ? !tb->n8 : !tb->n4))
         return NAN;
     uint32_t rref = width == 8 ? tb->root8_ref : tb->root4_ref;
     uint32_t rcnt = width == 8 ? tb->root8_cnt : tb->root4_cnt;

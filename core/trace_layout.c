@@ -346,7 +346,8 @@ static int all_stack_bounds(trace_bvh *tb, char *err, size_t errlen)
  * TRACE_LAYOUT_FAST on an AVX2 CPU the 4-wide tree is added only when the
  * 8-wide walks' fixed stacks cannot hold this tree, so that trace_closest4 /
  * trace_occluded4 take the same walk as with every layout built. */
-static int build_wides(trace_bvh *tb, unsigned layouts, const unsigned char *swapped, char *err,
+static int build_wides(trace_bvh *tb, unsigned layouts, const unsigned char *swapped,
+                       const trace_wide_model *m4, const trace_wide_model *m8, char *err,
                        size_t errlen)
 {
     int avx2 = trace_cpu_avx2(), fast = (layouts & TRACE_LAYOUT_FAST) != 0;
@@ -355,21 +356,36 @@ static int build_wides(trace_bvh *tb, unsigned layouts, const unsigned char *swa
     int want4 = (layouts & TRACE_LAYOUT_WIDE4) || (fast && !avx2);
     int rc = BVH_OK;
     if (want8)
-        rc = trace_collapse_wide(tb, swapped, 8, greedy, err, errlen);
+        rc = trace_collapse_wide(tb, swapped, 8, greedy, m8, err, errlen);
     if (!rc && want8 && fast && !want4) {
         if (stack_bounds(tb, 8, tb->n8count, tb->root8_ref, &tb->stack8, &tb->stack8_any))
             rc = bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory for the trace layout");
         want4 = tb->stack8 > 7 * TRACE_STACK8 || tb->stack8_any > TRACE_STACK8_ANY;
     }
     if (!rc && want4)
-        rc = trace_collapse_wide(tb, swapped, 4, greedy, err, errlen);
+        rc = trace_collapse_wide(tb, swapped, 4, greedy, m4, err, errlen);
     return rc;
+}
+
+static int model_ok(const trace_wide_model *w)
+{
+    return !w || (isfinite(w->node) && isfinite(w->pack) && isfinite(w->tri) && w->node >= 0 &&
+                  w->pack >= 0 && w->tri >= 0 && w->max_packs >= 1 && w->max_packs <= 1024);
 }
 
 int trace_bvh_build_layout(trace_bvh *out, const bvh_t *t, const mesh_t *m, unsigned layouts,
                            char *err, size_t errlen)
 {
+    return trace_bvh_build_model(out, t, m, layouts, NULL, NULL, err, errlen);
+}
+
+int trace_bvh_build_model(trace_bvh *out, const bvh_t *t, const mesh_t *m, unsigned layouts,
+                          const trace_wide_model *m4, const trace_wide_model *m8, char *err,
+                          size_t errlen)
+{
     memset(out, 0, sizeof *out);
+    if (!model_ok(m4) || !model_ok(m8))
+        return bvh_seterr(err, errlen, BVH_EINVAL, "trace: wide cost model out of range");
     if (layouts & ~(unsigned)TRACE_LAYOUT_ALL_FLAGS)
         return bvh_seterr(err, errlen, BVH_EINVAL, "trace: unknown layout flags 0x%x", layouts);
     if (!t || !m || !t->nnodes || t->root >= t->nnodes)
@@ -389,7 +405,7 @@ int trace_bvh_build_layout(trace_bvh *out, const bvh_t *t, const mesh_t *m, unsi
     }
     int rc = build_binary(out, t, m, ninner, swapped, err, errlen);
     if (!rc)
-        rc = build_wides(out, layouts, swapped, err, errlen);
+        rc = build_wides(out, layouts, swapped, m4, m8, err, errlen);
     free(swapped);
     if (!rc)
         rc = all_stack_bounds(out, err, errlen);

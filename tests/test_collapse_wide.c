@@ -482,6 +482,42 @@ static void t_cost_api(void)
     mesh_free(&m);
 }
 
+/* Other models (trace_bvh_build_model): bad constants rejected, valid ones
+ * give other well-formed trees with the same hits. */
+static void t_other_models(void)
+{
+    mesh_t m;
+    CHECK(mk_soup(&m, 2000, 21, 0.08) == 0);
+    bvh_t t;
+    trace_bvh tb;
+    CHECK(mk_tree(&m, BVH_BUILD_SAH_BINNED, 1, &t, &tb) == 0);
+    trace_bvh_free(&tb);
+    char err[256] = "";
+    const trace_wide_model bad[] = {{-1, 1, 0, 1}, {1, NAN, 0, 1}, {1, 1, INFINITY, 1},
+                                    {1, 1, 0, 0}};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        memset(&tb, 0xab, sizeof tb);
+        CHECKF(trace_bvh_build_model(&tb, &t, &m, TRACE_LAYOUT_ALL, &bad[i], NULL, err,
+                                     sizeof err) == BVH_EINVAL && err[0] && !tb.n2,
+               "bad model %zu accepted", i);
+        CHECK(trace_bvh_build_model(&tb, &t, &m, TRACE_LAYOUT_ALL, NULL, &bad[i], err,
+                                    sizeof err) == BVH_EINVAL && !tb.n2);
+    }
+    const trace_wide_model ok[] = {{1, 0.1, 0, 4}, {1, 5, 0.5, 1}, {0, 1, 0, 2}};
+    for (size_t i = 0; i < sizeof ok / sizeof ok[0]; i++) {
+        CHECKF(trace_bvh_build_model(&tb, &t, &m, TRACE_LAYOUT_ALL, &ok[i], &ok[i], err,
+                                     sizeof err) == 0, "%s", err);
+        CHECKF(check_wide(&tb, 4, err, sizeof err) == 0, "model %zu: %s", i, err);
+        CHECKF(check_wide(&tb, 8, err, sizeof err) == 0, "model %zu: %s", i, err);
+        cmp_stats cs;
+        memset(&cs, 0, sizeof cs);
+        CHECKF(check_rand_rays(&m, &tb, 5 + i, 200, &cs) == 0, "model %zu: %s", i, cs.msg);
+        trace_bvh_free(&tb);
+    }
+    bvh_free(&t);
+    mesh_free(&m);
+}
+
 static const test_case cases[] = {
     {"collapse_gen_sphere", t_gen_sphere},
     {"collapse_gen_soup", t_gen_soup},
@@ -494,6 +530,7 @@ static const test_case cases[] = {
     {"collapse_deep_chains", t_deep_chains},
     {"collapse_scenes", t_scenes},
     {"collapse_cost_api", t_cost_api},
+    {"collapse_other_models", t_other_models},
     {NULL, NULL},
 };
 

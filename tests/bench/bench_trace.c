@@ -203,25 +203,20 @@ out:
 
 /* ---- wide collapse: greedy vs cost-optimal, the cost model's fit ---- */
 
-/* The trees the wide modes compare: binned SAH (leaf 1), the same tree
+/* The trees the wide modes compare: binned SAH (leaf 1) and the same tree
  * optimized (insertion, `iters` batches, seed 1, no time limit: the same
- * tree on every run) and, for the fit only, the binned tree collapsed by SAH
- * to leaves of up to 4 and 8 triangles (other wide trees). */
-enum { WT_BINNED, WT_OPT, WT_COLL4, WT_COLL8, WT_COUNT };
-static const char *wt_names[WT_COUNT] = {"binned", "optimized", "binned_collapse4",
-                                         "binned_collapse8"};
+ * tree on every run). */
+enum { WT_BINNED, WT_OPT, WT_COUNT };
+static const char *wt_names[WT_COUNT] = {"binned", "optimized"};
 
-static int wide_trees(const mesh_t *m, uint64_t iters, int ntrees, bvh_t *trees, char *err,
-                      size_t errlen)
+static int wide_trees(const mesh_t *m, uint64_t iters, bvh_t *trees, char *err, size_t errlen)
 {
     bvh_build_opts bo;
     bvh_build_opts_default(&bo);
     bo.max_leaf = 1;
-    if (bvh_build(m, &bo, &trees[WT_BINNED], err, errlen))
+    if (bvh_build(m, &bo, &trees[WT_BINNED], err, errlen) ||
+        bvh_copy(&trees[WT_OPT], &trees[WT_BINNED], err, errlen))
         return -1;
-    for (int i = 1; i < ntrees; i++)
-        if (bvh_copy(&trees[i], &trees[WT_BINNED], err, errlen))
-            return -1;
     opt_params op;
     opt_params_default(&op);
     op.max_iterations = iters;
@@ -231,11 +226,13 @@ static int wide_trees(const mesh_t *m, uint64_t iters, int ntrees, bvh_t *trees,
     if (opt_run(&trees[WT_OPT], m, &op, &r, err, errlen))
         return -1;
     opt_result_free(&r);
-    for (int i = WT_COLL4; i < ntrees; i++)
-        if (bvh_collapse(&trees[i], m, BVH_COST_DEFAULT, i == WT_COLL4 ? 4 : 8, err, errlen))
-            return -1;
     return 0;
 }
+
+/* The fit's other collapses: the DP under these pack costs (node = 1, tri =
+ * 0) with leaves of one or four packs, giving wide trees of other shapes. */
+static const double fit_pack[] = {0.3, 0.6, 1.0, 1.6, 2.5, 4.0};
+#define FIT_MODELS (2 * (int)(sizeof fit_pack / sizeof fit_pack[0]))
 
 /* One traced variant: a tree's layout with one collapse. */
 typedef struct wide_var {
@@ -250,12 +247,13 @@ static double per_ray(uint64_t x, uint64_t rays)
     return rays ? (double)x / (double)rays : 0.0;
 }
 
-/* bench_trace wide FILE RAYS REPS ITERS [fit]: every variant's wide cost,
- * bytes per triangle, work per ray and CPU seconds (fast and binary walk, the
- * variants interleaved REPS times, best sample). With fit: the collapsed
- * trees too, and a least-squares fit of the fast walk's seconds per ray on
- * (1, nodes, packs, triangle lanes) per ray over the variants; the ratios
- * pack/node and tri/node are the model's constants (trace.h). */
+/* bench_trace wide FILE RAYS REPS ITERS [fit]: for the binned and the
+ * optimized tree, the DP and the greedy collapse: wide cost, bytes per
+ * triangle, work per ray and CPU seconds (fast and binary walk, the variants
+ * interleaved REPS times, best sample). With fit: also the DP under other
+ * models (fit_pack), and a least-squares fit of the fast walk's nanoseconds
+ * per ray on (1, nodes, packs) per ray over all variants, per ray kind; the
+ * ratio pack/node is the model's PACK (trace.h). */
 static int cmd_wide(const char *path, const char *rays_path, int reps, uint64_t iters, int fit)
 {
     char err[512], name[256];
@@ -268,29 +266,39 @@ static int cmd_wide(const char *path, const char *rays_path, int reps, uint64_t 
         mesh_free(&m);
         return 1;
     }
-    int ntrees = fit ? WT_COUNT : 2, nv = 0, status = 1;
+    int nv = 0, status = 1, per_tree = 2 + (fit ? FIT_MODELS : 0);
     bvh_t trees[WT_COUNT];
-    wide_var v[2 * WT_COUNT];
+    wide_var v[WT_COUNT * (2 + FIT_MODELS)];
+    char labels[WT_COUNT * (2 + FIT_MODELS)][32];
     memset(trees, 0, sizeof trees);
     memset(v, 0, sizeof v);
     double t0 = bench_cpu_process();
-    if (wide_trees(&m, iters, ntrees, trees, err, sizeof err)) {
+    if (wide_trees(&m, iters, trees, err, sizeof err)) {
         fprintf(stderr, "bench_trace: %s: %s\n", path, err);
         goto out;
     }
     bench_rec("wide_trees", "scene=%s iters=%llu sec=%.3f", name, (unsigned long long)iters,
               bench_cpu_process() - t0);
-    for (int ti = 0; ti < ntrees; ti++)
-        for (int g = 0; g < 2; g++) {
+    for (int ti = 0; ti < WT_COUNT; ti++)
+        for (int g = 0; g < per_tree; g++) {
             wide_var *w = &v[nv];
-            unsigned lay = TRACE_LAYOUT_FAST | (g ? TRACE_LAYOUT_GREEDY : 0);
-            if (trace_bvh_build_layout(&w->tb, &trees[ti], &m, lay, err, sizeof err)) {
+            unsigned lay = TRACE_LAYOUT_FAST | (g == 1 ? TRACE_LAYOUT_GREEDY : 0);
+            trace_wide_model wm = {1.0, 0.0, 0.0, 1};
+            if (g >= 2) {
+                wm.pack = fit_pack[(g - 2) / 2];
+                wm.max_packs = (g - 2) % 2 ? 4 : 1;
+                snprintf(labels[nv], sizeof labels[nv], "dp_p%.2g_m%u", wm.pack, wm.max_packs);
+            } else {
+                snprintf(labels[nv], sizeof labels[nv], "%s", g ? "greedy" : "dp");
+            }
+            if (trace_bvh_build_model(&w->tb, &trees[ti], &m, lay, g >= 2 ? &wm : NULL,
+                                      g >= 2 ? &wm : NULL, err, sizeof err)) {
                 fprintf(stderr, "bench_trace: %s: %s\n", path, err);
                 goto out;
             }
             nv++;
             w->tree = wt_names[ti];
-            w->collapse = g ? "greedy" : "dp";
+            w->collapse = labels[nv - 1];
             w->sah = bvh_cost(&trees[ti], BVH_COST_DEFAULT);
             w->best_prim = w->best_shadow = w->best_bin_prim = w->best_bin_shadow = INFINITY;
             bench_trace_set(&w->tb, &rs, BENCH_FAST, 1, NULL, NULL, &w->work);
@@ -332,49 +340,49 @@ static int cmd_wide(const char *path, const char *rays_path, int reps, uint64_t 
                   per_ray(w->bin_work.shadow.nodes, w->bin_work.shadow.rays));
     }
     if (fit) {
-        /* per ray kind: rows (1, nodes, packs, tris) -> ns per ray */
+        /* per ray kind: rows (1, nodes, packs) -> ns per ray (the lanes'
+         * share cannot be told from the packs': tris ~ packs x fill) */
         for (int kind = 0; kind < 2; kind++) {
-            double a[4][5] = {{0}};
+            double a[3][4] = {{0}};
             for (int i = 0; i < nv; i++) {
                 const trace_counters *c = kind ? &v[i].work.shadow : &v[i].work.prim;
-                double x[4] = {1.0, per_ray(c->nodes, c->rays), per_ray(c->packs, c->rays),
-                               per_ray(c->tris, c->rays)};
+                double x[3] = {1.0, per_ray(c->nodes, c->rays), per_ray(c->packs, c->rays)};
                 double y = (kind ? v[i].best_shadow : v[i].best_prim) /
                            (double)(c->rays ? c->rays : 1) * 1e9;
-                for (int r = 0; r < 4; r++) {
-                    for (int k = 0; k < 4; k++)
+                for (int r = 0; r < 3; r++) {
+                    for (int k = 0; k < 3; k++)
                         a[r][k] += x[r] * x[k];
-                    a[r][4] += x[r] * y;
+                    a[r][3] += x[r] * y;
                 }
             }
-            for (int c = 0; c < 4; c++) { /* Gauss-Jordan, partial pivoting */
+            for (int c = 0; c < 3; c++) { /* Gauss-Jordan, partial pivoting */
                 int piv = c;
-                for (int r = c + 1; r < 4; r++)
+                for (int r = c + 1; r < 3; r++)
                     if (fabs(a[r][c]) > fabs(a[piv][c]))
                         piv = r;
-                for (int k = 0; k < 5; k++) {
+                for (int k = 0; k < 4; k++) {
                     double tmp = a[c][k];
                     a[c][k] = a[piv][k];
                     a[piv][k] = tmp;
                 }
                 if (a[c][c] == 0.0)
                     continue;
-                for (int r = 0; r < 4; r++) {
+                for (int r = 0; r < 3; r++) {
                     if (r == c)
                         continue;
                     double f = a[r][c] / a[c][c];
-                    for (int k = c; k < 5; k++)
+                    for (int k = c; k < 4; k++)
                         a[r][k] -= f * a[c][k];
                 }
             }
-            double b[4];
-            for (int c = 0; c < 4; c++)
-                b[c] = a[c][c] != 0.0 ? a[c][4] / a[c][c] : 0.0;
+            double b[3];
+            for (int c = 0; c < 3; c++)
+                b[c] = a[c][c] != 0.0 ? a[c][3] / a[c][c] : 0.0;
             bench_rec("wide_fit",
                       "scene=%s rays=%s variants=%d ns_ray=%.4g ns_node=%.4g ns_pack=%.4g "
-                      "ns_tri=%.4g pack_per_node=%.4g tri_per_node=%.4g",
-                      name, kind ? "shadow" : "primary", nv, b[0], b[1], b[2], b[3],
-                      b[1] > 0 ? b[2] / b[1] : 0.0, b[1] > 0 ? b[3] / b[1] : 0.0);
+                      "pack_per_node=%.4g",
+                      name, kind ? "shadow" : "primary", nv, b[0], b[1], b[2],
+                      b[1] > 0 ? b[2] / b[1] : 0.0);
         }
     }
     status = 0;

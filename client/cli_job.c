@@ -1,191 +1,188 @@
-/* cli_job.c - parsing of the job options shared by several commands. */
+/* cli_job.c - the job options of `run`, `trace`, `submit` and `batch`, read
+ * from core's parameter table (params.h): each row with a CLI option is one
+ * option (rows sharing an option take one value, the parts joined by the
+ * row's separator), and --help lists them in table order. */
 #include "cli_job.h"
 
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "cli_args.h"
+#include "params.h"
+
+/* The rows an option sets: the first row with that option and the rows right
+ * after it that share it. Returns how many (0 when no row has it). */
+static int rows_of(const char *opt, const param_def **rows, int max)
+{
+    int n = 0;
+    for (int i = PARAM_NONE + 1; i < PARAM_COUNT && n < max; i++) {
+        const param_def *d = param_get((param_id)i);
+        if (d->cli && !strcmp(d->cli, opt))
+            rows[n++] = d;
+        else if (n)
+            break;
+    }
+    return n;
+}
+
+static void default_text(const param_def *d, char *buf, size_t len)
+{
+    if (d->type == PT_ENUM)
+        snprintf(buf, len, "%s", d->names((int)d->def));
+    else if (d->type == PT_BOOL)
+        snprintf(buf, len, "%s", d->def ? "on" : "off");
+    else
+        snprintf(buf, len, "%.15g", d->def);
+}
 
 void cli_job_usage(FILE *f)
 {
-    fprintf(f,
-            "Build:\n"
-            "  --builder B        median | sah_binned | sah_sweep (default sah_binned)\n"
-            "  --leaf-size N      largest leaf of the built tree (default 1; must be 1 for insertion)\n"
-            "  --ct X, --ci Y     SAH cost constants C_T, C_I (default 1, 1)\n"
-            "Optimize:\n"
-            "  --optimizer O      insertion | rotation | annealing | none (default insertion)\n"
-            "  --selection S      comb | area | sum | min | random (insertion; default comb)\n"
-            "  --batch F          fraction of inner nodes moved per iteration (default 0.01)\n"
-            "  --max-iters N      stop after N iterations (batches / sweeps)\n"
-            "  --time-limit S     stop after S seconds\n"
-            "  --target-cost C    stop when the SAH cost reaches C\n"
-            "  --converge W,EPS   stop when the relative improvement over W iterations is below EPS\n"
-            "  --seed N           random seed; results are reproducible for a seed (default 1)\n"
-            "  --threads T        threads for rendering (default 1); the optimizer runs on one\n"
-            "                     (a 2-thread batch was measured slower here: core/optimize.h)\n"
-            "  --collapse         merge leaves afterwards where SAH says a leaf is cheaper\n"
-            "  --collapse-leaf N  largest leaf collapse may make (default 8)\n"
-            "Render (before and after optimization):\n"
-            "  --render WxH       render at this size and report render statistics\n"
-            "  --shadows on|off   shadow rays towards the light (default on)\n"
-            "  --tracer T         fast | binary: walk for the timed renders (default fast: 8-wide\n"
-            "                     with AVX2, else 4-wide; binary: the portable robust one)\n"
-            "  --repeats N        renders per tree; the median time is reported (default 3)\n"
-            "  --eye X,Y,Z --target X,Y,Z --up X,Y,Z --fov DEG   camera (default: fits the geometry, see\n"
-            "                     core/camera.h)\n"
-            "  --light X,Y,Z      point light (default: above and in front of the scene)\n");
+    fprintf(f, "Job options (the API's job parameters, core/params_table.h):\n");
+    for (int i = PARAM_NONE + 1; i < PARAM_COUNT; i++) {
+        const param_def *rows[4];
+        const param_def *d = param_get((param_id)i);
+        if (!d->cli || (i > 1 && param_get((param_id)(i - 1))->cli &&
+                        !strcmp(param_get((param_id)(i - 1))->cli, d->cli)))
+            continue;
+        int n = rows_of(d->cli, rows, 4);
+        char head[64], names[128] = "", def[96] = "";
+        snprintf(head, sizeof head, "%s%s%s", d->cli, d->meta ? " " : "", d->meta ? d->meta : "");
+        if (d->type == PT_ENUM) {
+            char list[100];
+            param_enum_list(d, " | ", list, sizeof list);
+            snprintf(names, sizeof names, ": %s", list);
+        }
+        /* no default for options that switch something on or have none */
+        if (d->type != PT_VEC3 && !(d->flags & PF_SWITCH) && !(n > 1 && d->sets >= 0)) {
+            size_t k = (size_t)snprintf(def, sizeof def, " (default ");
+            for (int r = 0; r < n && k < sizeof def; r++) {
+                if (r)
+                    def[k++] = PF_SEP_OF(d->flags);
+                default_text(rows[r], def + k, sizeof def - k);
+                k += strlen(def + k);
+            }
+            snprintf(def + k, sizeof def - k, ")");
+        }
+        fprintf(f, "  %-18s %s%s%s\n", head, d->help, names, def);
+    }
 }
 
-static int parse_named(const char *opt, const char *v, int r, const char *what)
+/* Parses text[0, n) as a value of the scalar row d into *out; 0 or -1. */
+static int scalar(const param_def *d, const char *text, size_t n, double *out)
 {
-    if (r != 0)
-        fprintf(stderr, "bvhopt: %s: unknown %s '%s'\n", opt, what, v);
-    return r != 0 ? -1 : 1;
+    char tok[64];
+    if (n == 0 || n >= sizeof tok)
+        return -1;
+    memcpy(tok, text, n);
+    tok[n] = 0;
+    char *end;
+    errno = 0;
+    double x;
+    if (d->type == PT_UINT) {
+        if (tok[0] < '0' || tok[0] > '9')
+            return -1;
+        x = (double)strtoull(tok, &end, 10);
+    } else {
+        x = strtod(tok, &end);
+    }
+    if (errno || *end || !param_in_range(d, x))
+        return -1;
+    *out = x;
+    return 0;
+}
+
+static int bad_value(const char *opt, const char *v, const param_def *const *rows, int n)
+{
+    char want[256] = "";
+    size_t k = 0;
+    for (int r = 0; r < n && k < sizeof want; r++) {
+        const param_def *d = rows[r];
+        char range[64];
+        param_range_text(d, range, sizeof range);
+        k += (size_t)snprintf(want + k, sizeof want - k, "%s%s %s", r ? ", " : "",
+                              d->type == PT_UINT ? "an integer in" : "a number in", range);
+    }
+    if (n > 1)
+        fprintf(stderr, "bvhopt: %s: '%s' is not %s (%s)\n", opt, v, rows[0]->meta, want);
+    else
+        fprintf(stderr, "bvhopt: %s: '%s' is not %s\n", opt, v, want);
+    return -1;
 }
 
 int cli_job_option(int argc, char **argv, int *i, job_params *p)
 {
     const char *a = argv[*i], *v;
-    uint64_t u;
-    double d;
-    if (!strcmp(a, "--builder")) {
-        if (!(v = cli_value(argc, argv, i)))
-            return -1;
-        return parse_named(a, v, bvh_builder_parse(v, &p->build.builder), "builder");
-    }
-    if (!strcmp(a, "--optimizer")) {
-        if (!(v = cli_value(argc, argv, i)))
-            return -1;
-        return parse_named(a, v, opt_method_parse(v, &p->opt.method), "optimizer");
-    }
-    if (!strcmp(a, "--selection")) {
-        if (!(v = cli_value(argc, argv, i)))
-            return -1;
-        return parse_named(a, v, opt_selection_parse(v, &p->opt.selection), "selection");
-    }
-    if (!strcmp(a, "--leaf-size")) {
-        if (cli_u64(argc, argv, i, 1, 255, &u))
-            return -1;
-        p->build.max_leaf = (uint32_t)u;
+    const param_def *rows[4];
+    int n = rows_of(a, rows, 4);
+    if (n == 0)
+        return 0;
+    const param_def *d = rows[0];
+    uint64_t given = 0;
+    for (int r = 0; r < n; r++)
+        given |= PARAM_BIT(rows[r]->id);
+    if (d->type == PT_BOOL && (d->flags & PF_SWITCH)) {
+        param_set_int(p, d, 1);
+        param_apply_given(p, given);
         return 1;
     }
-    if (!strcmp(a, "--ct") || !strcmp(a, "--ci")) {
-        if (cli_double(argc, argv, i, 1e-6, 1e6, &d))
-            return -1;
-        if (a[3] == 't')
-            p->build.cost.ct = d;
-        else
-            p->build.cost.ci = d;
-        p->opt.cost = p->build.cost;
-        return 1;
-    }
-    if (!strcmp(a, "--batch")) {
-        if (cli_double(argc, argv, i, 1e-6, 1.0, &p->opt.batch))
-            return -1;
-        return 1;
-    }
-    if (!strcmp(a, "--max-iters")) {
-        if (cli_u64(argc, argv, i, 0, 1000000000ull, &p->opt.max_iterations))
-            return -1;
-        return 1;
-    }
-    if (!strcmp(a, "--time-limit")) {
-        if (cli_double(argc, argv, i, 0, 1e7, &p->opt.time_limit_s))
-            return -1;
-        return 1;
-    }
-    if (!strcmp(a, "--target-cost")) {
-        if (cli_double(argc, argv, i, 0, 1e30, &p->opt.target_cost))
-            return -1;
-        return 1;
-    }
-    if (!strcmp(a, "--converge")) {
-        if (!(v = cli_value(argc, argv, i)))
-            return -1;
-        unsigned w;
-        double eps;
-        char tail;
-        if (sscanf(v, "%u,%lf%c", &w, &eps, &tail) != 2 || w < 1 || w > 1000000 || !(eps >= 0) ||
-            eps > 1) {
-            fprintf(stderr, "bvhopt: --converge: '%s' is not W,EPS (W in [1, 1e6], EPS in [0, 1])\n",
-                    v);
-            return -1;
-        }
-        p->opt.window = w;
-        p->opt.epsilon = eps;
-        return 1;
-    }
-    if (!strcmp(a, "--seed")) {
-        if (cli_u64(argc, argv, i, 0, UINT64_MAX, &p->opt.seed))
-            return -1;
-        return 1;
-    }
-    if (!strcmp(a, "--threads")) {
-        if (cli_u64(argc, argv, i, 1, 256, &u))
-            return -1;
-        p->opt.threads = (uint32_t)u;
-        p->rp.threads = (uint32_t)u;
-        return 1;
-    }
-    if (!strcmp(a, "--collapse")) {
-        p->collapse = 1;
-        return 1;
-    }
-    if (!strcmp(a, "--collapse-leaf")) {
-        if (cli_u64(argc, argv, i, 1, 255, &u))
-            return -1;
-        p->collapse = 1;
-        p->collapse_leaf = (uint32_t)u;
-        return 1;
-    }
-    if (!strcmp(a, "--render")) {
-        if (cli_size(argc, argv, i, 16384, &p->rp.width, &p->rp.height))
-            return -1;
-        p->render = 1;
-        return 1;
-    }
-    if (!strcmp(a, "--shadows")) {
-        if (!(v = cli_value(argc, argv, i)))
-            return -1;
+    if (!(v = cli_value(argc, argv, i)))
+        return -1;
+    switch (d->type) {
+    case PT_BOOL:
         if (strcmp(v, "on") && strcmp(v, "off")) {
-            fprintf(stderr, "bvhopt: --shadows: '%s' is not on or off\n", v);
+            fprintf(stderr, "bvhopt: %s: '%s' is not on or off\n", a, v);
             return -1;
         }
-        p->rp.shadows = !strcmp(v, "on");
-        return 1;
-    }
-    if (!strcmp(a, "--tracer")) {
-        if (!(v = cli_value(argc, argv, i)))
-            return -1;
-        if (render_tracer_parse(v, &p->rp.tracer)) {
-            fprintf(stderr, "bvhopt: --tracer: '%s' is not fast or binary\n", v);
+        param_set_int(p, d, !strcmp(v, "on"));
+        break;
+    case PT_ENUM: {
+        int e = param_enum_parse(d, v, 1); /* the CLI takes any case */
+        if (e < 0) {
+            char list[128];
+            param_enum_list(d, ", ", list, sizeof list);
+            fprintf(stderr, "bvhopt: %s: unknown %s '%s' (%s)\n", a, param_name(d), v, list);
             return -1;
         }
-        return 1;
+        param_set_int(p, d, e);
+        break;
     }
-    if (!strcmp(a, "--repeats")) {
-        if (cli_u64(argc, argv, i, 1, 100, &u))
-            return -1;
-        p->rp.repeats = (uint32_t)u;
-        return 1;
+    case PT_VEC3: {
+        double x[3];
+        const char *s = v;
+        for (int k = 0; k < 3; k++) {
+            char *end;
+            errno = 0;
+            x[k] = strtod(s, &end);
+            if (errno || end == s || !param_in_range(d, x[k]) || (k < 2 && *end != ',') ||
+                (k == 2 && *end)) {
+                fprintf(stderr, "bvhopt: %s: '%s' is not three numbers x,y,z (|x| <= %g)\n", a,
+                        v, d->hi);
+                return -1;
+            }
+            s = end + 1;
+        }
+        param_set_vec3(p, d, x);
+        break;
     }
-    if (!strcmp(a, "--eye") || !strcmp(a, "--target") || !strcmp(a, "--up")) {
-        double *dst = a[2] == 'e' ? p->rp.eye : a[2] == 't' ? p->rp.target : p->rp.up;
-        if (cli_vec3(argc, argv, i, dst))
-            return -1;
-        p->rp.has_camera = 1;
-        return 1;
+    default: { /* UINT / NUM, one or several parts */
+        double x[4];
+        const char *s = v;
+        char sep = PF_SEP_OF(d->flags);
+        for (int r = 0; r < n; r++) {
+            const char *end = r + 1 < n ? strchr(s, sep) : s + strlen(s);
+            if (!end && sep == 'x')
+                end = strchr(s, 'X');
+            if (!end || scalar(rows[r], s, (size_t)(end - s), &x[r]))
+                return bad_value(a, v, rows, n);
+            s = end + 1;
+        }
+        for (int r = 0; r < n; r++)
+            param_set_num(p, rows[r], x[r]);
+        break;
     }
-    if (!strcmp(a, "--fov")) {
-        if (cli_double(argc, argv, i, 1, 179, &p->rp.fov_deg))
-            return -1;
-        return 1;
     }
-    if (!strcmp(a, "--light")) {
-        if (cli_vec3(argc, argv, i, p->rp.light))
-            return -1;
-        p->rp.has_light = 1;
-        return 1;
-    }
-    return 0;
+    param_apply_given(p, given);
+    return 1;
 }

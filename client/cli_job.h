@@ -1,5 +1,5 @@
-/* cli_job.h - the job options shared by `run`, `trace` (and the remote
- * commands): builder, optimizer, termination, cost model, collapse, render. */
+/* cli_job.h - the job options shared by `run`, `trace`, `submit` and `batch`:
+ * one per row of core's parameter table with a CLI option (params_table.h). */
 #ifndef BVHOPT_CLI_JOB_H
 #define BVHOPT_CLI_JOB_H
 

@@ -467,7 +467,7 @@ int cmd_batch(int argc, char **argv)
         } else if (!strcmp(a, "--cancel-on-interrupt")) {
             bo.cancel_int = 1;
         } else if (!strcmp(a, "--keep-heatmap")) {
-            heatmap = 1;
+            heatmap = p.want_heatmap = 1;
         } else if (!strcmp(a, "--format")) {
             mesh_format mf;
             if (!(bo.format = cli_value(argc, argv, &i)))
@@ -503,7 +503,7 @@ int cmd_batch(int argc, char **argv)
         fprintf(stderr, "bvhopt batch: %s\n", err);
         return EXIT_USAGE;
     }
-    cJSON *request = remote_job_request(&p, NULL, heatmap, err, sizeof err);
+    cJSON *request = remote_job_request(&p, NULL, err, sizeof err);
     if (!request) {
         fprintf(stderr, "bvhopt batch: %s\n", err);
         return EXIT_USAGE;

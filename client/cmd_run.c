@@ -164,7 +164,7 @@ int cmd_run(int argc, char **argv)
         fprintf(stderr, "bvhopt run: --image and --heatmap need --render WxH\n");
         return EXIT_USAGE;
     }
-    p.want_image = image != NULL;
+    p.want_image = image != NULL; /* run keeps only the images it writes */
     p.want_heatmap = heat != NULL;
 
     char err[512];

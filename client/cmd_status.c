@@ -7,9 +7,7 @@
 #include "cli_args.h"
 #include "commands.h"
 #include "remote.h"
-
-static const char *const STATUSES[] = {"queued",    "running",     "done", "failed",
-                                       "cancelled", "interrupted", NULL};
+#include "service_limits.h"
 
 static const char *str_or(const cJSON *o, const char *path, const char *dflt)
 {
@@ -212,12 +210,10 @@ int cmd_list(int argc, char **argv)
         } else if (!strcmp(a, "--status")) {
             if (!(status = cli_value(argc, argv, &i)))
                 return EXIT_USAGE;
-            int k = 0;
-            while (STATUSES[k] && strcmp(STATUSES[k], status))
-                k++;
-            if (!STATUSES[k]) {
-                fprintf(stderr, "bvhopt list: --status: '%s' is not one of queued, running, done, "
-                                "failed, cancelled, interrupted\n", status);
+            if (!job_state_valid(status)) {
+                char names[128];
+                fprintf(stderr, "bvhopt list: --status: '%s' is not one of %s\n", status,
+                        job_state_list(names, sizeof names));
                 return EXIT_USAGE;
             }
         } else if (!strcmp(a, "--mesh")) {

@@ -152,7 +152,7 @@ int cmd_submit(int argc, char **argv)
         } else if (!strcmp(a, "--cancel-on-interrupt")) {
             cancel_int = 1;
         } else if (!strcmp(a, "--keep-heatmap")) {
-            heatmap = 1;
+            heatmap = p.want_heatmap = 1;
         } else if (!strcmp(a, "--format")) {
             mesh_format mf;
             if (!(format = cli_value(argc, argv, &i))) {
@@ -181,7 +181,7 @@ int cmd_submit(int argc, char **argv)
         fprintf(stderr, "bvhopt submit: %s\n", err);
         ex = EXIT_USAGE;
     }
-    cJSON *request = ex ? NULL : remote_job_request(&p, NULL, heatmap, err, sizeof err);
+    cJSON *request = ex ? NULL : remote_job_request(&p, NULL, err, sizeof err);
     if (!ex && !request) {
         fprintf(stderr, "bvhopt submit: %s\n", err);
         ex = EXIT_USAGE;

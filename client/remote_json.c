@@ -46,30 +46,6 @@ static int depth_of(const cJSON *v)
     return (cJSON_IsObject(v) || cJSON_IsArray(v)) ? d + 1 : d;
 }
 
-typedef struct membuf {
-    char *p;
-    size_t len, cap;
-} membuf;
-
-static int mem_fn(void *ctx, const void *data, size_t len)
-{
-    membuf *m = ctx;
-    if (m->len + len + 1 > m->cap) {
-        size_t cap = m->cap ? m->cap : 1024;
-        while (cap < m->len + len + 1)
-            cap *= 2;
-        char *p = realloc(m->p, cap);
-        if (!p)
-            return -1;
-        m->p = p;
-        m->cap = cap;
-    }
-    memcpy(m->p + m->len, data, len);
-    m->len += len;
-    m->p[m->len] = 0;
-    return 0;
-}
-
 static int file_fn(void *ctx, const void *data, size_t len)
 {
     return fwrite(data, 1, len, (FILE *)ctx) == len ? 0 : -1;
@@ -81,13 +57,13 @@ char *remote_json_text(const cJSON *v, int pretty)
         return pretty ? cJSON_Print(v) : cJSON_PrintUnformatted(v);
     membuf m = {0};
     json_out j;
-    json_init(&j, mem_fn, &m, pretty);
+    json_init(&j, membuf_write_fn, &m, pretty);
     walk(&j, v);
-    if (json_finish(&j) || !m.p) {
-        free(m.p);
+    if (json_finish(&j) || !m.data) {
+        membuf_free(&m);
         return NULL;
     }
-    return m.p;
+    return m.data; /* the caller frees it */
 }
 
 int remote_print_json(const cJSON *v)

@@ -8,16 +8,14 @@
 
 #include "job.h"
 
-/* Builds the job request for p with every field given (the values `bvhopt
- * run` would use; only "no time limit" is left out, which the
- * daemon reads the same way), so the daemon runs the same job as `run` with the same
- * options (the daemon may still lower a time limit, iteration count or
- * thread count to its caps, and turns "no time limit" into its cap).
- * mesh_id may be NULL (multipart submission). With a render the daemon keeps
- * the shaded image; heatmap also keeps the nodes-visited heat map. Returns
- * NULL with a message naming the option when p cannot be sent (a seed above
- * 2^53 - 1, an epsilon of 1, out of memory). */
-cJSON *remote_job_request(const job_params *p, const char *mesh_id, int heatmap, char *err,
-                          size_t errlen);
+/* Builds the job request for p with every field given but the PF_OMIT_ZERO
+ * ones that are 0 ("no time limit", which the daemon turns into its cap
+ * without listing the field as lowered), so the daemon runs the same job as
+ * `run` with the same options (it may still lower a time limit, iteration
+ * count or thread count to its caps). The table's ranges are the daemon's,
+ * so any p that passes job_params_check is accepted. With a render the
+ * request keeps p->want_image and p->want_heatmap. mesh_id may be NULL
+ * (multipart submission). NULL with a message when out of memory. */
+cJSON *remote_job_request(const job_params *p, const char *mesh_id, char *err, size_t errlen);
 
 #endif

@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "commands.h"
+#include "service_limits.h"
 
 #define PLAIN_EVERY_S 5.0 /* periodic line per running job without a terminal */
 #define MAX_FAILED_POLLS 8
@@ -77,8 +78,7 @@ void rjob_set(rjob *j, cJSON *job)
     if (id && !j->id[0])
         snprintf(j->id, sizeof j->id, "%s", id);
     const char *s = rjob_status(j);
-    int fin = !strcmp(s, "done") || !strcmp(s, "failed") || !strcmp(s, "cancelled") ||
-              !strcmp(s, "interrupted");
+    int fin = job_state_final(s);
     if (fin && !j->final) {
         j->final = 1;
         j->t_final = remote_now();

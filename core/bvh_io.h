@@ -27,9 +27,7 @@
 #include <stdio.h>
 
 #include "bvh.h"
-
-/* Output sink: writes len bytes, returns 0 on success, non-zero to abort. */
-typedef int (*bvh_write_fn)(void *ctx, const void *data, size_t len);
+#include "sink.h"
 
 /* A bvh_write_fn over a FILE* (ctx is the FILE*). */
 int bvh_write_file_fn(void *ctx, const void *data, size_t len);

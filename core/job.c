@@ -15,43 +15,12 @@ static double now_s(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-void job_params_default(job_params *p)
-{
-    memset(p, 0, sizeof *p);
-    bvh_build_opts_default(&p->build);
-    opt_params_default(&p->opt);
-    p->opt.cost = p->build.cost;
-    p->collapse = 0;
-    p->collapse_leaf = 8;
-    p->render = 0;
-    render_params_default(&p->rp);
-}
-
-int job_params_check(const job_params *p, char *err, size_t errlen)
-{
-    const bvh_cost_model *c = &p->build.cost;
-    if (!(c->ct > 0 && c->ct <= 1e6 && isfinite(c->ct)))
-        return bvh_seterr(err, errlen, BVH_EINVAL, "cost_model.ct must be in (0, 1e6]");
-    if (!(c->ci > 0 && c->ci <= 1e6 && isfinite(c->ci)))
-        return bvh_seterr(err, errlen, BVH_EINVAL, "cost_model.ci must be in (0, 1e6]");
-    if (p->build.max_leaf < 1 || p->build.max_leaf > 255)
-        return bvh_seterr(err, errlen, BVH_EINVAL, "leaf_size must be in [1, 255]");
-    if (p->opt.method == OPT_INSERTION && p->build.max_leaf != 1)
-        return bvh_seterr(err, errlen, BVH_EINVAL,
-                          "leaf_size must be 1 with the insertion optimizer "
-                          "(use collapse to merge leaves afterwards)");
-    if (p->collapse && (p->collapse_leaf < 1 || p->collapse_leaf > 255))
-        return bvh_seterr(err, errlen, BVH_EINVAL, "collapse leaf size must be in [1, 255]");
-    if (p->render && (p->rp.width < 1 || p->rp.height < 1 || p->rp.width > 16384 ||
-                      p->rp.height > 16384))
-        return bvh_seterr(err, errlen, BVH_EINVAL, "render size must be in [1, 16384] per side");
-    return BVH_OK;
-}
-
 static int render_tree(const mesh_t *m, const bvh_t *t, const job_params *p, render_stats *st,
                        image_rgb *img, image_rgb *heat, char *err, size_t errlen)
 {
-    int rc = render_run(m, t, &p->rp, st, img, heat, err, errlen);
+    render_params rp = p->rp;
+    rp.threads = p->opt.threads; /* the job's one thread count */
+    int rc = render_run(m, t, &rp, st, img, heat, err, errlen);
     if (rc == 0)
         st->sah_cost = bvh_cost(t, p->build.cost); /* under the job's own cost model */
     return rc;
@@ -60,9 +29,9 @@ static int render_tree(const mesh_t *m, const bvh_t *t, const job_params *p, ren
 int job_run(const mesh_t *m, const job_params *p, job_result *r, char *err, size_t errlen)
 {
     memset(r, 0, sizeof *r);
-    int rc = job_params_check(p, err, errlen);
-    if (rc)
-        return rc;
+    if (job_params_check(p, err, errlen))
+        return BVH_EINVAL;
+    int rc;
 
     double t0 = now_s();
     rc = bvh_build(m, &p->build, &r->tree, err, errlen);
@@ -80,7 +49,7 @@ int job_run(const mesh_t *m, const job_params *p, job_result *r, char *err, size
     }
 
     opt_params op = p->opt;
-    op.cost = p->build.cost;
+    op.cost = p->build.cost; /* the job's one cost model */
     rc = opt_run(&r->tree, m, &op, &r->opt, err, errlen);
     if (rc)
         goto fail;
@@ -273,7 +242,7 @@ void job_write_json(json_out *j, const mesh_t *m, const job_params *p, const job
         json_key(j, "height"), json_uint(j, p->rp.height);
         json_key(j, "shadows"), json_bool(j, p->rp.shadows);
         json_key(j, "tracer"), json_str(j, render_tracer_name(p->rp.tracer));
-        json_key(j, "threads"), json_uint(j, p->rp.threads);
+        json_key(j, "threads"), json_uint(j, p->opt.threads);
         json_key(j, "repeats"), json_uint(j, p->rp.repeats);
         write_render_stats(j, "before", &r->before);
         write_render_stats(j, "after", &r->after);

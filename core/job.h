@@ -15,9 +15,13 @@
 #include "optimize.h"
 #include "render.h"
 
+/* The parameters a user sets are the rows of params_table.h (params.h reads
+ * them); the rest of the sub-structs keep their module defaults. One value
+ * per decision: job_run takes the optimizer's cost model from build.cost and
+ * the render threads from opt.threads (opt.cost and rp.threads are not read). */
 typedef struct job_params {
-    bvh_build_opts build;   /* builder, leaf size, cost model (shared with opt) */
-    opt_params opt;         /* optimizer and termination; opt.cost = build.cost */
+    bvh_build_opts build;   /* builder, leaf size, the job's cost model */
+    opt_params opt;         /* optimizer, termination, seed, the job's threads */
     int collapse;           /* merge leaves after optimization where SAH says so */
     uint32_t collapse_leaf; /* largest leaf collapse may make (default 8) */
     int render;             /* render before and after (default off) */
@@ -26,11 +30,12 @@ typedef struct job_params {
     int want_heatmap;       /* keep a nodes-visited heat map of the final render */
 } job_params;
 
-/* Defaults a user gets without tuning (binned SAH, leaf 1, insertion with
- * default termination, no collapse, no render). */
+/* Defaults a user gets without tuning: the table's (binned SAH, leaf 1,
+ * insertion with default termination, no collapse, no render). */
 void job_params_default(job_params *p);
 
-/* Checks ranges and combinations; the message names the parameter. */
+/* Checks every table row's range and the combinations; returns 0, or the
+ * param_id (params.h) of the offending parameter with a message naming it. */
 int job_params_check(const job_params *p, char *err, size_t errlen);
 
 typedef struct job_result {

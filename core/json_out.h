@@ -10,7 +10,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "bvh_io.h"
+#include "sink.h"
 
 #define JSON_MAX_DEPTH 32
 

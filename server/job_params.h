@@ -1,13 +1,15 @@
 /* job_params.h - job parameters as JSON (POST /v1/jobs) <-> core job_params.
  *
- * The field names and defaults are the CLI's (client/cli_job.c), nested as in
- * the issue's example; schema/job_request.schema.json documents them. The
+ * The fields, their nesting, types, ranges and defaults are the rows of
+ * core/params_table.h (the CLI's options come from the same rows);
+ * schema/job_request.schema.json documents them (a test compares). The
  * parser is strict: unknown fields, duplicate keys, wrong types, non-integers
  * where integers are expected, non-finite numbers and out-of-range values are
  * all rejected with 422 naming the field by its dotted path. null means
  * "the default". Server caps (srv_limits) are applied here: the time limit,
  * the iteration count and the thread count are lowered to the cap (and listed
- * in `clamped`); an image larger than the cap is rejected.
+ * in `clamped`); an image larger than the cap is rejected. Enum names are
+ * case-sensitive (`"MEDIAN"` is 422 naming the field).
  *
  * The effective parameters (every field filled in, caps applied) are written
  * back as JSON; that is what the database stores and what the worker parses
@@ -35,7 +37,6 @@ typedef struct jp_error {
 typedef struct jp_result {
     job_params p;             /* ready for job_run (callbacks not set) */
     char mesh_id[ID_BUF];     /* "" when absent and not required */
-    int want_image, want_heatmap;
     cJSON *effective;         /* owned: the effective parameters */
     cJSON *clamped;           /* owned: array of field paths lowered to a cap */
 } jp_result;

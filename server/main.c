@@ -26,6 +26,7 @@
 #include "metrics.h"
 #include "results.h"
 #include "running.h"
+#include "service_limits.h"
 #include "srv.h"
 #include "util.h"
 #include "worker.h"
@@ -213,7 +214,7 @@ static int parse_args(srv_t *s, int argc, char **argv)
             if (parse_u64(a, v, 1, 1000000000ull, &L->max_iterations))
                 return -1;
         } else if (!strcmp(a, "--max-image-side")) {
-            if (parse_u64(a, v, 1, 16384, &u))
+            if (parse_u64(a, v, 1, RENDER_MAX_SIDE, &u))
                 return -1;
             L->max_image_side = (uint32_t)u;
         } else if (!strcmp(a, "--max-job-threads")) {

@@ -11,6 +11,7 @@
 #include "db.h"
 #include "http.h"
 #include "running.h"
+#include "service_limits.h"
 #include "util.h"
 
 #define MAX_ROUTES 32
@@ -23,8 +24,7 @@ static atomic_ullong req_usec[MAX_ROUTES + 1];
 static atomic_ullong iterations;
 static atomic_ullong busy_usec;
 static atomic_ullong upload_bytes;
-static const char *const FINAL[] = {"done", "failed", "cancelled", "interrupted"};
-static atomic_ullong finished[4];
+static atomic_ullong finished[JOB_STATE_COUNT]; /* by state; only final states count */
 static double start_mono;
 
 void metrics_request(int route_index, unsigned status, double seconds)
@@ -43,8 +43,8 @@ void metrics_upload_bytes(uint64_t n) { atomic_fetch_add(&upload_bytes, n); }
 
 void metrics_job_finished(const char *status)
 {
-    for (int i = 0; i < 4; i++)
-        if (!strcmp(status, FINAL[i]))
+    for (int i = 0; i < JOB_STATE_COUNT; i++)
+        if (job_state_final(job_state_name(i)) && !strcmp(status, job_state_name(i)))
             atomic_fetch_add(&finished[i], 1);
 }
 
@@ -125,31 +125,30 @@ char *metrics_render(srv_t *s, size_t *len)
                 srv_routes[r].method, srv_routes[r].pattern, (double)v * 1e-6);
     }
 
-    static const char *const STATES[] = {"queued", "running", "done", "failed", "cancelled",
-                                         "interrupted"};
-    long long counts[6] = {0};
+    long long counts[JOB_STATE_COUNT] = {0};
     db_conn *c = db_get(s);
     sqlite3_stmt *st = c ? db_prep(c, SQL_BY_STATUS) : NULL;
     if (st) {
         while (sqlite3_step(st) == SQLITE_ROW) {
             const char *name = (const char *)sqlite3_column_text(st, 0);
-            for (int i = 0; i < 6; i++)
-                if (name && !strcmp(name, STATES[i]))
+            for (int i = 0; i < JOB_STATE_COUNT; i++)
+                if (name && !strcmp(name, job_state_name(i)))
                     counts[i] = sqlite3_column_int64(st, 1);
         }
         sqlite3_reset(st);
     }
     put(&b, "# HELP bvhoptd_jobs Jobs in the database by state.\n# TYPE bvhoptd_jobs gauge\n");
-    for (int i = 0; i < 6; i++)
-        put(&b, "bvhoptd_jobs{state=\"%s\"} %lld\n", STATES[i], counts[i]);
+    for (int i = 0; i < JOB_STATE_COUNT; i++)
+        put(&b, "bvhoptd_jobs{state=\"%s\"} %lld\n", job_state_name(i), counts[i]);
     put(&b, "# HELP bvhoptd_queue_length Jobs waiting for a worker.\n"
             "# TYPE bvhoptd_queue_length gauge\nbvhoptd_queue_length %lld\n",
         counts[0]);
     put(&b, "# HELP bvhoptd_jobs_finished_total Jobs that reached a final state since start.\n"
             "# TYPE bvhoptd_jobs_finished_total counter\n");
-    for (int i = 0; i < 4; i++)
-        put(&b, "bvhoptd_jobs_finished_total{state=\"%s\"} %llu\n", FINAL[i],
-            atomic_load(&finished[i]));
+    for (int i = 0; i < JOB_STATE_COUNT; i++)
+        if (job_state_final(job_state_name(i)))
+            put(&b, "bvhoptd_jobs_finished_total{state=\"%s\"} %llu\n", job_state_name(i),
+                atomic_load(&finished[i]));
     put(&b, "# HELP bvhoptd_workers Worker threads.\n# TYPE bvhoptd_workers gauge\n"
             "bvhoptd_workers %u\n",
         s->cfg.workers);

@@ -11,6 +11,7 @@
 #include "routes.h"
 #include "running.h"
 #include "util.h"
+#include "service_limits.h"
 #include "worker.h"
 
 /* How long DELETE waits for a running job to stop before answering 202. */
@@ -145,9 +146,6 @@ void h_job_submit(req_t *r)
     send_job(r, c, job_id, 202, 1);
 }
 
-static const char *const STATUSES[] = {"queued",    "running",     "done", "failed",
-                                       "cancelled", "interrupted", NULL};
-
 void h_job_list(req_t *r)
 {
     int limit;
@@ -155,13 +153,10 @@ void h_job_list(req_t *r)
         return;
     const char *status = http_query(r, "status"), *mesh = http_query(r, "mesh_id");
     if (status) {
-        int k = 0;
-        while (STATUSES[k] && strcmp(STATUSES[k], status))
-            k++;
-        if (!STATUSES[k]) {
-            http_error(r, 400, "invalid_parameter", "status",
-                       "'status' must be one of queued, running, done, failed, cancelled, "
-                       "interrupted");
+        if (!job_state_valid(status)) {
+            char names[128];
+            http_error(r, 400, "invalid_parameter", "status", "'status' must be one of %s",
+                       job_state_list(names, sizeof names));
             return;
         }
     }

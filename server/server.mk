@@ -40,8 +40,13 @@ $(BUILD)/tests/test_server_units: $(BUILD)/tests/server/test_server_units.o $(SE
 		$(TESTLIB_OBJ) $(LIB)
 	$(CC) $(LDFLAGS) -o $@ $^ $(SERVER_LIBS) $(PNG_LIBS) $(LDLIBS)
 
+# The parameter table against the JSON Schema (needs cJSON only).
+$(BUILD)/tests/test_params_schema: $(BUILD)/tests/server/test_params_schema.o $(TESTLIB_OBJ) $(LIB)
+	$(CC) $(LDFLAGS) -o $@ $^ $(SERVER_LIBS) $(LDLIBS)
+
 # The shell tests tests/server/test_*.sh need the daemon and the CLI built.
-TEST_EXTRA += $(BUILD)/test_server_units_deps $(BUILD)/tests/test_server_units
+TEST_EXTRA += $(BUILD)/test_server_units_deps $(BUILD)/tests/test_server_units \
+              $(BUILD)/tests/test_params_schema
 .PHONY: $(BUILD)/test_server_units_deps
 $(BUILD)/test_server_units_deps: $(BUILD)/bvhoptd $(BUILD)/bvhopt
 

@@ -26,6 +26,7 @@
 #include "metrics.h"
 #include "results.h"
 #include "running.h"
+#include "service_limits.h"
 #include "util.h"
 
 typedef struct worker_arg {
@@ -61,30 +62,6 @@ static void on_progress(void *ctx, const opt_progress *p)
     metrics_iterations(1);
     if (running_progress(pc->s->running, pc->k, p))
         flush_rows(pc);
-}
-
-typedef struct membuf {
-    char *p;
-    size_t n, cap;
-} membuf;
-
-static int membuf_fn(void *ctx, const void *data, size_t len)
-{
-    membuf *b = ctx;
-    if (b->n + len + 1 > b->cap) {
-        size_t cap = b->cap ? b->cap : 4096;
-        while (cap < b->n + len + 1)
-            cap *= 2;
-        char *q = realloc(b->p, cap);
-        if (!q)
-            return -1;
-        b->p = q;
-        b->cap = cap;
-    }
-    memcpy(b->p + b->n, data, len);
-    b->n += len;
-    b->p[b->n] = 0;
-    return 0;
 }
 
 /* Commits the final state. A failure (disk full, I/O error, a database
@@ -123,7 +100,7 @@ static int record_final(srv_t *s, db_conn *c, const claimed_job *cj, const job_f
 }
 
 /* Limits that clamp nothing: stored parameters already had the caps applied. */
-static const srv_limits NO_CAPS = {0, 0, 0, 0, 0, 16384, 0, 0, 0, 0};
+static const srv_limits NO_CAPS = {0, 0, 0, 0, 0, RENDER_MAX_SIDE, 0, 0, 0, 0};
 
 static void run_job(srv_t *s, uint32_t k, db_conn *c, claimed_job *cj)
 {
@@ -214,7 +191,7 @@ finish:;
         if (ok && results_sync(s))
             ok = 0, snprintf(ferr, sizeof ferr, "fsync of the results directory failed");
         json_out j;
-        json_init(&j, membuf_fn, &res, 0);
+        json_init(&j, membuf_write_fn, &res, 0);
         job_write_json(&j, &m, &jp.p, &r, 0);
         if (ok && json_finish(&j))
             ok = 0, snprintf(ferr, sizeof ferr, "out of memory for the result summary");
@@ -225,7 +202,7 @@ finish:;
             ecode = "storage";
             snprintf(err, sizeof err, "storing the result: %s", ferr);
         } else {
-            f.result = res.p;
+            f.result = res.data;
         }
         /* The complete history is in r.opt.history: write what the progress
          * callback has not written yet (iteration 0 and the tail). */
@@ -278,7 +255,7 @@ finish:;
 
     free(tail);
     free(rows);
-    free(res.p);
+    membuf_free(&res);
     if (have_result)
         job_result_free(&r);
     mesh_free(&m);

@@ -14,39 +14,9 @@
 #include "json_out.h"
 #include "testlib.h"
 
-/* ---- memory sink ---- */
+/* ---- memory sink: core's membuf (sink.h); MP gives its bytes unsigned ---- */
 
-typedef struct membuf {
-    unsigned char *p;
-    size_t len, cap;
-    size_t fail_after; /* 0 = never fail; else fail once len would pass it */
-} membuf;
-
-static int mem_write(void *ctx, const void *data, size_t len)
-{
-    membuf *m = ctx;
-    if (m->fail_after && m->len + len > m->fail_after)
-        return 1;
-    if (m->len + len > m->cap) {
-        size_t nc = m->cap ? m->cap * 2 : 4096;
-        while (nc < m->len + len)
-            nc *= 2;
-        unsigned char *np = realloc(m->p, nc);
-        if (!np)
-            return 1;
-        m->p = np;
-        m->cap = nc;
-    }
-    memcpy(m->p + m->len, data, len);
-    m->len += len;
-    return 0;
-}
-
-static void mem_free(membuf *m)
-{
-    free(m->p);
-    memset(m, 0, sizeof *m);
-}
+#define MP(m) ((unsigned char *)(m).data)
 
 /* ---- random trees ---- */
 
@@ -227,10 +197,10 @@ static void roundtrip(writer_fn w, const char *what)
         CHECKF(bvh_validate(&t, NULL, err, sizeof err) == 0, "test tree invalid: %s", err);
         const double *off = offsets[c % 4];
         membuf m = {0};
-        int rc = w(&t, c == 0 ? NULL : off, mem_write, &m, err, sizeof err);
+        int rc = w(&t, c == 0 ? NULL : off, membuf_write_fn, &m, err, sizeof err);
         CHECKF(rc == 0, "%s write: %s", what, err);
         double back[3] = {9, 9, 9};
-        rc = bvh_read(m.p, m.len, &r, back, err, sizeof err);
+        rc = bvh_read(MP(m), m.len, &r, back, err, sizeof err);
         CHECKF(rc == 0, "%s read (cfg %zu): %s", what, c, err);
         uint32_t where;
         const char *d = tree_diff(&t, &r, &where);
@@ -241,10 +211,10 @@ static void roundtrip(writer_fn w, const char *what)
         CHECKF(bvh_validate(&r, NULL, err, sizeof err) == 0, "read tree invalid: %s", err);
         /* Writing the read tree again gives the same bytes. */
         membuf m2 = {0};
-        CHECK(w(&r, back, mem_write, &m2, err, sizeof err) == 0);
-        CHECK(m2.len == m.len && memcmp(m2.p, m.p, m.len) == 0);
-        mem_free(&m);
-        mem_free(&m2);
+        CHECK(w(&r, back, membuf_write_fn, &m2, err, sizeof err) == 0);
+        CHECK(m2.len == m.len && memcmp(MP(m2), MP(m), m.len) == 0);
+        membuf_free(&m);
+        membuf_free(&m2);
         bvh_free(&t);
         bvh_free(&r);
     }
@@ -259,16 +229,16 @@ static int float_text(float f, char *buf, size_t cap)
 {
     membuf m = {0};
     json_out j;
-    json_init(&j, mem_write, &m, 0);
+    json_init(&j, membuf_write_fn, &m, 0);
     json_float(&j, f);
     int rc = json_finish(&j);
     if (rc || m.len + 1 > cap) {
-        mem_free(&m);
+        membuf_free(&m);
         return -1;
     }
-    memcpy(buf, m.p, m.len);
+    memcpy(buf, MP(m), m.len);
     buf[m.len] = 0;
-    mem_free(&m);
+    membuf_free(&m);
     return 0;
 }
 
@@ -416,14 +386,14 @@ static void test_json_num_roundtrip(void)
             continue;
         membuf m = {0};
         json_out j;
-        json_init(&j, mem_write, &m, 0);
+        json_init(&j, membuf_write_fn, &m, 0);
         json_num(&j, d);
         CHECK(json_finish(&j) == 0);
         char buf[64];
         CHECK(m.len < sizeof buf);
-        memcpy(buf, m.p, m.len);
+        memcpy(buf, MP(m), m.len);
         buf[m.len] = 0;
-        mem_free(&m);
+        membuf_free(&m);
         double g = strtod(buf, NULL);
         if (!json_number_ok(buf) || memcmp(&g, &d, sizeof d) != 0) {
             if (!bad++)
@@ -670,10 +640,10 @@ static void test_json_fuzz(void)
     CHECK(make_tree(&t, 9, 2, 1, 1, 3) == 0);
     membuf m = {0};
     char err[256];
-    CHECK(bvh_write_json(&t, (double[3]){1e7, 2, 3}, mem_write, &m, err, sizeof err) == 0);
-    CHECK(m.len > 1 && m.p[m.len - 1] == '\n');
-    fuzz_doc(m.p, m.len - 1, "json9"); /* without the newline: every prefix is incomplete */
-    mem_free(&m);
+    CHECK(bvh_write_json(&t, (double[3]){1e7, 2, 3}, membuf_write_fn, &m, err, sizeof err) == 0);
+    CHECK(m.len > 1 && MP(m)[m.len - 1] == '\n');
+    fuzz_doc(MP(m), m.len - 1, "json9"); /* without the newline: every prefix is incomplete */
+    membuf_free(&m);
     bvh_free(&t);
 }
 
@@ -691,21 +661,21 @@ static void test_binary_layout(void)
     CHECK(make_tree(&t, 3, 1, 0, 0, 11) == 0);
     membuf m = {0};
     char err[256];
-    CHECK(bvh_write_binary(&t, (double[3]){1, 2, 3}, mem_write, &m, err, sizeof err) == 0);
+    CHECK(bvh_write_binary(&t, (double[3]){1, 2, 3}, membuf_write_fn, &m, err, sizeof err) == 0);
     CHECK(m.len == 64 + 36 * (size_t)t.nnodes + 4 * (size_t)t.ntris);
-    CHECK(memcmp(m.p, "BVHOPTB\0", 8) == 0);
-    CHECK(m.p[8] == 1 && m.p[9] == 0 && m.p[12] == 4 && m.p[13] == 3 && m.p[14] == 2 &&
-          m.p[15] == 1);
-    CHECK(m.p[16] == t.nnodes && m.p[20] == 3 && m.p[24] == t.root);
+    CHECK(memcmp(MP(m), "BVHOPTB\0", 8) == 0);
+    CHECK(MP(m)[8] == 1 && MP(m)[9] == 0 && MP(m)[12] == 4 && MP(m)[13] == 3 && MP(m)[14] == 2 &&
+          MP(m)[15] == 1);
+    CHECK(MP(m)[16] == t.nnodes && MP(m)[20] == 3 && MP(m)[24] == t.root);
     double one;
-    memcpy(&one, m.p + 32, 8); /* little-endian host assumed by this check only */
+    memcpy(&one, MP(m) + 32, 8); /* little-endian host assumed by this check only */
     CHECK(one == 1.0);
     for (int i = 56; i < 64; i++)
-        CHECK(m.p[i] == 0);
+        CHECK(MP(m)[i] == 0);
     /* Leaf 0: a = first, b = 0xFFFFFFFF, count. */
-    const unsigned char *n0 = m.p + 64;
+    const unsigned char *n0 = MP(m) + 64;
     CHECK(n0[24] == t.nodes[0].left && n0[28] == 0xff && n0[31] == 0xff && n0[32] == 1);
-    mem_free(&m);
+    membuf_free(&m);
     bvh_free(&t);
 }
 
@@ -716,7 +686,7 @@ static void test_binary_malformed(void)
     CHECK(t.nnodes == 7 && t.root == 6);
     membuf m = {0};
     char err[256];
-    CHECK(bvh_write_binary(&t, NULL, mem_write, &m, err, sizeof err) == 0);
+    CHECK(bvh_write_binary(&t, NULL, membuf_write_fn, &m, err, sizeof err) == 0);
     bvh_free(&t);
     unsigned char *b = malloc(m.len + 8);
     CHECK(b);
@@ -755,7 +725,7 @@ static void test_binary_malformed(void)
         {36, 0x7ff00000u, "offset"},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
-        memcpy(b, m.p, m.len);
+        memcpy(b, MP(m), m.len);
         size_t len = m.len;
         if (i == 0)
             b[7] = 'X';
@@ -773,12 +743,12 @@ static void test_binary_malformed(void)
         CHECKF(strstr(err, cases[i].want), "case %zu: '%s' lacks '%s'", i, err, cases[i].want);
     }
     /* Appended bytes, every truncation, random edits. */
-    memcpy(b, m.p, m.len);
+    memcpy(b, MP(m), m.len);
     b[m.len] = 0;
     CHECK(read_copy(b, m.len + 1, err, sizeof err) == BVH_EINVAL);
     free(b);
-    fuzz_doc(m.p, m.len, "binary");
-    mem_free(&m);
+    fuzz_doc(MP(m), m.len, "binary");
+    membuf_free(&m);
     CHECK(read_copy("BVHOP", 5, err, sizeof err) == BVH_EINVAL);
     CHECKF(strstr(err, "truncated"), "'%s'", err);
     CHECK(read_copy("BVHOPTB", 8, err, sizeof err) == BVH_EINVAL);
@@ -795,26 +765,26 @@ static void test_write_errors(void)
     for (int bin = 0; bin < 2; bin++) {
         writer_fn w = bin ? bvh_write_binary : bvh_write_json;
         membuf full = {0};
-        CHECK(w(&t, NULL, mem_write, &full, err, sizeof err) == 0);
+        CHECK(w(&t, NULL, membuf_write_fn, &full, err, sizeof err) == 0);
         for (size_t cut = 1; cut < full.len; cut += full.len / 7 + 1) {
             membuf m = {0};
-            m.fail_after = cut;
-            CHECKF(w(&t, NULL, mem_write, &m, err, sizeof err) == BVH_EIO, "cut %zu", cut);
-            mem_free(&m);
+            m.limit = cut;
+            CHECKF(w(&t, NULL, membuf_write_fn, &m, err, sizeof err) == BVH_EIO, "cut %zu", cut);
+            membuf_free(&m);
         }
-        mem_free(&full);
+        membuf_free(&full);
         /* Empty trees, non-finite offsets and boxes are refused. */
         bvh_t e;
         CHECK(bvh_init(&e, 4, 1, err, sizeof err) == 0);
         membuf m = {0};
-        CHECK(w(&e, NULL, mem_write, &m, err, sizeof err) == BVH_EINVAL);
+        CHECK(w(&e, NULL, membuf_write_fn, &m, err, sizeof err) == BVH_EINVAL);
         bvh_free(&e);
-        CHECK(w(&t, (double[3]){0, NAN, 0}, mem_write, &m, err, sizeof err) == BVH_EINVAL);
+        CHECK(w(&t, (double[3]){0, NAN, 0}, membuf_write_fn, &m, err, sizeof err) == BVH_EINVAL);
         float keep = t.nodes[3].hi[1];
         t.nodes[3].hi[1] = INFINITY;
-        CHECK(w(&t, NULL, mem_write, &m, err, sizeof err) == BVH_EINVAL);
+        CHECK(w(&t, NULL, membuf_write_fn, &m, err, sizeof err) == BVH_EINVAL);
         t.nodes[3].hi[1] = keep;
-        mem_free(&m);
+        membuf_free(&m);
     }
     bvh_free(&t);
 }

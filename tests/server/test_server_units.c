@@ -148,13 +148,13 @@ static void t_params_every_field(void)
     CHECK(p->opt.selection == OPT_SEL_RANDOM && p->opt.batch == 0.05);
     CHECK(p->opt.max_iterations == 77 && p->opt.time_limit_s == 2.5 && p->opt.target_cost == 12.5);
     CHECK(p->opt.window == 10 && p->opt.epsilon == 0.001);
-    CHECK(p->build.cost.ct == 1.5 && p->build.cost.ci == 2 && p->opt.cost.ct == 1.5);
+    CHECK(p->build.cost.ct == 1.5 && p->build.cost.ci == 2); /* the one cost model */
     CHECK(p->collapse && p->collapse_leaf == 4);
     CHECK(p->render && p->rp.width == 64 && p->rp.height == 32 && !p->rp.shadows);
     CHECK(p->rp.repeats == 2 && p->rp.has_camera && p->rp.eye[2] == 5 && p->rp.fov_deg == 30);
     CHECK(p->rp.has_light && p->rp.light[1] == 2 && !p->want_image && p->want_heatmap);
     CHECK(p->rp.tracer == RENDER_TRACER_BINARY);
-    CHECK(p->opt.seed == 9007199254740991ull && p->opt.threads == 3 && p->rp.threads == 3);
+    CHECK(p->opt.seed == 9007199254740991ull && p->opt.threads == 3); /* the one thread count */
     jp_free(&r);
 }
 
@@ -233,6 +233,11 @@ static void t_params_rejections(void)
         {"{" MID ", \"leaf_size\": 256}", 422, "out_of_range", "leaf_size"},
         {"{" MID ", \"leaf_size\": 2}", 422, "invalid_value", "leaf_size"},
         {"{" MID ", \"render\": {\"tracer\": \"wide\"}}", 422, "invalid_value", "render.tracer"},
+        /* enum names are case-sensitive in the API (the CLI takes any case) */
+        {"{" MID ", \"builder\": \"MEDIAN\"}", 422, "invalid_value", "builder"},
+        {"{" MID ", \"optimizer\": {\"selection\": \"Comb\"}}", 422, "invalid_value",
+         "optimizer.selection"},
+        {"{" MID ", \"render\": {\"tracer\": \"FAST\"}}", 422, "invalid_value", "render.tracer"},
         {"{" MID ", \"render\": {\"tracer\": 1}}", 422, "invalid_type", "render.tracer"},
         {"{" MID ", \"render\": {\"light\": [1, 2, \"3\"]}}", 422, "invalid_type", "render.light"},
         {"{" MID ", \"render\": {\"fov\": 180}}", 422, "out_of_range", "render.fov"},

@@ -293,6 +293,7 @@ static int materialize(opt_ctx *c)
     c->best_root = t->root;
     undo_apply(c->log, 0, c->nlog, c->best_nodes, &c->best_root);
     c->best_have = 1;
+    c->best_copies++;
     c->nlog = 0;
     c->log_keep = 0;
     return BVH_OK;
@@ -558,6 +559,7 @@ int opt_run(bvh_t *t, const mesh_t *m, const opt_params *pin, opt_result *r, cha
     r->best_iteration = s.best_it;
     r->stop_reason = reason ? reason : "none";
     r->random_picks = c.random_picks;
+    r->best_copies = c.best_copies;
     r->extra_bytes = c.peak_bytes + s.caph * (sizeof(opt_progress) + sizeof(double));
     r->seconds = opt_now() - c.t0;
     free(s.bests);

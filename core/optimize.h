@@ -102,6 +102,8 @@ typedef struct opt_result {
     uint64_t best_iteration; /* the iteration whose tree is returned */
     double max_drift;        /* largest relative |incremental - recount| observed */
     uint64_t random_picks;   /* nodes of all batches chosen at random (stall remedy) */
+    uint64_t best_copies;    /* times the best tree was copied out of the undo log
+                                (a long wander without a new best, see optimize.c) */
     size_t extra_bytes;      /* peak scratch memory beyond the tree (undo log, queue,
                                 batch sets, best-tree copy if one was made, history) */
 } opt_result;

@@ -78,6 +78,7 @@ typedef struct opt_ctx {
     bvh_node *best_nodes;/* materialized best, valid when best_have */
     uint32_t best_root;
     int best_have;
+    uint64_t best_copies;/* times materialized (opt_result.best_copies) */
     size_t cap_log;      /* materialize the best once the kept log is longer */
 } opt_ctx;
 

@@ -1,6 +1,7 @@
 #!/bin/sh
 # CLI tests for `bvhopt gen`, `bvhopt run` and `bvhopt trace`: exit codes,
 # JSON keys, bad input messages, written files. Prints PASS/FAIL lines.
+echo "CASES 43" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 BUILD=${BUILD:-build}
 B="$BUILD/bvhopt"
 T=$(mktemp -d)
@@ -43,7 +44,16 @@ done
 check run_optimize_history grep -q '"history"' "$T/o1.json"
 check run_optimize_stop_reason grep -q '"stop_reason": "max_iterations"' "$T/o1.json"
 grep '"cost"' "$T/o1.json" > "$T/c1"; grep '"cost"' "$T/o2.json" > "$T/c2"
-check run_optimize_deterministic cmp -s "$T/c1" "$T/c2"
+# 21 history entries (iterations 0..20) at least, the same in both runs
+check run_optimize_deterministic sh -c "[ \$(wc -l < '$T/c1') -ge 21 ] && cmp -s '$T/c1' '$T/c2'"
+
+# the options come from core's parameter table: its ranges, any case for names
+"$B" run "$T/s.obj" --converge 10,1 > /dev/null 2> "$T/err"; rc=$?
+check run_converge_eps_below_1 sh -c "[ $rc -eq 2 ] && grep -q -- '--converge' '$T/err'"
+"$B" run "$T/s.obj" --seed 9007199254740992 > /dev/null 2> "$T/err"; rc=$?
+check run_seed_at_most_2p53 sh -c "[ $rc -eq 2 ] && grep -q 9007199254740991 '$T/err'"
+"$B" run "$T/s.obj" --builder SAH_Sweep --optimizer NONE > "$T/out" 2>&1
+check run_names_any_case grep -q "build: sah_sweep" "$T/out"
 
 "$B" run "$T/s.obj" --optimizer none --bvh-out "$T/tree.json" > /dev/null 2>&1
 check run_bvh_out_json grep -q '"nodes"' "$T/tree.json"

@@ -494,10 +494,15 @@ static void test_best_copy_path(void)
     bvh_t t;
     char why[300];
     int ok = run_checked(&m, BVH_BUILD_SAH_SWEEP, &p, &r, &t, why, sizeof why);
+    uint64_t copies = r.best_copies;
+    /* the run ended worse than its best, so the returned tree is the copy */
+    int went_back = r.nhistory > 1 && r.history[r.nhistory - 1].cost > r.cost;
     opt_result_free(&r);
     bvh_free(&t);
     mesh_free(&m);
     CHECKF(ok, "%s", why);
+    CHECKF(copies > 0, "the best tree was never copied out of the log");
+    CHECK(went_back);
 }
 
 static void test_determinism(void)

@@ -26,7 +26,10 @@ int test_failed(void) { return g_failed; }
 
 int test_run_all(const test_case *cases, int argc, char **argv)
 {
-    int fails = 0;
+    int fails = 0, n = 0;
+    for (const test_case *c = cases; c->name; c++)
+        n += argc <= 1 || strstr(c->name, argv[1]) != NULL;
+    printf("CASES %d\n", n); /* tests/run.sh fails a run that reports fewer */
     for (const test_case *c = cases; c->name; c++) {
         if (argc > 1 && !strstr(c->name, argv[1]))
             continue;

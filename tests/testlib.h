@@ -1,8 +1,10 @@
 /* testlib.h - the project's minimal unit-test harness.
  *
  * Each tests/test_*.c defines a table of cases and ends with TEST_MAIN(table).
- * The binary prints one line per case: "PASS name", "FAIL name: file:line: what"
- * or "SKIP name: why"; tests/run.sh counts them. An optional argument runs only
+ * The binary prints "CASES N" (the number of cases it will run), then one
+ * line per case: "PASS name", "FAIL name: file:line: what" or "SKIP name:
+ * why"; tests/run.sh counts them and fails a binary that reports fewer or
+ * exits non-zero. An optional argument runs only
  * the cases whose name contains it. */
 #ifndef TESTLIB_H
 #define TESTLIB_H

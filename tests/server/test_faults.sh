@@ -14,6 +14,7 @@
 # The normal run does FAULT_ROUNDS=3 kill rounds; the full run is
 #   FAULT_ROUNDS=20 sh tests/server/test_faults.sh      (FAULT_SEED=N picks the seed)
 # (or FAULT_ROUNDS=20 make test). Each round re-checks every earlier result.
+echo "CASES 71" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 . "$(dirname "$0")/lib.sh"
 need_tools server_faults
 command -v sqlite3 >/dev/null 2>&1 || { skip server_faults "sqlite3 CLI not installed"; exit 0; }

@@ -4,6 +4,7 @@
 # (JSON, since, CSV), BVH (streamed JSON, binary), render, image, metrics,
 # delete; the result equals `bvhopt run` for the same mesh, parameters and
 # seed; every JSON answer is checked against schema/.
+echo "CASES 50" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 . "$(dirname "$0")/lib.sh"
 need_tools server_flow
 

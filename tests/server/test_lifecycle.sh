@@ -4,6 +4,7 @@
 # clients, SIGTERM with queued jobs then restart (running -> interrupted,
 # queued ones run after the restart), kill -9 during a job then restart
 # (finished results intact, the database passes PRAGMA integrity_check).
+echo "CASES 31" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 . "$(dirname "$0")/lib.sh"
 need_tools server_lifecycle
 

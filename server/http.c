@@ -289,22 +289,9 @@ static size_t unescape(void *cls, struct MHD_Connection *c, char *s)
 
 static int json_append(req_t *r, const char *data, size_t len)
 {
-    if (len > r->json_max - r->json_len)
+    if (len > r->json_max - r->json.len)
         return -1;
-    if (r->json_len + len + 1 > r->json_cap) {
-        size_t cap = r->json_cap ? r->json_cap : 1024;
-        while (cap < r->json_len + len + 1)
-            cap *= 2;
-        char *n = realloc(r->json, cap);
-        if (!n)
-            return -2;
-        r->json = n;
-        r->json_cap = cap;
-    }
-    memcpy(r->json + r->json_len, data, len);
-    r->json_len += len;
-    r->json[r->json_len] = 0;
-    return 0;
+    return membuf_append(&r->json, data, len) ? -2 : 0;
 }
 
 static void upload_state_error(req_t *r, int st, const char *field)
@@ -354,7 +341,7 @@ static enum MHD_Result post_iter(void *cls, enum MHD_ValueKind kind, const char 
         return MHD_YES;
     }
     if (!strcmp(key, "params") && r->route->body == BODY_JSON) {
-        if (off == 0 && r->have_params && r->json_len > 0) {
+        if (off == 0 && r->have_params && r->json.len > 0) {
             set_error(r, 422, "invalid_multipart", "params",
                       "more than one params part");
             return MHD_NO;
@@ -653,7 +640,7 @@ static void completed(void *cls, struct MHD_Connection *c, void **req_cls,
     if (!s->cfg.quiet)
         util_log("%s %s %u %.1fms%s", r->method, r->path, r->status, ms,
                  toe == MHD_REQUEST_TERMINATED_COMPLETED_OK ? "" : " (connection closed early)");
-    free(r->json);
+    membuf_free(&r->json);
     free(r);
 }
 

@@ -11,6 +11,7 @@
 #include <cJSON.h>
 #include <microhttpd.h>
 
+#include "sink.h"
 #include "srv.h"
 #include "upload.h"
 
@@ -50,8 +51,7 @@ struct req {
     unsigned status;        /* status of the queued response, 0 = none yet */
     int in;                 /* IN_* */
     /* JSON body, or the `params` part of a multipart body (NUL-terminated). */
-    char *json;
-    size_t json_len, json_cap;
+    membuf json;
     uint64_t json_max;
     int have_params;
     /* Mesh body or the `mesh` part. */

@@ -59,8 +59,8 @@ void h_job_submit(req_t *r)
                    "a multipart job submission needs a 'mesh' part (and optionally 'params')");
         return;
     }
-    const char *text = r->json ? r->json : "";
-    size_t len = r->json_len;
+    const char *text = membuf_text(&r->json);
+    size_t len = r->json.len;
     if (multipart && !r->have_params)
         text = "{}", len = 2;
     jp_result jp;

@@ -23,7 +23,7 @@ struct db_conn {
     int last_fail; /* see db_take_failure */
 };
 
-const int db_schema_version = 1;
+const int db_schema_version = 2;
 
 /* Registry of open connections, so db_shutdown can close those of threads
  * that are still alive (main). */
@@ -156,9 +156,14 @@ int db_init(srv_t *s, char *err, size_t errlen)
     if (v < 0 || v > srv_nmigrations) {
         char e2[64];
         exec(c->db, "ROLLBACK", e2, sizeof e2);
-        snprintf(err, errlen, "%.300s: schema version %d is not one this build knows (0..%d)",
-                 s->db_path, v, srv_nmigrations);
-        return -1;
+        if (v < 0)
+            snprintf(err, errlen, "%.300s: cannot read the schema version", s->db_path);
+        else
+            snprintf(err, errlen,
+                     "%.300s: the database has schema version %d, this bvhoptd needs version %d "
+                     "(it was written by a newer bvhoptd); refusing to start",
+                     s->db_path, v, srv_nmigrations);
+        return -2;
     }
     for (int k = v; k < srv_nmigrations; k++) {
         char ver[64];

@@ -20,7 +20,8 @@ extern const int db_schema_version;
 typedef struct db_conn db_conn;
 
 /* Opens the database at s->db_path, creates / migrates the schema. Call once,
- * from main, before any other thread uses the database. 0 or -1 + message. */
+ * from main, before any other thread uses the database. 0, -2 + message when
+ * the schema version is newer than this build's, -1 + message otherwise. */
 int db_init(srv_t *s, char *err, size_t errlen);
 
 /* This thread's connection (opened on first use); NULL on failure. */

@@ -21,13 +21,12 @@
 #include "db.h"
 #include "faultpt.h"
 #include "http.h"
-#include "jobs_queue.h"
-#include "meshstore.h"
+#include "lease.h"
 #include "metrics.h"
-#include "results.h"
 #include "running.h"
 #include "service_limits.h"
 #include "srv.h"
+#include "store.h"
 #include "util.h"
 #include "worker.h"
 
@@ -40,7 +39,14 @@ static void usage(FILE *f)
             "BVH optimization service (HTTP + JSON); see README.md and schema/openapi.yaml.\n"
             "  --listen HOST:PORT     address to listen on (default 127.0.0.1:8080, loopback only;\n"
             "                         :PORT keeps the loopback host; port 0 = any free port)\n"
-            "  --data DIR             data directory: database, meshes, results (default ./var)\n"
+            "  --data DIR             data directory: database, meshes, results (default ./var);\n"
+            "                         with --db only uploads in progress (tmp/)\n"
+            "  --db URI               keep everything in PostgreSQL (postgresql://USER@HOST/DB,\n"
+            "                         a libpq URI; password from ~/.pgpass or PGPASSWORD):\n"
+            "                         many daemons share it (README: Beyond one machine)\n"
+            "  --lease-seconds S      a running job's lease, renewed every 0.4 s (default 10)\n"
+            "  --max-attempts N       runs of a job whose daemon died before it becomes\n"
+            "                         interrupted (default 2; recorded in each job)\n"
             "  --workers N            optimization worker threads (default: one per core)\n"
             "  --http-threads N       HTTP threads, each with an epoll loop (default 4)\n"
             "  --worker-nice N        nice value of the worker threads, 0..19 (default 5)\n"
@@ -137,6 +143,8 @@ static int parse_args(srv_t *s, int argc, char **argv)
     s->cfg.workers = cores;
     s->cfg.http_threads = 4;
     s->cfg.worker_nice = 5;
+    s->cfg.lease_s = 10;
+    s->cfg.max_attempts = 2;
     const char *env = getenv("BVHOPT_TOKEN");
     if (env)
         snprintf(s->cfg.token, sizeof s->cfg.token, "%s", env);
@@ -177,6 +185,20 @@ static int parse_args(srv_t *s, int argc, char **argv)
                 return -1;
             }
             snprintf(s->cfg.data_dir, sizeof s->cfg.data_dir, "%s", v);
+        } else if (!strcmp(a, "--db")) {
+            if (strlen(v) >= sizeof s->cfg.db_uri) {
+                fprintf(stderr, "bvhoptd: --db: longer than %zu bytes\n",
+                        sizeof s->cfg.db_uri - 1);
+                return -1;
+            }
+            snprintf(s->cfg.db_uri, sizeof s->cfg.db_uri, "%s", v);
+        } else if (!strcmp(a, "--lease-seconds")) {
+            if (parse_f(a, v, 1, 3600, &s->cfg.lease_s))
+                return -1;
+        } else if (!strcmp(a, "--max-attempts")) {
+            if (parse_u64(a, v, 1, 100, &u))
+                return -1;
+            s->cfg.max_attempts = (int)u;
         } else if (!strcmp(a, "--port-file")) {
             snprintf(s->cfg.port_file, sizeof s->cfg.port_file, "%s", v);
         } else if (!strcmp(a, "--token")) {
@@ -372,21 +394,26 @@ int main(int argc, char **argv)
 
     if (faultpt_init() || setup_dirs(s) || lock_data_dir(s) < 0)
         return 1;
-    char err[512];
-    if (db_init(s, err, sizeof err)) {
+    s->st = store_select(s);
+    /* this process's name in leases: unique across hosts, restarts and pid reuse */
+    char host[64] = "";
+    gethostname(host, sizeof host - 1);
+    snprintf(s->owner, sizeof s->owner, "%.63s pid %ld start %lld", host, (long)getpid(),
+             (long long)util_now_ms());
+    char err[1024];
+    int orc = s->st->open(s, err, sizeof err);
+    if (orc) {
         fprintf(stderr, "bvhoptd: %s\n", err);
-        return 1;
+        return orc == -2 ? 2 : 1;
     }
-    db_conn *c = db_get(s);
-    int n = c ? queue_recover(c) : -1;
-    if (n < 0) {
-        fprintf(stderr, "bvhoptd: cannot recover the job queue\n");
-        return 1;
-    }
+    int n = s->st->recover(s);
+    if (n < 0) /* e.g. a full disk: the lease keeper expires the leases once it can */
+        util_log("WARNING: cannot recover the job queue now; jobs left running by the last "
+                 "daemon follow the lease rule once their leases expire");
     if (n > 0)
-        util_log("recovered: %d job(s) that were running are now interrupted", n);
-    meshstore_gc(s, c);
-    results_gc(s, c);
+        util_log("recovered: %d job(s) that were running: re-queued or interrupted (attempts "
+                 "used up)",
+                 n);
 
     static running_set rs;
     if (running_init(&rs, s->cfg.workers)) {
@@ -402,26 +429,30 @@ int main(int argc, char **argv)
     int lfd = open_listener(s);
     if (lfd < 0)
         return 1;
-    if (worker_start(s)) {
-        fprintf(stderr, "bvhoptd: cannot start the workers\n");
-        return 1;
-    }
+
+    /* the port file before the workers: a test's daemon on a full disk must
+     * still be able to say where it listens before a claim takes the space */
     if (http_start(s, lfd)) {
         fprintf(stderr, "bvhoptd: cannot start the HTTP daemon\n");
-        worker_stop(s);
         return 1;
     }
     if (write_port_file(s)) {
         http_stop(s);
-        worker_stop(s);
         return 1;
     }
-    util_log("bvhoptd %s listening on %s:%u (%s), data %s, %u workers, %u HTTP threads%s",
+    if (worker_start(s) || lease_start(s)) {
+        fprintf(stderr, "bvhoptd: cannot start the workers\n");
+        worker_stop(s);
+        http_stop(s);
+        return 1;
+    }
+    util_log("bvhoptd %s listening on %s:%u (%s), storage %s, data %s, %u workers, %u HTTP "
+             "threads%s",
              BVHOPTD_VERSION, s->bound_host[0] ? s->bound_host : s->cfg.listen_host,
              s->bound_port,
              s->loopback ? "loopback only, not reachable from other hosts"
                          : "NOT loopback: reachable from the network",
-             s->cfg.data_dir, s->cfg.workers, s->cfg.http_threads,
+             s->st->name, s->cfg.data_dir, s->cfg.workers, s->cfg.http_threads,
              s->cfg.token[0] ? ", bearer token required" : ", no token");
     if (!s->loopback && !s->cfg.token[0])
         util_log("WARNING: listening beyond loopback without --token: anyone who can reach "
@@ -435,8 +466,9 @@ int main(int argc, char **argv)
     s->stopping = 1; /* new submissions get 503 */
     http_quiesce(s);
     worker_stop(s);
+    lease_stop(s);
     http_stop(s);
-    db_shutdown();
+    s->st->close(s);
     running_free(&rs);
     util_log("bvhoptd stopped");
     return 0;

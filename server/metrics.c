@@ -8,10 +8,10 @@
 #include <string.h>
 
 #include "connguard.h"
-#include "db.h"
 #include "http.h"
 #include "running.h"
 #include "service_limits.h"
+#include "store.h"
 #include "util.h"
 
 #define MAX_ROUTES 32
@@ -26,6 +26,47 @@ static atomic_ullong busy_usec;
 static atomic_ullong upload_bytes;
 static atomic_ullong finished[JOB_STATE_COUNT]; /* by state; only final states count */
 static double start_mono;
+static atomic_ullong lease_renewals, leases_expired, requeued, lease_lost, claims, claim_usec;
+/* the last CLAIM_RING claim durations (us), for the p99 */
+#define CLAIM_RING 1024
+static atomic_uint claim_ring[CLAIM_RING];
+
+void metrics_lease_renewed(void) { atomic_fetch_add(&lease_renewals, 1); }
+void metrics_lease_lost(void) { atomic_fetch_add(&lease_lost, 1); }
+void metrics_leases_expired(uint64_t expired, uint64_t requeued_n)
+{
+    atomic_fetch_add(&leases_expired, expired);
+    atomic_fetch_add(&requeued, requeued_n);
+}
+
+void metrics_claim(double seconds)
+{
+    unsigned long long us = (unsigned long long)(seconds * 1e6);
+    unsigned long long n = atomic_fetch_add(&claims, 1);
+    atomic_fetch_add(&claim_usec, us);
+    atomic_store(&claim_ring[n % CLAIM_RING], us > 0xffffffffu ? 0xffffffffu : (unsigned)us);
+}
+
+static int cmp_uint(const void *a, const void *b)
+{
+    unsigned x = *(const unsigned *)a, y = *(const unsigned *)b;
+    return x < y ? -1 : x > y;
+}
+
+/* The p99 of the recorded claim durations, in seconds (0 when none). */
+static double claim_p99(void)
+{
+    unsigned long long n = atomic_load(&claims);
+    size_t m = n < CLAIM_RING ? (size_t)n : CLAIM_RING;
+    if (!m)
+        return 0;
+    unsigned v[CLAIM_RING];
+    for (size_t i = 0; i < m; i++)
+        v[i] = atomic_load(&claim_ring[i]);
+    qsort(v, m, sizeof v[0], cmp_uint);
+    size_t k = (size_t)((double)m * 0.99);
+    return (double)v[k < m ? k : m - 1] * 1e-6;
+}
 
 void metrics_request(int route_index, unsigned status, double seconds)
 {
@@ -88,8 +129,6 @@ static void put(sbuf *b, const char *fmt, ...)
     }
 }
 
-static const char SQL_BY_STATUS[] = "SELECT status, count(*) FROM jobs GROUP BY status";
-
 char *metrics_render(srv_t *s, size_t *len)
 {
     if (start_mono == 0)
@@ -125,24 +164,43 @@ char *metrics_render(srv_t *s, size_t *len)
                 srv_routes[r].method, srv_routes[r].pattern, (double)v * 1e-6);
     }
 
-    long long counts[JOB_STATE_COUNT] = {0};
-    db_conn *c = db_get(s);
-    sqlite3_stmt *st = c ? db_prep(c, SQL_BY_STATUS) : NULL;
-    if (st) {
-        while (sqlite3_step(st) == SQLITE_ROW) {
-            const char *name = (const char *)sqlite3_column_text(st, 0);
-            for (int i = 0; i < JOB_STATE_COUNT; i++)
-                if (name && !strcmp(name, job_state_name(i)))
-                    counts[i] = sqlite3_column_int64(st, 1);
-        }
-        sqlite3_reset(st);
+    int64_t counts[JOB_STATE_COUNT] = {0};
+    int up = s->st->ping(s) == 0 && s->st->job_counts(s, counts) == 0;
+    if (!up) {
+        char why[64];
+        s->st->take_failure(s, why, sizeof why);
     }
+    put(&b, "# HELP bvhoptd_storage_up 1 when the storage back end answered this scrape.\n"
+            "# TYPE bvhoptd_storage_up gauge\nbvhoptd_storage_up{backend=\"%s\"} %d\n",
+        s->st->name, up);
     put(&b, "# HELP bvhoptd_jobs Jobs in the database by state.\n# TYPE bvhoptd_jobs gauge\n");
     for (int i = 0; i < JOB_STATE_COUNT; i++)
-        put(&b, "bvhoptd_jobs{state=\"%s\"} %lld\n", job_state_name(i), counts[i]);
+        put(&b, "bvhoptd_jobs{state=\"%s\"} %lld\n", job_state_name(i), (long long)counts[i]);
     put(&b, "# HELP bvhoptd_queue_length Jobs waiting for a worker.\n"
             "# TYPE bvhoptd_queue_length gauge\nbvhoptd_queue_length %lld\n",
-        counts[0]);
+        (long long)counts[0]);
+    put(&b, "# HELP bvhoptd_lease_renewals_total Lease renewals (heartbeats) of this daemon's "
+            "running jobs.\n# TYPE bvhoptd_lease_renewals_total counter\n"
+            "bvhoptd_lease_renewals_total %llu\n",
+        atomic_load(&lease_renewals));
+    put(&b, "# HELP bvhoptd_leases_expired_total Expired leases (any daemon's) this daemon "
+            "handled: re-queued or interrupted.\n# TYPE bvhoptd_leases_expired_total counter\n"
+            "bvhoptd_leases_expired_total %llu\n",
+        atomic_load(&leases_expired));
+    put(&b, "# HELP bvhoptd_requeues_total Jobs this daemon re-queued after their lease "
+            "expired.\n# TYPE bvhoptd_requeues_total counter\nbvhoptd_requeues_total %llu\n",
+        atomic_load(&requeued));
+    put(&b, "# HELP bvhoptd_leases_lost_total Runs of this daemon discarded because their "
+            "lease was lost.\n# TYPE bvhoptd_leases_lost_total counter\n"
+            "bvhoptd_leases_lost_total %llu\n",
+        atomic_load(&lease_lost));
+    put(&b, "# HELP bvhoptd_claims_total Claim transactions of the workers (found a job or "
+            "not).\n# TYPE bvhoptd_claims_total counter\nbvhoptd_claims_total %llu\n"
+            "# HELP bvhoptd_claim_seconds_total Time spent in claim transactions.\n"
+            "# TYPE bvhoptd_claim_seconds_total counter\nbvhoptd_claim_seconds_total %.6f\n"
+            "# HELP bvhoptd_claim_seconds_p99 p99 of the last 1024 claim transactions.\n"
+            "# TYPE bvhoptd_claim_seconds_p99 gauge\nbvhoptd_claim_seconds_p99 %.6f\n",
+        atomic_load(&claims), (double)atomic_load(&claim_usec) * 1e-6, claim_p99());
     put(&b, "# HELP bvhoptd_jobs_finished_total Jobs that reached a final state since start.\n"
             "# TYPE bvhoptd_jobs_finished_total counter\n");
     for (int i = 0; i < JOB_STATE_COUNT; i++)

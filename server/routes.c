@@ -26,37 +26,44 @@ const route_t srv_routes[] = {
 };
 const int srv_nroutes = (int)(sizeof srv_routes / sizeof srv_routes[0]);
 
-db_conn *route_db(req_t *r)
+int route_store(req_t *r)
 {
-    db_conn *c = db_get(r->s);
-    if (!c)
-        http_error_retry(r, 503, "database_unavailable", 1, "cannot open the database");
-    return c;
+    if (r->s->st->ping(r->s) == 0)
+        return 0;
+    http_error_retry(r, 503, "database_unavailable", 1,
+                     "the database cannot be reached; retry");
+    return -1;
 }
 
 void route_db_error(req_t *r)
 {
-    db_conn *c = db_get(r->s);
-    int rc = c ? db_take_failure(c) : SQLITE_CANTOPEN;
-    switch (rc & 0xff) {
-    case SQLITE_FULL:
+    char why[160];
+    switch (r->s->st->take_failure(r->s, why, sizeof why)) {
+    case SF_FULL:
         http_error(r, 507, "insufficient_storage", NULL,
                    "the disk holding the data directory is full: nothing was stored");
         return;
-    case SQLITE_BUSY:
-    case SQLITE_LOCKED:
+    case SF_BUSY:
         http_error_retry(r, 503, "database_busy", 1, "the database is busy; retry");
         return;
-    case SQLITE_READONLY:
-    case SQLITE_IOERR:
-    case SQLITE_CANTOPEN:
-    case SQLITE_PERM:
-        http_error(r, 500, "storage", NULL, "the database cannot be written: %s",
-                   sqlite3_errstr(rc));
+    case SF_UNAVAILABLE:
+        http_error_retry(r, 503, "database_unavailable", 1,
+                         "the database cannot be reached; retry");
+        return;
+    case SF_IO:
+        http_error(r, 500, "storage", NULL, "the database cannot be written: %s", why);
         return;
     default:
         http_error(r, 500, "database", NULL, "database error");
     }
+}
+
+void route_store_err(req_t *r, const store_err *e)
+{
+    if (e->status == 429 || e->status == 503)
+        http_error_retry(r, e->status, e->code, e->status == 429 ? 5 : 1, e->msg);
+    else
+        http_error(r, e->status, e->code, e->field[0] ? e->field : NULL, "%s", e->msg);
 }
 
 void route_storage_error(req_t *r, int en, const char *what)
@@ -85,14 +92,13 @@ int route_u64(req_t *r, const char *key, uint64_t def, uint64_t *out)
     return 0;
 }
 
-int route_after(req_t *r, db_conn *c, char kind, int64_t (*seq)(db_conn *, const char *),
-                int64_t *out)
+int route_after(req_t *r, char kind, int64_t (*seq)(srv_t *, const char *), int64_t *out)
 {
     *out = 0;
     const char *a = http_query(r, "after");
     if (!a)
         return 0;
-    int64_t v = util_id_valid(kind, a) ? seq(c, a) : 0;
+    int64_t v = util_id_valid(kind, a) ? seq(r->s, a) : 0;
     if (v < 0) {
         route_db_error(r);
         return -1;

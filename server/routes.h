@@ -4,8 +4,8 @@
 
 #include <stdint.h>
 
-#include "db.h"
 #include "http.h"
+#include "store.h"
 
 /* routes_misc.c */
 void h_healthz(req_t *r);
@@ -30,8 +30,9 @@ void h_job_render(req_t *r);
 void h_job_image(req_t *r);
 void h_job_heatmap(req_t *r);
 
-/* This thread's database connection, or NULL after answering 503. */
-db_conn *route_db(req_t *r);
+/* 0 when the store can be reached from this thread; -1 after answering 503
+ * database_unavailable (with Retry-After). */
+int route_store(req_t *r);
 
 /* ?limit= (default def, 1..max). 0, or -1 after answering 400. */
 int route_limit(req_t *r, int def, int max, int *out);
@@ -39,8 +40,7 @@ int route_limit(req_t *r, int def, int max, int *out);
 /* ?after= cursor of a list: the sequence number of the id it names (kind 'm'
  * or 'j', looked up with seq), 0 when absent. 0, or -1 after answering 400
  * (unknown id) or the database error. */
-int route_after(req_t *r, db_conn *c, char kind, int64_t (*seq)(db_conn *, const char *),
-                int64_t *out);
+int route_after(req_t *r, char kind, int64_t (*seq)(srv_t *, const char *), int64_t *out);
 
 /* Answers 200 with page object o whose array arr was filled by a store's list
  * call: adds "next" (the last item's id when more follow, else null). */
@@ -49,9 +49,12 @@ void route_send_page(req_t *r, cJSON *o, cJSON *arr, int more);
 /* An unsigned integer query parameter (absent -> def). 0, or -1 after 400. */
 int route_u64(req_t *r, const char *key, uint64_t def, uint64_t *out);
 
-/* Answers a database failure after a rollback (db_take_failure): 507 disk
- * full, 503 + Retry-After busy, 500 storage (read-only, I/O error), else 500. */
+/* Answers the store's last failure (store_ops.take_failure): 507 full, 503 +
+ * Retry-After busy or unreachable, 500 storage (read-only, I/O error), else 500. */
 void route_db_error(req_t *r);
+
+/* Answers a store_err (upload and submission failures). */
+void route_store_err(req_t *r, const store_err *e);
 
 /* Answers a file-system failure (errno en while doing `what`): 507 when the
  * disk is full (ENOSPC, EDQUOT), else 500 storage with the reason. */

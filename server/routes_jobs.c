@@ -2,10 +2,10 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "job_params.h"
 #include "faultpt.h"
-#include "jobs_queue.h"
 #include "jobstore.h"
 #include "meshstore.h"
 #include "routes.h"
@@ -30,16 +30,16 @@ static void send_jp_error(req_t *r, const jp_error *e)
 }
 
 /* status 0: 200 when the job is final, 202 while it still runs. */
-static void send_job(req_t *r, db_conn *c, const char *id, unsigned status, int location)
+static void send_job(req_t *r, const char *id, unsigned status, int location)
 {
     job_row j;
-    int rc = jobstore_get(c, id, &j);
+    int rc = r->s->st->job_get(r->s, id, &j);
     if (rc != 1) {
         route_db_error(r);
         return;
     }
     if (status == 0)
-        status = jobstore_is_final(j.status) ? 200 : 202;
+        status = store_is_final(j.status) ? 200 : 202;
     struct MHD_Response *resp = http_json_response(jobstore_json(r->s, &j));
     if (resp && location) {
         char loc[64];
@@ -73,68 +73,31 @@ void h_job_submit(req_t *r)
     store_err se;
     if (multipart && meshstore_stage(s, &r->up, http_query(r, "format"), &mi, &se)) {
         jp_free(&jp);
-        http_error(r, se.status, se.code, se.field[0] ? se.field : NULL, "%s", se.msg);
+        route_store_err(r, &se);
         return;
     }
-    db_conn *c = route_db(r);
-    if (!c) {
+    if (route_store(r)) {
         jp_free(&jp);
         return;
     }
-    if (db_begin(c)) {
-        jp_free(&jp);
-        route_db_error(r);
-        return;
-    }
-    int existed = 1;
-    char job_id[ID_BUF];
-    if (multipart) {
-        if (meshstore_commit(s, c, &r->up, &mi, &existed, &se)) {
-            db_rollback(c);
-            jp_free(&jp);
-            http_error(r, se.status, se.code, NULL, "%s", se.msg);
-            return;
-        }
-        cJSON_AddStringToObject(jp.effective, "mesh_id", mi.id);
-    } else {
-        int rc = meshstore_get(c, jp.mesh_id, &mi);
-        if (rc != 1) {
-            db_rollback(c);
-            jp_free(&jp);
-            if (rc < 0)
-                route_db_error(r);
-            else
-                http_error(r, 404, "mesh_not_found", "mesh_id", "no mesh with id '%s'",
-                           jp.mesh_id);
-            return;
-        }
-    }
-    int64_t queued = jobstore_count_status(c, "queued");
-    char *params = cJSON_PrintUnformatted(jp.effective);
-    char *limits_txt = NULL, *clamped = cJSON_PrintUnformatted(jp.clamped);
+    char *clamped = cJSON_PrintUnformatted(jp.clamped);
     cJSON *lim = jp_limits_json(&s->lim);
-    limits_txt = lim ? cJSON_PrintUnformatted(lim) : NULL;
+    char *limits_txt = lim ? cJSON_PrintUnformatted(lim) : NULL;
     cJSON_Delete(lim);
-    int ok = 0, full = 0;
-    if (queued >= 0 && queued >= (int64_t)s->lim.max_queue)
-        full = 1;
-    else if (queued >= 0 && params && limits_txt && clamped && !util_new_id('j', job_id) &&
-             !jobstore_insert(c, job_id, mi.id, params, limits_txt, clamped, util_now_ms()) &&
-             !db_commit(c))
-        ok = 1;
-    free(params);
+    int existed = 1, rc = -1;
+    char job_id[ID_BUF];
+    if (clamped && limits_txt) {
+        job_new n = {multipart ? NULL : jp.mesh_id, jp.effective, limits_txt, clamped,
+                     s->lim.max_queue, s->cfg.max_attempts};
+        rc = s->st->job_submit(s, multipart ? &r->up : NULL, &mi, &n, job_id, &existed, &se);
+    } else {
+        store_seterr(&se, 500, "internal", NULL, "out of memory");
+    }
     free(limits_txt);
     free(clamped);
     jp_free(&jp);
-    if (!ok) {
-        db_rollback(c);
-        if (!existed)
-            meshstore_unlink(s, &mi);
-        if (full)
-            http_error_retry(r, 429, "queue_full", 5,
-                             "the job queue is full (--max-queue); retry later");
-        else
-            route_db_error(r);
+    if (rc) {
+        route_store_err(r, &se);
         return;
     }
     faultpt("job_committed");
@@ -143,7 +106,18 @@ void h_job_submit(req_t *r)
                  (unsigned long long)mi.bytes);
     util_log("job %s queued (mesh %s)", job_id, mi.id);
     worker_notify(s);
-    send_job(r, c, job_id, 202, 1);
+    send_job(r, job_id, 202, 1);
+}
+
+typedef struct list_ctx {
+    srv_t *s;
+    cJSON *arr;
+} list_ctx;
+
+static void add_job(void *ctx, const job_row *j)
+{
+    list_ctx *lc = ctx;
+    cJSON_AddItemToArray(lc->arr, jobstore_json(lc->s, j));
 }
 
 void h_job_list(req_t *r)
@@ -164,16 +138,16 @@ void h_job_list(req_t *r)
         http_error(r, 400, "invalid_parameter", "mesh_id", "'mesh_id' is not a mesh id");
         return;
     }
-    db_conn *c = route_db(r);
-    if (!c)
+    if (route_store(r))
         return;
     int64_t after;
-    if (route_after(r, c, 'j', jobstore_seq, &after))
+    if (route_after(r, 'j', r->s->st->job_seq, &after))
         return;
     cJSON *o = cJSON_CreateObject();
     cJSON *arr = cJSON_AddArrayToObject(o, "jobs");
     int more;
-    if (!arr || jobstore_list(r->s, c, status, mesh, after, limit, arr, &more)) {
+    list_ctx lc = {r->s, arr};
+    if (!arr || r->s->st->job_list(r->s, status, mesh, after, limit, add_job, &lc, &more)) {
         cJSON_Delete(o);
         route_db_error(r);
         return;
@@ -182,9 +156,11 @@ void h_job_list(req_t *r)
 }
 
 /* 1 if the {id} names a job (answers 404 / 500 otherwise). */
-static int job_exists(req_t *r, db_conn *c, job_row *j)
+static int job_exists(req_t *r, job_row *j)
 {
-    int rc = util_id_valid('j', r->id) ? jobstore_get(c, r->id, j) : 0;
+    if (route_store(r))
+        return 0;
+    int rc = util_id_valid('j', r->id) ? r->s->st->job_get(r->s, r->id, j) : 0;
     if (rc < 0)
         route_db_error(r);
     else if (rc == 0)
@@ -194,23 +170,37 @@ static int job_exists(req_t *r, db_conn *c, job_row *j)
 
 void h_job_get(req_t *r)
 {
-    db_conn *c = route_db(r);
     job_row j;
-    if (!c || !job_exists(r, c, &j))
+    if (!job_exists(r, &j))
         return;
     http_send_json(r, 200, jobstore_json(r->s, &j));
     job_row_free(&j);
 }
 
+/* Polls the row until the job is final or timeout_s passed. */
+static void wait_final_elsewhere(srv_t *s, const char *id, double timeout_s)
+{
+    double end = util_mono() + timeout_s;
+    while (util_mono() < end) {
+        job_row j;
+        int rc = s->st->job_get(s, id, &j);
+        int final = rc == 1 && store_is_final(j.status);
+        job_row_free(&j);
+        if (rc != 1 || final)
+            return;
+        struct timespec ts = {0, 50 * 1000000L};
+        nanosleep(&ts, NULL);
+    }
+}
+
 void h_job_cancel(req_t *r)
 {
-    db_conn *c = route_db(r);
     job_row j;
-    if (!c || !job_exists(r, c, &j))
+    if (!job_exists(r, &j))
         return;
     char id[ID_BUF];
     memcpy(id, j.id, ID_BUF);
-    int final = jobstore_is_final(j.status);
+    int final = store_is_final(j.status);
     char st[16];
     snprintf(st, sizeof st, "%s", j.status);
     job_row_free(&j);
@@ -218,21 +208,24 @@ void h_job_cancel(req_t *r)
         http_error(r, 409, "job_finished", NULL, "job %s already finished (%s)", id, st);
         return;
     }
-    int rc = queue_cancel(c, id);
+    int rc = r->s->st->job_cancel(r->s, id);
     if (rc < 0) {
         route_db_error(r);
         return;
     }
     if (rc == 1) {
         util_log("job %s cancelled (was queued)", id);
-        send_job(r, c, id, 200, 0);
+        send_job(r, id, 200, 0);
         return;
     }
     if (rc == 2) {
-        running_cancel(r->s->running, id, CANCEL_USER);
-        worker_wait_final(r->s, id, CANCEL_WAIT_S);
-        send_job(r, c, id, 0, 0);
+        /* here: stopped at once; in another daemon: its lease renewal sees the flag */
+        if (running_cancel(r->s->running, id, CANCEL_USER))
+            worker_wait_final(r->s, id, CANCEL_WAIT_S);
+        else
+            wait_final_elsewhere(r->s, id, CANCEL_WAIT_S);
+        send_job(r, id, 0, 0);
         return;
     }
-    send_job(r, c, id, 200, 0); /* it finished meanwhile */
+    send_job(r, id, 200, 0); /* it finished meanwhile */
 }

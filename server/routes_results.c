@@ -1,25 +1,21 @@
 /* routes_results.c - a job's outputs: /history (streamed JSON or CSV),
- * /bvh (streamed JSON generated node by node, or the binary file), /render,
- * /image.png, /heatmap.png. */
-#include <errno.h>
-#include <fcntl.h>
+ * /bvh (the stored binary BVH streamed as is, or turned into the JSON form
+ * node by node while it streams: constant memory whatever the tree's size),
+ * /render, /image.png, /heatmap.png. Blobs come from the store (store.h). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
-#include "bvh_io.h"
 #include "json_util.h"
-#include "jobstore.h"
-#include "results.h"
 #include "routes.h"
 #include "stream.h"
 #include "util.h"
 
-static int find_job(req_t *r, db_conn *c, job_row *j)
+static int find_job(req_t *r, job_row *j)
 {
-    int rc = util_id_valid('j', r->id) ? jobstore_get(c, r->id, j) : 0;
+    if (route_store(r))
+        return 0;
+    int rc = util_id_valid('j', r->id) ? r->s->st->job_get(r->s, r->id, j) : 0;
     if (rc < 0)
         route_db_error(r);
     else if (rc == 0)
@@ -30,7 +26,7 @@ static int find_job(req_t *r, db_conn *c, job_row *j)
 /* The job has no such output: 409 while it may still get one, else 404. */
 static void no_output(req_t *r, const job_row *j, const char *what)
 {
-    if (!jobstore_is_final(j->status))
+    if (!store_is_final(j->status))
         http_error(r, 409, "not_ready", NULL, "job %s is %s: no %s yet", j->id, j->status, what);
     else
         http_error(r, 404, "no_result", NULL, "job %s (%s) has no %s", j->id, j->status, what);
@@ -40,10 +36,6 @@ static void no_output(req_t *r, const job_row *j, const char *what)
 
 #define HIST_PAGE 1000
 
-static const char SQL_HIST_PAGE[] =
-    "SELECT iteration, cost, seconds, moved FROM history WHERE job_seq = ?1 AND iteration >= ?2 "
-    "ORDER BY iteration LIMIT ?3";
-
 typedef struct hist_state {
     srv_t *s;
     int64_t seq;
@@ -51,7 +43,32 @@ typedef struct hist_state {
     int csv, phase;
     char id[ID_BUF];
     char status[16];
+    pstream *ps; /* while a page is read */
 } hist_state;
+
+static int hist_row(void *ctx, const opt_progress *p)
+{
+    hist_state *h = ctx;
+    pstream *ps = h->ps;
+    if (h->csv) {
+        char line[128];
+        int n = snprintf(line, sizeof line, "%llu,%.17g,%.17g,%llu\n",
+                         (unsigned long long)p->iteration, p->cost, p->seconds,
+                         (unsigned long long)p->moved);
+        if (pstream_write(ps, line, (size_t)n))
+            return -1;
+    } else {
+        json_out *j = &ps->j;
+        json_obj_begin(j);
+        json_key(j, "iteration"), json_uint(j, p->iteration);
+        json_key(j, "cost"), json_num(j, p->cost);
+        json_key(j, "seconds"), json_num(j, p->seconds);
+        json_key(j, "moved"), json_uint(j, p->moved);
+        json_obj_end(j);
+    }
+    h->next = p->iteration + 1;
+    return 0;
+}
 
 static int hist_produce(pstream *ps)
 {
@@ -70,48 +87,15 @@ static int hist_produce(pstream *ps)
         }
         h->phase = 1;
     }
-    db_conn *c = db_get(h->s);
-    if (!c)
-        return -1;
     while (h->phase == 1 && ps->n < PSTREAM_CHUNK) {
         uint64_t page = h->remaining < HIST_PAGE ? h->remaining : HIST_PAGE;
         if (page == 0) {
             h->phase = 2;
             break;
         }
-        sqlite3_stmt *st = db_prep(c, SQL_HIST_PAGE);
-        if (!st)
-            return -1;
-        sqlite3_bind_int64(st, 1, h->seq);
-        sqlite3_bind_int64(st, 2, (sqlite3_int64)h->next);
-        sqlite3_bind_int64(st, 3, (sqlite3_int64)page);
+        h->ps = ps;
         uint64_t got = 0;
-        int rc;
-        while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
-            uint64_t it = (uint64_t)sqlite3_column_int64(st, 0);
-            double cost = sqlite3_column_double(st, 1), sec = sqlite3_column_double(st, 2);
-            uint64_t moved = (uint64_t)sqlite3_column_int64(st, 3);
-            if (h->csv) {
-                char line[128];
-                int n = snprintf(line, sizeof line, "%llu,%.17g,%.17g,%llu\n",
-                                 (unsigned long long)it, cost, sec, (unsigned long long)moved);
-                if (pstream_write(ps, line, (size_t)n)) {
-                    sqlite3_reset(st);
-                    return -1;
-                }
-            } else {
-                json_obj_begin(j);
-                json_key(j, "iteration"), json_uint(j, it);
-                json_key(j, "cost"), json_num(j, cost);
-                json_key(j, "seconds"), json_num(j, sec);
-                json_key(j, "moved"), json_uint(j, moved);
-                json_obj_end(j);
-            }
-            h->next = it + 1;
-            got++;
-        }
-        sqlite3_reset(st);
-        if (rc != SQLITE_DONE)
+        if (h->s->st->history(h->s, h->seq, h->next, page, hist_row, h, &got))
             return -1;
         h->remaining -= got;
         if (got < page)
@@ -149,9 +133,8 @@ void h_job_history(req_t *r)
         http_error(r, 400, "invalid_parameter", "format", "'format' must be json or csv");
         return;
     }
-    db_conn *c = route_db(r);
     job_row j;
-    if (!c || !find_job(r, c, &j))
+    if (!find_job(r, &j))
         return;
     hist_state *h = calloc(1, sizeof *h);
     if (!h) {
@@ -176,39 +159,87 @@ void h_job_history(req_t *r)
 
 /* ---------- bvh ---------- */
 
+#define BIN_HEADER 64u
+#define BIN_NODE 36u
+#define NODES_PER_READ 512u
+
 typedef struct bvh_state {
-    bvh_t t;
+    store_blob *blob;
+    uint32_t nnodes, ntris, root;
     double offset[3];
     int phase;
     uint32_t i;
-    int fd; /* binary: the open file */
+    unsigned char buf[NODES_PER_READ * BIN_NODE];
 } bvh_state;
 
 static void bvh_state_free(void *p)
 {
     bvh_state *b = p;
-    if (b->fd >= 0)
-        close(b->fd);
-    bvh_free(&b->t);
+    if (b->blob)
+        b->blob->close(b->blob);
     free(b);
 }
 
-static void vec3f(json_out *j, const char *key, const float v[3])
+/* Reads exactly len bytes of the blob; 0 or -1 (error or early end). */
+static int blob_read_all(store_blob *blob, void *buf, size_t len)
+{
+    size_t got = 0;
+    while (got < len) {
+        ssize_t n = blob->read(blob, (char *)buf + got, len - got);
+        if (n <= 0)
+            return -1;
+        got += (size_t)n;
+    }
+    return 0;
+}
+
+static uint32_t get_u32(const unsigned char *b)
+{
+    return (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24;
+}
+
+static float get_f32(const unsigned char *b)
+{
+    uint32_t v = get_u32(b);
+    float f;
+    memcpy(&f, &v, sizeof f);
+    return f;
+}
+
+/* The header of the stored binary BVH (core/bvh_io.h), checked against the
+ * blob's size. 0 or -1. */
+static int read_header(bvh_state *b)
+{
+    unsigned char h[BIN_HEADER];
+    if (blob_read_all(b->blob, h, sizeof h) || memcmp(h, "BVHOPTB", 8) || get_u32(h + 8) != 1 ||
+        get_u32(h + 12) != 0x01020304u)
+        return -1;
+    b->nnodes = get_u32(h + 16);
+    b->ntris = get_u32(h + 20);
+    b->root = get_u32(h + 24);
+    for (int k = 0; k < 3; k++) {
+        uint64_t v = (uint64_t)get_u32(h + 32 + 8 * k) | (uint64_t)get_u32(h + 36 + 8 * k) << 32;
+        memcpy(&b->offset[k], &v, sizeof v);
+    }
+    uint64_t want = BIN_HEADER + (uint64_t)b->nnodes * BIN_NODE + (uint64_t)b->ntris * 4;
+    return want == b->blob->size && b->nnodes > 0 && b->root < b->nnodes ? 0 : -1;
+}
+
+static void vec3f(json_out *j, const char *key, const unsigned char *p)
 {
     json_key(j, key);
     json_arr_begin(j);
     for (int k = 0; k < 3; k++)
-        json_float(j, v[k]);
+        json_float(j, get_f32(p + 4 * k));
     json_arr_end(j);
 }
 
-/* The JSON form of bvh_io.h, the same bytes bvh_write_json writes, produced
- * a chunk at a time. */
+/* The JSON form of bvh_io.h, the same bytes bvh_write_json writes,
+ * produced from the binary blob a few hundred nodes at a time. */
 static int bvh_json_produce(pstream *ps)
 {
     bvh_state *b = ps->state;
     json_out *j = &ps->j;
-    const bvh_t *t = &b->t;
     if (b->phase == 0) {
         json_obj_begin(j);
         json_key(j, "format"), json_str(j, "bvhopt-bvh");
@@ -218,35 +249,39 @@ static int bvh_json_produce(pstream *ps)
         for (int k = 0; k < 3; k++)
             json_num(j, b->offset[k]);
         json_arr_end(j);
-        json_key(j, "triangles"), json_uint(j, t->ntris);
-        json_key(j, "root"), json_uint(j, t->root);
-        json_key(j, "node_count"), json_uint(j, t->nnodes);
+        json_key(j, "triangles"), json_uint(j, b->ntris);
+        json_key(j, "root"), json_uint(j, b->root);
+        json_key(j, "node_count"), json_uint(j, b->nnodes);
         json_key(j, "nodes"), json_arr_begin(j);
         b->phase = 1;
         b->i = 0;
     }
     while (b->phase == 1 && ps->n < PSTREAM_CHUNK) {
-        uint32_t end = b->i + 512 < t->nnodes ? b->i + 512 : t->nnodes;
-        for (; b->i < end; b->i++) {
-            const bvh_node *n = &t->nodes[b->i];
+        uint32_t n = b->nnodes - b->i < NODES_PER_READ ? b->nnodes - b->i : NODES_PER_READ;
+        if (blob_read_all(b->blob, b->buf, (size_t)n * BIN_NODE))
+            return -1;
+        for (uint32_t k = 0; k < n; k++) {
+            const unsigned char *p = b->buf + (size_t)k * BIN_NODE;
+            uint32_t count = get_u32(p + 32);
             json_obj_begin(j);
-            vec3f(j, "lo", n->lo);
-            vec3f(j, "hi", n->hi);
-            if (bvh_is_leaf(n)) {
-                json_key(j, "first"), json_uint(j, n->left);
-                json_key(j, "count"), json_uint(j, n->count);
+            vec3f(j, "lo", p);
+            vec3f(j, "hi", p + 12);
+            if (count) {
+                json_key(j, "first"), json_uint(j, get_u32(p + 24));
+                json_key(j, "count"), json_uint(j, count);
             } else {
                 json_key(j, "children");
                 json_arr_begin(j);
-                json_uint(j, n->left);
-                json_uint(j, n->right);
+                json_uint(j, get_u32(p + 24));
+                json_uint(j, get_u32(p + 28));
                 json_arr_end(j);
             }
             json_obj_end(j);
         }
+        b->i += n;
         if (json_finish(j))
             return -1;
-        if (b->i == t->nnodes) {
+        if (b->i == b->nnodes) {
             json_arr_end(j);
             json_key(j, "tris"), json_arr_begin(j);
             b->phase = 2;
@@ -254,12 +289,15 @@ static int bvh_json_produce(pstream *ps)
         }
     }
     while (b->phase == 2 && ps->n < PSTREAM_CHUNK) {
-        uint32_t end = b->i + 4096 < t->ntris ? b->i + 4096 : t->ntris;
-        for (; b->i < end; b->i++)
-            json_uint(j, t->tris[b->i]);
+        uint32_t n = b->ntris - b->i < 4096 ? b->ntris - b->i : 4096;
+        if (blob_read_all(b->blob, b->buf, (size_t)n * 4))
+            return -1;
+        for (uint32_t k = 0; k < n; k++)
+            json_uint(j, get_u32(b->buf + 4 * k));
+        b->i += n;
         if (json_finish(j))
             return -1;
-        if (b->i == t->ntris) {
+        if (b->i == b->ntris) {
             json_arr_end(j);
             json_obj_end(j);
             if (json_finish(j) || pstream_write(ps, "\n", 1))
@@ -270,14 +308,12 @@ static int bvh_json_produce(pstream *ps)
     return 0;
 }
 
-static int bvh_bin_produce(pstream *ps)
+/* A blob streamed as is, PSTREAM_CHUNK bytes at a time. */
+static int blob_produce(pstream *ps)
 {
     bvh_state *b = ps->state;
     char buf[PSTREAM_CHUNK];
-    ssize_t n;
-    do
-        n = read(b->fd, buf, sizeof buf);
-    while (n < 0 && errno == EINTR);
+    ssize_t n = b->blob->read(b->blob, buf, sizeof buf);
     if (n < 0)
         return -1;
     if (n == 0)
@@ -285,28 +321,32 @@ static int bvh_bin_produce(pstream *ps)
     return pstream_write(ps, buf, (size_t)n) ? -1 : 0;
 }
 
-static int read_whole(int fd, char **out, size_t *len)
+/* Opens result blob `kind` of the job (answering 404 / 409 / 5xx itself
+ * when there is none). NULL when answered. */
+static bvh_state *open_result(req_t *r, const job_row *j, int kind, const char *what)
 {
-    struct stat sb;
-    if (fstat(fd, &sb) || sb.st_size < 0)
-        return -1;
-    size_t n = (size_t)sb.st_size, got = 0;
-    char *p = malloc(n ? n : 1);
-    if (!p)
-        return -1;
-    while (got < n) {
-        ssize_t k = read(fd, p + got, n - got);
-        if (k < 0 && errno == EINTR)
-            continue;
-        if (k <= 0) {
-            free(p);
-            return -1;
-        }
-        got += (size_t)k;
+    store_blob *blob = NULL;
+    int rc = r->s->st->blob_open(r->s, j->id, kind, &blob);
+    if (rc < 0) {
+        route_db_error(r);
+        return NULL;
     }
-    *out = p;
-    *len = n;
-    return 0;
+    if (rc == 0) {
+        if (kind != RES_BVH && j->result)
+            http_error(r, 404, "no_image", NULL,
+                       "job %s kept no %s (see render.image / render.heatmap)", j->id, what);
+        else
+            no_output(r, j, what);
+        return NULL;
+    }
+    bvh_state *b = calloc(1, sizeof *b);
+    if (!b) {
+        blob->close(blob);
+        http_error(r, 500, "internal", NULL, "out of memory");
+        return NULL;
+    }
+    b->blob = blob;
+    return b;
 }
 
 void h_job_bvh(req_t *r)
@@ -317,48 +357,22 @@ void h_job_bvh(req_t *r)
         return;
     }
     int binary = fmt && !strcmp(fmt, "binary");
-    db_conn *c = route_db(r);
     job_row j;
-    if (!c || !find_job(r, c, &j))
+    if (!find_job(r, &j))
         return;
-    char path[SRV_PATH_MAX];
-    int fd = -1;
-    if (j.bvh_file && !results_path(r->s, j.id, RES_BVH, path, sizeof path))
-        fd = open(path, O_RDONLY | O_CLOEXEC);
-    if (fd < 0) {
-        no_output(r, &j, "BVH");
-        job_row_free(&j);
-        return;
-    }
+    bvh_state *b = open_result(r, &j, RES_BVH, "BVH");
     job_row_free(&j);
-    bvh_state *b = calloc(1, sizeof *b);
-    if (!b) {
-        close(fd);
-        http_error(r, 500, "internal", NULL, "out of memory");
+    if (!b)
         return;
-    }
-    b->fd = fd;
     if (binary) {
         http_send(r, 200,
-                  pstream_response(pstream_new(bvh_bin_produce, b, bvh_state_free),
+                  pstream_response(pstream_new(blob_produce, b, bvh_state_free),
                                    "application/octet-stream"));
         return;
     }
-    char *data;
-    size_t len;
-    char err[256];
-    int rc = read_whole(fd, &data, &len);
-    close(fd);
-    b->fd = -1;
-    if (rc == 0) {
-        rc = bvh_read(data, len, &b->t, b->offset, err, sizeof err);
-        free(data);
-    } else {
-        snprintf(err, sizeof err, "cannot read the stored BVH");
-    }
-    if (rc) {
+    if (read_header(b)) {
         bvh_state_free(b);
-        http_error(r, 500, "storage", NULL, "stored BVH unreadable: %s", err);
+        http_error(r, 500, "storage", NULL, "stored BVH unreadable: bad header or size");
         return;
     }
     http_send(r, 200,
@@ -370,9 +384,8 @@ void h_job_bvh(req_t *r)
 
 void h_job_render(req_t *r)
 {
-    db_conn *c = route_db(r);
     job_row j;
-    if (!c || !find_job(r, c, &j))
+    if (!find_job(r, &j))
         return;
     cJSON *res = j.result ? json_parse_trusted(j.result) : NULL;
     cJSON *render = res ? cJSON_DetachItemFromObjectCaseSensitive(res, "render") : NULL;
@@ -394,33 +407,28 @@ void h_job_render(req_t *r)
     http_send_json(r, 200, o);
 }
 
+static ssize_t png_reader(void *cls, uint64_t pos, char *out, size_t max)
+{
+    (void)pos;
+    bvh_state *b = cls;
+    ssize_t n = b->blob->read(b->blob, out, max);
+    return n < 0 ? MHD_CONTENT_READER_END_WITH_ERROR
+                 : n == 0 ? MHD_CONTENT_READER_END_OF_STREAM : n;
+}
+
 static void send_png(req_t *r, int kind)
 {
-    db_conn *c = route_db(r);
     job_row j;
-    if (!c || !find_job(r, c, &j))
+    if (!find_job(r, &j))
         return;
-    int have = kind == RES_PNG ? j.image_file : j.heatmap_file;
-    char path[SRV_PATH_MAX];
-    int fd = -1;
-    if (have && !results_path(r->s, j.id, kind, path, sizeof path))
-        fd = open(path, O_RDONLY | O_CLOEXEC);
-    struct stat sb;
-    if (fd < 0 || fstat(fd, &sb)) {
-        if (fd >= 0)
-            close(fd);
-        if (j.result && !have)
-            http_error(r, 404, "no_image", NULL, "job %s kept no %s (see render.image / "
-                       "render.heatmap)", j.id, kind == RES_PNG ? "image" : "heat map");
-        else
-            no_output(r, &j, kind == RES_PNG ? "image" : "heat map");
-        job_row_free(&j);
-        return;
-    }
+    bvh_state *b = open_result(r, &j, kind, kind == RES_PNG ? "image" : "heat map");
     job_row_free(&j);
-    struct MHD_Response *resp = MHD_create_response_from_fd((uint64_t)sb.st_size, fd);
+    if (!b)
+        return;
+    struct MHD_Response *resp =
+        MHD_create_response_from_callback(b->blob->size, 32 * 1024, png_reader, b, bvh_state_free);
     if (!resp) {
-        close(fd);
+        bvh_state_free(b);
         http_error(r, 500, "internal", NULL, "out of memory");
         return;
     }

@@ -32,13 +32,15 @@ void running_free(running_set *rs)
     rs->slots = NULL;
 }
 
-void running_begin(running_set *rs, uint32_t k, const char *id, int64_t seq)
+void running_begin(running_set *rs, uint32_t k, const char *id, int64_t seq, int attempt)
 {
     pthread_mutex_lock(&rs->mu);
     run_slot *s = &rs->slots[k];
     s->used = 1;
     memcpy(s->id, id, ID_BUF);
     s->seq = seq;
+    s->attempt = attempt;
+    s->renewed = util_mono();
     atomic_store(&s->cancel, 0);
     s->cancel_reason = CANCEL_NONE;
     s->has_last = 0;
@@ -215,4 +217,38 @@ uint32_t running_busy(running_set *rs)
         n += rs->slots[k].used != 0;
     pthread_mutex_unlock(&rs->mu);
     return n;
+}
+
+int running_lease(running_set *rs, uint32_t k, char id[ID_BUF], int64_t *seq, int *attempt,
+                  double *renewed)
+{
+    pthread_mutex_lock(&rs->mu);
+    run_slot *s = &rs->slots[k];
+    int used = s->used;
+    if (used) {
+        memcpy(id, s->id, ID_BUF);
+        *seq = s->seq;
+        *attempt = s->attempt;
+        *renewed = s->renewed;
+    }
+    pthread_mutex_unlock(&rs->mu);
+    return used;
+}
+
+void running_renewed(running_set *rs, uint32_t k, int64_t seq, int attempt, double when)
+{
+    pthread_mutex_lock(&rs->mu);
+    run_slot *s = &rs->slots[k];
+    if (s->used && s->seq == seq && s->attempt == attempt && when > s->renewed)
+        s->renewed = when;
+    pthread_mutex_unlock(&rs->mu);
+}
+
+void running_cancel_lease(running_set *rs, uint32_t k, int64_t seq, int attempt, int reason)
+{
+    pthread_mutex_lock(&rs->mu);
+    run_slot *s = &rs->slots[k];
+    if (s->used && s->seq == seq && s->attempt == attempt)
+        cancel_locked(s, reason);
+    pthread_mutex_unlock(&rs->mu);
 }

@@ -13,12 +13,16 @@
 #include "optimize.h"
 #include "util.h"
 
-enum { CANCEL_NONE = 0, CANCEL_USER = 1, CANCEL_SHUTDOWN = 2 };
+/* CANCEL_LEASE: the job's lease was lost (expired, the job re-queued or
+ * interrupted by another daemon): its run must store nothing. */
+enum { CANCEL_NONE = 0, CANCEL_USER = 1, CANCEL_SHUTDOWN = 2, CANCEL_LEASE = 3 };
 
 typedef struct run_slot {
     int used;
     char id[ID_BUF];
     int64_t seq;
+    int attempt;            /* the lease: (seq, attempt) */
+    double renewed;         /* util_mono() of the last lease renewal (or the claim) */
     atomic_int cancel;      /* handed to opt_params.cancel */
     int cancel_reason;      /* CANCEL_* (first one wins) */
     opt_progress last;      /* live progress */
@@ -39,7 +43,7 @@ int running_init(running_set *rs, uint32_t n);
 void running_free(running_set *rs);
 
 /* Worker side: claims slot k for a job / releases it. */
-void running_begin(running_set *rs, uint32_t k, const char *id, int64_t seq);
+void running_begin(running_set *rs, uint32_t k, const char *id, int64_t seq, int attempt);
 void running_end(running_set *rs, uint32_t k);
 
 /* Records one progress entry (worker thread, under the lock). Returns 1 when
@@ -67,5 +71,14 @@ void running_cancel_all(running_set *rs, int reason);
 void running_cancel_slot(running_set *rs, uint32_t k, int reason);
 int running_cancel_reason(running_set *rs, uint32_t k);
 uint32_t running_busy(running_set *rs);
+
+/* The lease of slot k: 1 and its id / seq / attempt / last renewal when the
+ * slot runs a job, else 0. */
+int running_lease(running_set *rs, uint32_t k, char id[ID_BUF], int64_t *seq, int *attempt,
+                  double *renewed);
+/* Records a renewal of slot k's lease, if the slot still holds (seq, attempt). */
+void running_renewed(running_set *rs, uint32_t k, int64_t seq, int attempt, double when);
+/* Cancels slot k for reason if it still holds (seq, attempt). */
+void running_cancel_lease(running_set *rs, uint32_t k, int64_t seq, int attempt, int reason);
 
 #endif

@@ -1,16 +1,17 @@
 # server/server.mk - the daemon bvhoptd (included by the top-level Makefile).
-# Needs libmicrohttpd, cJSON, SQLite and nettle (SHA-256; libpng is already a
-# project dep); the server tests use curl, python3-jsonschema and the sqlite3 CLI
-# (PRAGMA integrity_check after kill -9).
+# Needs libmicrohttpd, cJSON, SQLite, libpq (the PostgreSQL back end) and nettle
+# (SHA-256; libpng is already a project dep); the server tests use curl,
+# python3-jsonschema, the sqlite3 CLI (PRAGMA integrity_check after kill -9), a
+# throwaway PostgreSQL 15 cluster (Debian postgresql) and nginx.
 
-SERVER_PCS    := libmicrohttpd libcjson sqlite3 nettle
+SERVER_PCS    := libmicrohttpd libcjson sqlite3 nettle libpq
 SERVER_SRC    := $(wildcard server/*.c)
 SERVER_OBJ    := $(SERVER_SRC:%.c=$(BUILD)/%.o)
 SERVER_CFLAGS  = $(shell pkg-config --cflags $(SERVER_PCS) 2>/dev/null)
-SERVER_LIBS    = $(shell pkg-config --libs $(SERVER_PCS) 2>/dev/null || echo -lmicrohttpd -lcjson -lsqlite3 -lnettle)
+SERVER_LIBS    = $(shell pkg-config --libs $(SERVER_PCS) 2>/dev/null || echo -lmicrohttpd -lcjson -lsqlite3 -lnettle -lpq)
 
 DEBS += libmicrohttpd-dev libcjson-dev libsqlite3-dev nettle-dev curl python3 python3-jsonschema \
-        python3-yaml sqlite3
+        python3-yaml sqlite3 libpq-dev postgresql nginx
 PCS  += $(SERVER_PCS)
 
 all: $(BUILD)/bvhoptd
@@ -19,12 +20,19 @@ $(BUILD)/server/%.o: server/%.c
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(SERVER_CFLAGS) $(PNG_CFLAGS) -Icore -I$(BUILD)/server -MMD -MP -c $< -o $@
 
-# schema/schema.sql is the single source of the SQL schema: compiled in as a C string.
+# The SQL migrations under schema/ are the single source of both schemas:
+# each is compiled in as a C string.
+SCHEMA_INC := $(BUILD)/server/schema_sql.inc $(BUILD)/server/sqlite_002.inc \
+              $(BUILD)/server/pg_001.inc $(BUILD)/server/pg_002.inc
 $(BUILD)/server/schema_sql.inc: schema/schema.sql
+$(BUILD)/server/sqlite_002.inc: schema/migrations/002_leases.sql
+$(BUILD)/server/pg_001.inc: schema/pg/001_schema.sql
+$(BUILD)/server/pg_002.inc: schema/pg/002_leases.sql
+$(SCHEMA_INC):
 	@mkdir -p $(@D)
 	sed -e 's/\\/\\\\/g' -e 's/"/\\"/g' -e 's/^/"/' -e 's/$$/\\n"/' $< > $@
 
-$(BUILD)/server/schema_sql.o: $(BUILD)/server/schema_sql.inc
+$(BUILD)/server/schema_sql.o: $(SCHEMA_INC)
 
 $(BUILD)/bvhoptd: $(SERVER_OBJ) $(LIB)
 	$(CC) $(LDFLAGS) -o $@ $(SERVER_OBJ) $(LIB) $(SERVER_LIBS) $(PNG_LIBS) $(LDLIBS)

@@ -37,11 +37,15 @@ typedef struct srv_config {
     uint32_t http_threads;        /* --http-threads: libmicrohttpd pool size */
     int quiet;                    /* --quiet: no per-request log lines */
     int worker_nice;              /* --worker-nice: nice value of worker threads (0..19) */
+    char db_uri[1024];            /* --db postgresql://...; empty = SQLite under data_dir */
+    double lease_s;               /* --lease-seconds: a claimed job's lease */
+    int max_attempts;             /* --max-attempts: runs of a job before `interrupted` */
 } srv_config;
 
 struct running_set; /* worker.c */
 struct MHD_Daemon;
 struct connguard; /* connguard.c */
+struct store_ops; /* store.h */
 
 typedef struct srv {
     srv_config cfg;
@@ -55,6 +59,8 @@ typedef struct srv {
     int loopback;          /* 1 when bound to a loopback address */
     struct MHD_Daemon *mhd;
     struct connguard *guard; /* header deadline, body rate, idle eviction */
+    const struct store_ops *st; /* the storage back end (store.h) */
+    char owner[96];        /* this daemon's name in leases: host:pid:port */
 
     /* Job queue signalling (the queue itself is the jobs table). */
     pthread_mutex_t qmu;
@@ -65,6 +71,8 @@ typedef struct srv {
     pthread_t *worker_tids;
     uint32_t nworkers_started;
     struct running_set *running;
+    pthread_t lease_tid;   /* lease.c */
+    int lease_running;
 } srv_t;
 
 #endif

@@ -1,10 +1,11 @@
 /* worker.c - the fixed pool of worker threads that run jobs from the queue.
  *
- * A worker claims the oldest queued job (jobs_queue.c), runs it with
- * job_run (core/job.h, the same code as `bvhopt run`), streams its cost
- * history to the database in batches from the progress callback, writes the
- * result files, and commits the final state. Cancellation (DELETE, shutdown)
- * goes through opt_params.cancel. */
+ * A worker claims the oldest queued job under a lease (store.h), runs it
+ * with job_run (core/job.h, the same code as `bvhopt run`), streams its cost
+ * history to the store in batches from the progress callback, and stores the
+ * result blobs with the final state in one commit. Cancellation (DELETE
+ * here or on another daemon, shutdown, a lost lease) goes through
+ * opt_params.cancel; lease.c renews the leases. */
 #include "worker.h"
 
 #include <stdio.h>
@@ -15,19 +16,20 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "db.h"
 #include "err.h"
 #include "faultpt.h"
 #include "job.h"
 #include "job_params.h"
-#include "jobs_queue.h"
 #include "json_out.h"
-#include "meshstore.h"
 #include "metrics.h"
-#include "results.h"
 #include "running.h"
 #include "service_limits.h"
+#include "store.h"
 #include "util.h"
+
+/* How long an idle worker waits before it looks at the queue again (a
+ * submission to this daemon wakes it at once). */
+#define WORKER_POLL_S 0.25
 
 typedef struct worker_arg {
     srv_t *s;
@@ -37,8 +39,7 @@ typedef struct worker_arg {
 typedef struct progress_ctx {
     srv_t *s;
     uint32_t k;
-    db_conn *c;
-    int64_t seq;
+    const claimed_job *cj;
 } progress_ctx;
 
 static void flush_rows(progress_ctx *pc)
@@ -48,7 +49,7 @@ static void flush_rows(progress_ctx *pc)
     running_take_rows(pc->s->running, pc->k, &rows, &n);
     if (!n)
         return;
-    if (queue_write_history(pc->c, pc->seq, rows, n) == 0) {
+    if (pc->s->st->write_history(pc->s, pc->cj, rows, n) == 0) {
         running_mark_flushed(pc->s->running, pc->k, rows[n - 1].iteration);
         free(rows);
     } else {
@@ -64,37 +65,47 @@ static void on_progress(void *ctx, const opt_progress *p)
         flush_rows(pc);
 }
 
-/* Commits the final state. A failure (disk full, I/O error, a database
- * locked for longer than busy_timeout) is retried with a growing pause (up
- * to FINISH_RETRY_MAX_S) for as long as the daemon runs, so the job does not
- * stay `running` forever once the cause is gone; meanwhile it shows as
- * running with its last progress. At shutdown it gives up: the job is left
- * running in the database and becomes `interrupted` at the next start, and
- * its result files (not claimed by any row) are removed now or by the
- * start-up clean-up. 0 committed, -1 given up. */
+/* Commits the outputs and the final state. A failure (disk full, I/O
+ * error, a database locked or unreachable) is retried with a growing pause
+ * (up to FINISH_RETRY_MAX_S) for as long as the daemon runs and the lease is
+ * held, so the job does not stay `running` forever once the cause is gone;
+ * meanwhile it shows as running with its last progress. Outputs that cannot
+ * be stored at all (-2) make the job `failed` (`storage`). At shutdown it
+ * gives up: the job's lease then expires (the rule of store.h). Returns 0
+ * committed, 1 lease lost (discarded), -1 given up. */
 #define FINISH_RETRY_MAX_S 2.0
 
-static int record_final(srv_t *s, db_conn *c, const claimed_job *cj, const job_final *f)
+static int record_final(srv_t *s, uint32_t k, const claimed_job *cj, job_final *f,
+                        const job_outputs *o, char *ebuf, size_t elen)
 {
     double pause = 0.05;
     for (int attempt = 1;; attempt++) {
-        if (queue_finish(c, cj->seq, f) == 0) {
-            if (attempt > 1)
+        char ferr[256] = "";
+        int rc = s->st->finish(s, cj, f, o, ferr, sizeof ferr);
+        if (rc == -2) { /* the outputs cannot be stored: the job failed */
+            o = NULL;
+            f->status = "failed";
+            f->result = NULL;
+            f->error_code = "storage";
+            snprintf(ebuf, elen, "storing the result: %s", ferr);
+            f->error_message = ebuf;
+            continue;
+        }
+        if (rc >= 0) {
+            if (rc == 0 && attempt > 1)
                 util_log("job %s: final state recorded after %d attempts", cj->id, attempt);
-            return 0;
+            return rc;
         }
         if (attempt == 1)
             util_log("job %s: cannot record the final state yet (%s); retrying", cj->id,
                      f->status);
-        if (s->stopping)
+        if (s->stopping || running_cancel_reason(s->running, k) == CANCEL_LEASE)
             break;
         struct timespec ts = {(time_t)pause, (long)((pause - (double)(time_t)pause) * 1e9)};
         nanosleep(&ts, NULL);
         pause = pause * 2 < FINISH_RETRY_MAX_S ? pause * 2 : FINISH_RETRY_MAX_S;
     }
-    results_unlink(s, cj->id);
-    util_log("job %s: cannot record the final state (left running; interrupted at the next "
-             "start)",
+    util_log("job %s: cannot record the final state (left running; its lease will expire)",
              cj->id);
     return -1;
 }
@@ -102,15 +113,46 @@ static int record_final(srv_t *s, db_conn *c, const claimed_job *cj, const job_f
 /* Limits that clamp nothing: stored parameters already had the caps applied. */
 static const srv_limits NO_CAPS = {0, 0, 0, 0, 0, RENDER_MAX_SIDE, 0, 0, 0, 0};
 
-static void run_job(srv_t *s, uint32_t k, db_conn *c, claimed_job *cj)
+/* Loads the job's mesh from the store. 0, or -1 with ecode and err. */
+static int load_mesh(srv_t *s, const claimed_job *cj, mesh_t *m, const char **ecode, char *err,
+                     size_t errlen)
+{
+    mesh_info mi;
+    char path[SRV_PATH_MAX];
+    mesh_format fmt;
+    int temp = 0;
+    int rc = s->st->mesh_get(s, cj->mesh_id, &mi);
+    if (rc != 1 || mesh_format_parse(mi.format, &fmt)) {
+        *ecode = "mesh_missing";
+        snprintf(err, errlen, "mesh %s is not stored", cj->mesh_id);
+        return -1;
+    }
+    if (s->st->mesh_fetch(s, &mi, path, sizeof path, &temp, err, errlen)) {
+        *ecode = "mesh_load";
+        return -1;
+    }
+    rc = mesh_load_file(path, fmt, NULL, m, err, errlen);
+    if (temp)
+        unlink(path);
+    if (rc) {
+        *ecode = "mesh_load";
+        return -1;
+    }
+    return 0;
+}
+
+static void run_job(srv_t *s, uint32_t k, claimed_job *cj)
 {
     running_set *rs = s->running;
-    running_begin(rs, k, cj->id, cj->seq);
-    if (cj->cancel_requested || queue_cancel_requested(c, cj->seq))
+    running_begin(rs, k, cj->id, cj->seq, cj->attempt);
+    if (cj->cancel_requested)
         running_cancel_slot(rs, k, CANCEL_USER);
     if (s->stopping)
         running_cancel_slot(rs, k, CANCEL_SHUTDOWN);
-    util_log("job %s running (mesh %s)", cj->id, cj->mesh_id);
+    if (cj->attempt > 1)
+        util_log("job %s running (mesh %s, attempt %d)", cj->id, cj->mesh_id, cj->attempt);
+    else
+        util_log("job %s running (mesh %s)", cj->id, cj->mesh_id);
 
     char err[512] = "";
     const char *ecode = NULL;
@@ -130,21 +172,9 @@ static void run_job(srv_t *s, uint32_t k, db_conn *c, claimed_job *cj)
         goto finish;
     }
     have_jp = 1;
-    mesh_info mi;
-    char path[SRV_PATH_MAX];
-    mesh_format fmt;
-    if (meshstore_get(c, cj->mesh_id, &mi) != 1 ||
-        meshstore_path(s, mi.id, mi.format, path, sizeof path) ||
-        mesh_format_parse(mi.format, &fmt)) {
-        ecode = "mesh_missing";
-        snprintf(err, sizeof err, "mesh %s is not stored", cj->mesh_id);
+    if (load_mesh(s, cj, &m, &ecode, err, sizeof err))
         goto finish;
-    }
-    if (mesh_load_file(path, fmt, NULL, &m, err, sizeof err)) {
-        ecode = "mesh_load";
-        goto finish;
-    }
-    progress_ctx pc = {s, k, c, cj->seq};
+    progress_ctx pc = {s, k, cj};
     job_params p = jp.p;
     p.opt.progress = on_progress;
     p.opt.progress_ctx = &pc;
@@ -162,6 +192,12 @@ finish:;
         rc == BVH_ECANCEL ||
         (have_result && r.opt.stop_reason && !strcmp(r.opt.stop_reason, "cancelled"));
     const char *status = have_result ? "done" : "failed";
+    if (reason == CANCEL_LEASE) {
+        util_log("job %s: its lease was lost (expired or taken over): the run is discarded",
+                 cj->id);
+        metrics_lease_lost();
+        goto done;
+    }
     if (reason != CANCEL_NONE && stopped_by_cancel) {
         status = reason == CANCEL_SHUTDOWN ? "interrupted" : "cancelled";
         ecode = status;
@@ -176,31 +212,21 @@ finish:;
     membuf res = {0};
     opt_progress *rows = NULL, *tail = NULL;
     size_t nrows = 0;
+    job_outputs out = {0};
     if (have_result) {
-        char ferr[256];
-        int ok = results_write_bvh(s, cj->id, &r.tree, m.offset, ferr, sizeof ferr) == 0;
-        f.bvh_file = ok;
-        if (ok && r.image.px) {
-            ok = results_write_png(s, cj->id, RES_PNG, &r.image, ferr, sizeof ferr) == 0;
-            f.image_file = ok;
-        }
-        if (ok && r.heatmap.px) {
-            ok = results_write_png(s, cj->id, RES_HEAT, &r.heatmap, ferr, sizeof ferr) == 0;
-            f.heatmap_file = ok;
-        }
-        if (ok && results_sync(s))
-            ok = 0, snprintf(ferr, sizeof ferr, "fsync of the results directory failed");
+        out.tree = &r.tree;
+        out.offset = m.offset;
+        out.image = r.image.px ? &r.image : NULL;
+        out.heatmap = r.heatmap.px ? &r.heatmap : NULL;
         json_out j;
         json_init(&j, membuf_write_fn, &res, 0);
         job_write_json(&j, &m, &jp.p, &r, 0);
-        if (ok && json_finish(&j))
-            ok = 0, snprintf(ferr, sizeof ferr, "out of memory for the result summary");
-        if (!ok) {
-            results_unlink(s, cj->id);
-            f.bvh_file = f.image_file = f.heatmap_file = 0;
+        if (json_finish(&j)) {
+            out.tree = NULL;
+            out.image = out.heatmap = NULL;
             status = f.status = "failed";
             ecode = "storage";
-            snprintf(err, sizeof err, "storing the result: %s", ferr);
+            snprintf(err, sizeof err, "storing the result: out of memory for the result summary");
         } else {
             f.result = res.data;
         }
@@ -236,10 +262,17 @@ finish:;
         f.error_message = err[0] ? err : "the job failed";
     }
     double busy = util_mono() - t0;
-    if (record_final(s, c, cj, &f) == 0)
+    char ebuf[320];
+    int frc = record_final(s, k, cj, &f, out.tree ? &out : NULL, ebuf, sizeof ebuf);
+    if (frc == 0)
         faultpt("job_finished");
     metrics_worker_busy(busy);
-    metrics_job_finished(f.status);
+    if (frc == 1) {
+        util_log("job %s: its lease was lost before the result was stored: discarded", cj->id);
+        metrics_lease_lost();
+    } else if (frc == 0) {
+        metrics_job_finished(f.status);
+    }
     if (have_result && !strcmp(f.status, "failed"))
         util_log("job %s %s: %s", cj->id, f.status, f.error_message ? f.error_message : "");
     else if (have_result)
@@ -256,6 +289,7 @@ finish:;
     free(tail);
     free(rows);
     membuf_free(&res);
+done:
     if (have_result)
         job_result_free(&r);
     mesh_free(&m);
@@ -279,25 +313,23 @@ static void *worker_main(void *arg)
     if (s->cfg.worker_nice > 0 &&
         setpriority(PRIO_PROCESS, (id_t)syscall(SYS_gettid), s->cfg.worker_nice) != 0)
         util_log("worker %u: setpriority failed (running at normal priority)", wa.k);
-    db_conn *c = db_get(s);
-    if (!c) {
-        util_log("worker %u: no database connection; exiting", wa.k);
-        return NULL;
-    }
     while (!s->stopping) {
         pthread_mutex_lock(&s->qmu);
         uint64_t seen = s->qgen;
         pthread_mutex_unlock(&s->qmu);
 
         claimed_job cj;
-        int got = queue_claim(c, &cj);
+        double t0 = util_mono();
+        int got = s->st->claim(s, &cj);
+        if (got >= 0)
+            metrics_claim(util_mono() - t0);
         if (got == 1) {
             if (s->stopping) {
-                queue_unclaim(c, cj.seq);
+                s->st->unclaim(s, &cj);
                 free(cj.params);
                 break;
             }
-            run_job(s, wa.k, c, &cj);
+            run_job(s, wa.k, &cj);
             free(cj.params);
             continue;
         }
@@ -305,7 +337,10 @@ static void *worker_main(void *arg)
         if (!s->stopping && s->qgen == seen) {
             struct timespec ts;
             clock_gettime(CLOCK_REALTIME, &ts);
-            ts.tv_sec += got < 0 ? 1 : 2;
+            /* other daemons' submissions are seen by polling: WORKER_POLL_S */
+            long long ns = (long long)ts.tv_nsec + (long long)(WORKER_POLL_S * 1e9);
+            ts.tv_sec += (time_t)(ns / 1000000000LL);
+            ts.tv_nsec = (long)(ns % 1000000000LL);
             pthread_cond_timedwait(&s->qcond, &s->qmu, &ts);
         }
         pthread_mutex_unlock(&s->qmu);

@@ -20,7 +20,9 @@ seeded random moment. Then:
   - after a restart: every mesh and job the daemon acknowledged (201/200/202)
     is there; every job that was reported done is still done and returns the
     same bytes for its result summary, history, BVH (binary) and image; jobs
-    running at the crash are `interrupted`, jobs queued at the crash run to
+    running at the crash follow the expired-lease rule (schema/README.md:
+    re-queued and run to `done` while attempts < max_attempts, else
+    `interrupted` with every attempt used), jobs queued at the crash run to
     `done`; once idle, no file lacks its row and tmp/ is empty.
 
 Rounds accumulate: round k re-checks the results of all earlier rounds."""
@@ -228,8 +230,14 @@ def one_round(exe, work, w, k, seed):
     missing = [j for j in jobs if final.get(j) is None]
     ok &= F.check("faults_%s_acked_jobs_kept" % name, not missing,
                   "%s: %d acknowledged jobs missing: %s" % (how, len(missing), missing[:3]))
-    bad = [j for j in was_running if final.get(j) != "interrupted"]
-    ok &= F.check("faults_%s_running_interrupted" % name, not bad,
+    def lease_rule(j):
+        r = F.try_request(port, "GET", "/v1/jobs/" + j)
+        d = r.json() if r is not None and r.status == 200 else {}
+        a, m = d.get("attempts"), d.get("max_attempts")
+        return (final.get(j) == "done" and a is not None and a >= 2) or \
+            (final.get(j) == "interrupted" and a is not None and a == m)
+    bad = [j for j in was_running if not lease_rule(j)]
+    ok &= F.check("faults_%s_running_lease_rule" % name, not bad,
                   "%s: %s" % (how, [(j, final.get(j)) for j in bad][:3]))
     bad = [j for j in was_queued if final.get(j) != "done"]
     ok &= F.check("faults_%s_queued_run" % name, not bad,

@@ -3,8 +3,10 @@
 # one stops and keeps its history), concurrent submissions from several
 # clients, SIGTERM with queued jobs then restart (running -> interrupted,
 # queued ones run after the restart), kill -9 during a job then restart
-# (finished results intact, the database passes PRAGMA integrity_check).
-echo "CASES 31" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
+# (finished results intact, the database passes PRAGMA integrity_check; the
+# killed job is re-queued once and interrupted when killed again: the lease
+# rule of schema/README.md with the default --max-attempts 2).
+echo "CASES 33" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 . "$(dirname "$0")/lib.sh"
 need_tools server_lifecycle
 
@@ -150,7 +152,17 @@ req GET "/v1/jobs/$JQ1"
 [ "$(jget 'd["result"]')" = "$("$PY" -c 'import json,sys; print(json.dumps(json.load(open(sys.argv[1]))["result"]))' "$T/before.job")" ] &&
     pass life_kill9_summary_intact || fail life_kill9_summary_intact "result differs"
 req GET "/v1/jobs/$JK"
-[ "$(jstatus)" = interrupted ] && pass life_kill9_interrupted || fail life_kill9_interrupted "$(jstatus)"
+st=$(jstatus)
+[ "$st" = queued ] || [ "$st" = running ] && [ "$(jget 'd["max_attempts"]')" = 2 ] &&
+    pass life_kill9_requeued || fail life_kill9_requeued "$st $(head -c 300 "$T/body")"
+wait_status "$JK" running 30
+[ "$(jget 'd["attempts"]')" = 2 ] && pass life_kill9_second_attempt || fail life_kill9_second_attempt "$(jget 'd["attempts"]')"
+sleep 0.3
+srv_kill9
+srv_start life --workers 1 || { fail life_restart_after_kill2 "daemon did not restart"; exit 1; }
+req GET "/v1/jobs/$JK"
+[ "$(jstatus)" = interrupted ] && [ "$(jget 'd["attempts"]')" = 2 ] && pass life_kill9_attempts_used_up ||
+    fail life_kill9_attempts_used_up "$(head -c 300 "$T/body")"
 wait_job "$JK2" 60
 [ "$STATUS" = done ] && pass life_kill9_queued_runs || fail life_kill9_queued_runs "$STATUS"
 [ "$(ls "$T/life/tmp" | wc -l)" -eq 0 ] && pass life_no_temp_leftovers || fail life_no_temp_leftovers "$(ls "$T/life/tmp")"
@@ -165,7 +177,7 @@ c = sqlite3.connect(sys.argv[1])
 print(c.execute("PRAGMA integrity_check").fetchone()[0], c.execute("PRAGMA user_version").fetchone()[0],
       c.execute("PRAGMA journal_mode").fetchone()[0])
 PYEOF
-[ "$(cat "$T/integrity")" = "ok 1 wal" ] && pass life_db_clean || fail life_db_clean "$(cat "$T/integrity")"
+[ "$(cat "$T/integrity")" = "ok 2 wal" ] && pass life_db_clean || fail life_db_clean "$(cat "$T/integrity")"
 
 # a database from a newer schema version is refused, not touched
 "$PY" -c 'import sqlite3, sys; c = sqlite3.connect(sys.argv[1]); c.execute("PRAGMA user_version = 99"); c.commit()' "$T/life/bvhopt.db"
@@ -173,7 +185,7 @@ if srv_start life --workers 1 2>/dev/null; then
     fail life_newer_schema_refused "the daemon started"
     srv_stop
 else
-    grep -q 'schema version 99' "$T/life.log" && pass life_newer_schema_refused ||
+    grep -q 'schema version 99, this bvhoptd needs version 2' "$T/life.log" && pass life_newer_schema_refused ||
         fail life_newer_schema_refused "$(tail -2 "$T/life.log")"
 fi
 

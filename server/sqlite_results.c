@@ -1,6 +1,9 @@
-/* results.c - result files written to tmp/, fsynced and renamed (see results.h). */
-#include "results.h"
-
+/* sqlite_results.c - the SQLite back end's result blobs: files under
+ * results/ named <job id>.bvh (binary BVH), .png, .heat.png. Each is written
+ * to tmp/, fsynced and renamed into place, and results/ fsynced, before the
+ * row that says the file exists is committed; so a committed `done` job
+ * always has its files, whatever moment a kill -9 hits. Files no row claims
+ * are removed at start. */
 #include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
@@ -11,13 +14,13 @@
 
 #include "bvh_io.h"
 #include "faultpt.h"
-#include "jobstore.h"
+#include "sqlite_store.h"
 #include "png_out.h"
 #include "util.h"
 
 static const char *const EXT[] = {".bvh", ".png", ".heat.png"};
 
-int results_path(const srv_t *s, const char *id, int kind, char *buf, size_t len)
+int sq_results_path(const srv_t *s, const char *id, int kind, char *buf, size_t len)
 {
     if (kind < 0 || kind > RES_HEAT || !util_id_valid('j', id))
         return -1;
@@ -31,7 +34,7 @@ static int write_file(srv_t *s, const char *id, int kind, write_body_fn body, co
                       char *err, size_t errlen)
 {
     char final[SRV_PATH_MAX], tmp[SRV_PATH_MAX];
-    if (results_path(s, id, kind, final, sizeof final) ||
+    if (sq_results_path(s, id, kind, final, sizeof final) ||
         snprintf(tmp, sizeof tmp, "%s/res-XXXXXX", s->tmp_dir) >= (int)sizeof tmp) {
         snprintf(err, errlen, "result path too long");
         return -1;
@@ -90,7 +93,7 @@ static int bvh_body(FILE *f, const void *arg, char *err, size_t errlen)
     return bvh_write_binary(a->t, a->offset, bvh_write_file_fn, f, err, errlen) ? -1 : 0;
 }
 
-int results_write_bvh(srv_t *s, const char *id, const bvh_t *t, const double offset[3],
+int sq_results_write_bvh(srv_t *s, const char *id, const bvh_t *t, const double offset[3],
                       char *err, size_t errlen)
 {
     bvh_arg a = {t, offset};
@@ -102,19 +105,19 @@ static int png_body(FILE *f, const void *arg, char *err, size_t errlen)
     return png_out_write(f, arg, err, errlen);
 }
 
-int results_write_png(srv_t *s, const char *id, int kind, const image_rgb *img, char *err,
+int sq_results_write_png(srv_t *s, const char *id, int kind, const image_rgb *img, char *err,
                       size_t errlen)
 {
     return write_file(s, id, kind, png_body, img, err, errlen);
 }
 
-int results_sync(srv_t *s) { return util_fsync_dir(s->result_dir); }
+int sq_results_sync(srv_t *s) { return util_fsync_dir(s->result_dir); }
 
-void results_unlink(srv_t *s, const char *id)
+void sq_results_unlink(srv_t *s, const char *id)
 {
     char p[SRV_PATH_MAX];
     for (int k = RES_BVH; k <= RES_HEAT; k++)
-        if (!results_path(s, id, k, p, sizeof p))
+        if (!sq_results_path(s, id, k, p, sizeof p))
             unlink(p);
 }
 
@@ -130,7 +133,7 @@ static int claimed(db_conn *c, const char *name)
     if (!util_id_valid('j', id))
         return 0;
     job_row j;
-    int rc = jobstore_get(c, id, &j);
+    int rc = sq_job_get(c, id, &j);
     if (rc != 1)
         return rc;
     const char *ext = name + ID_LEN;
@@ -141,7 +144,7 @@ static int claimed(db_conn *c, const char *name)
     return ok;
 }
 
-void results_gc(srv_t *s, db_conn *c)
+void sq_results_gc(srv_t *s, db_conn *c)
 {
     DIR *d = opendir(s->result_dir);
     if (!d)

@@ -1,0 +1,190 @@
+/* sqlite_jobs.c - the SQLite back end's job rows (see sqlite_store.h). */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sqlite_store.h"
+
+#define JOB_COLS                                                                          \
+    "seq, id, mesh_id, status, params, limits, clamped, result, error_code, "           \
+    "error_message, created, started, finished, cancel_requested, iteration, cost, "    \
+    "seconds, bvh_file, image_file, heatmap_file, attempts, max_attempts"
+
+static const char SQL_GET[] = "SELECT " JOB_COLS " FROM jobs WHERE id = ?1";
+static const char SQL_INSERT[] =
+    "INSERT INTO jobs (id, mesh_id, status, params, limits, clamped, created, max_attempts) "
+    "VALUES (?1, ?2, 'queued', ?3, ?4, ?5, ?6, ?7)";
+static const char SQL_COUNT[] = "SELECT count(*) FROM jobs WHERE status = ?1";
+static const char SQL_IN_USE[] =
+    "SELECT 1 FROM jobs WHERE mesh_id = ?1 AND status IN ('queued', 'running') LIMIT 1";
+
+static char *dup_col(sqlite3_stmt *st, int col)
+{
+    const unsigned char *t = sqlite3_column_text(st, col);
+    return t ? strdup((const char *)t) : NULL;
+}
+
+static void copy_col(char *dst, size_t len, sqlite3_stmt *st, int col)
+{
+    const unsigned char *t = sqlite3_column_text(st, col);
+    snprintf(dst, len, "%s", t ? (const char *)t : "");
+}
+
+static void row_from_stmt(sqlite3_stmt *st, job_row *j)
+{
+    memset(j, 0, sizeof *j);
+    j->seq = sqlite3_column_int64(st, 0);
+    copy_col(j->id, sizeof j->id, st, 1);
+    copy_col(j->mesh_id, sizeof j->mesh_id, st, 2);
+    copy_col(j->status, sizeof j->status, st, 3);
+    j->params = dup_col(st, 4);
+    j->limits = dup_col(st, 5);
+    j->clamped = dup_col(st, 6);
+    j->result = dup_col(st, 7);
+    j->error_code = dup_col(st, 8);
+    j->error_message = dup_col(st, 9);
+    j->created = sqlite3_column_int64(st, 10);
+    j->started = sqlite3_column_int64(st, 11);
+    j->finished = sqlite3_column_int64(st, 12);
+    j->cancel_requested = sqlite3_column_int(st, 13);
+    j->has_progress = sqlite3_column_type(st, 14) != SQLITE_NULL;
+    j->iteration = sqlite3_column_int64(st, 14);
+    j->cost = sqlite3_column_double(st, 15);
+    j->seconds = sqlite3_column_double(st, 16);
+    j->bvh_file = sqlite3_column_int(st, 17);
+    j->image_file = sqlite3_column_int(st, 18);
+    j->heatmap_file = sqlite3_column_int(st, 19);
+    j->attempts = sqlite3_column_int(st, 20);
+    j->max_attempts = sqlite3_column_int(st, 21);
+}
+
+int sq_job_get(db_conn *c, const char *id, job_row *j)
+{
+    memset(j, 0, sizeof *j);
+    sqlite3_stmt *st = db_prep(c, SQL_GET);
+    if (!st)
+        return -1;
+    sqlite3_bind_text(st, 1, id, -1, SQLITE_TRANSIENT);
+    int rc = sqlite3_step(st);
+    if (rc == SQLITE_ROW)
+        row_from_stmt(st, j);
+    sqlite3_reset(st);
+    return rc == SQLITE_ROW ? 1 : rc == SQLITE_DONE ? 0 : -1;
+}
+
+static const char SQL_SEQ[] = "SELECT seq FROM jobs WHERE id = ?1";
+/* One constant statement per filter combination, so each can use its index. */
+static const char SQL_LIST_ALL[] =
+    "SELECT " JOB_COLS " FROM jobs WHERE seq > ?3 ORDER BY seq LIMIT ?4";
+static const char SQL_LIST_STATUS[] =
+    "SELECT " JOB_COLS " FROM jobs WHERE status = ?1 AND seq > ?3 ORDER BY seq LIMIT ?4";
+static const char SQL_LIST_MESH[] =
+    "SELECT " JOB_COLS " FROM jobs WHERE mesh_id = ?2 AND seq > ?3 ORDER BY seq LIMIT ?4";
+static const char SQL_LIST_BOTH[] = "SELECT " JOB_COLS
+                                    " FROM jobs WHERE status = ?1 AND mesh_id = ?2 AND seq > ?3 "
+                                    "ORDER BY seq LIMIT ?4";
+
+int64_t sq_job_seq(db_conn *c, const char *id)
+{
+    sqlite3_stmt *st = db_prep(c, SQL_SEQ);
+    if (!st)
+        return -1;
+    sqlite3_bind_text(st, 1, id, -1, SQLITE_TRANSIENT);
+    int rc = sqlite3_step(st);
+    int64_t v = rc == SQLITE_ROW ? sqlite3_column_int64(st, 0) : rc == SQLITE_DONE ? 0 : -1;
+    sqlite3_reset(st);
+    return v;
+}
+
+int sq_job_list(db_conn *c, const char *status, const char *mesh_id, int64_t after_seq,
+                int limit, job_each_fn fn, void *ctx, int *more)
+{
+    const char *sql = status && mesh_id ? SQL_LIST_BOTH
+                      : status          ? SQL_LIST_STATUS
+                      : mesh_id         ? SQL_LIST_MESH
+                                        : SQL_LIST_ALL;
+    sqlite3_stmt *st = db_prep(c, sql);
+    if (!st)
+        return -1;
+    if (status)
+        sqlite3_bind_text(st, 1, status, -1, SQLITE_TRANSIENT);
+    if (mesh_id)
+        sqlite3_bind_text(st, 2, mesh_id, -1, SQLITE_TRANSIENT);
+    sqlite3_bind_int64(st, 3, after_seq);
+    sqlite3_bind_int(st, 4, limit + 1);
+    int n = 0, rc;
+    *more = 0;
+    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+        if (n == limit) {
+            *more = 1;
+            break;
+        }
+        job_row j;
+        row_from_stmt(st, &j);
+        fn(ctx, &j);
+        job_row_free(&j);
+        n++;
+    }
+    sqlite3_reset(st);
+    return rc == SQLITE_ROW || rc == SQLITE_DONE ? 0 : -1;
+}
+
+int sq_job_insert(db_conn *c, const char *id, const char *mesh_id, const char *params,
+                  const char *limits, const char *clamped, int max_attempts, int64_t created)
+{
+    sqlite3_stmt *st = db_prep(c, SQL_INSERT);
+    if (!st)
+        return -1;
+    sqlite3_bind_text(st, 1, id, -1, SQLITE_TRANSIENT);
+    sqlite3_bind_text(st, 2, mesh_id, -1, SQLITE_TRANSIENT);
+    sqlite3_bind_text(st, 3, params, -1, SQLITE_TRANSIENT);
+    sqlite3_bind_text(st, 4, limits, -1, SQLITE_TRANSIENT);
+    sqlite3_bind_text(st, 5, clamped, -1, SQLITE_TRANSIENT);
+    sqlite3_bind_int64(st, 6, created);
+    sqlite3_bind_int(st, 7, max_attempts);
+    int rc = sqlite3_step(st);
+    sqlite3_reset(st);
+    return rc == SQLITE_DONE ? 0 : -1;
+}
+
+int64_t sq_job_count_status(db_conn *c, const char *status)
+{
+    sqlite3_stmt *st = db_prep(c, SQL_COUNT);
+    if (!st)
+        return -1;
+    sqlite3_bind_text(st, 1, status, -1, SQLITE_TRANSIENT);
+    int64_t n = sqlite3_step(st) == SQLITE_ROW ? sqlite3_column_int64(st, 0) : -1;
+    sqlite3_reset(st);
+    return n;
+}
+
+int sq_job_mesh_in_use(db_conn *c, const char *mesh_id)
+{
+    sqlite3_stmt *st = db_prep(c, SQL_IN_USE);
+    if (!st)
+        return -1;
+    sqlite3_bind_text(st, 1, mesh_id, -1, SQLITE_TRANSIENT);
+    int rc = sqlite3_step(st);
+    sqlite3_reset(st);
+    return rc == SQLITE_ROW ? 1 : rc == SQLITE_DONE ? 0 : -1;
+}
+
+
+static const char SQL_BY_STATUS[] = "SELECT status, count(*) FROM jobs GROUP BY status";
+
+int sq_job_counts(db_conn *c, int64_t counts[JOB_STATE_COUNT])
+{
+    memset(counts, 0, JOB_STATE_COUNT * sizeof *counts);
+    sqlite3_stmt *st = db_prep(c, SQL_BY_STATUS);
+    if (!st)
+        return -1;
+    int rc;
+    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+        const char *name = (const char *)sqlite3_column_text(st, 0);
+        for (int i = 0; i < JOB_STATE_COUNT; i++)
+            if (name && !strcmp(name, job_state_name(i)))
+                counts[i] = sqlite3_column_int64(st, 1);
+    }
+    sqlite3_reset(st);
+    return rc == SQLITE_DONE ? 0 : -1;
+}

@@ -1,0 +1,406 @@
+/* sqlite_queue.c - the SQLite back end's queue in the jobs table: claims
+ * under leases, batched history writes, final states, cancel flags, expiry
+ * (see sqlite_store.h and the lease rule in store.h / README).
+ *
+ * Every write of a claimed job is fenced by its lease: it names the job's
+ * seq and the attempt number it claimed, and changes nothing once the job
+ * is no longer running under that attempt. One daemon owns a SQLite data
+ * directory (main.c locks it), so a lease is held exactly as long as its
+ * owner is this process: renewal only reads the cancel flag (no write every
+ * heartbeat), and every lease of another owner (a daemon that died) is
+ * expired - at start, or as soon as a write is possible again. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "faultpt.h"
+#include "sqlite_store.h"
+
+static const char SQL_NEXT[] =
+    "SELECT seq, id, mesh_id, params, cancel_requested, attempts FROM jobs "
+    "WHERE status = 'queued' ORDER BY seq LIMIT 1";
+static const char SQL_START[] =
+    "UPDATE jobs SET status = 'running', started = ?2, attempts = attempts + 1, "
+    "lease_owner = ?3, lease_expires = ?4, iteration = NULL, cost = NULL, seconds = NULL "
+    "WHERE seq = ?1 AND status = 'queued'";
+static const char SQL_CLEAR_HISTORY[] = "DELETE FROM history WHERE job_seq = ?1";
+static const char SQL_RUN_BEGIN[] =
+    "INSERT INTO job_runs (job_seq, attempt, owner, started) VALUES (?1, ?2, ?3, ?4)";
+static const char SQL_RUN_END[] =
+    "UPDATE job_runs SET ended = ?3, outcome = ?4 WHERE job_seq = ?1 AND attempt = ?2 "
+    "AND ended IS NULL";
+static const char SQL_RUN_DROP[] = "DELETE FROM job_runs WHERE job_seq = ?1 AND attempt = ?2";
+static const char SQL_UNCLAIM[] =
+    "UPDATE jobs SET status = 'queued', started = NULL, attempts = attempts - 1, "
+    "lease_owner = NULL, lease_expires = NULL WHERE seq = ?1 AND attempts = ?2 "
+    "AND status = 'running'";
+static const char SQL_RENEW[] =
+    "SELECT cancel_requested FROM jobs WHERE seq = ?1 AND attempts = ?2 AND status = 'running' "
+    "AND lease_owner = ?3";
+static const char SQL_HIST[] =
+    "INSERT OR IGNORE INTO history (job_seq, iteration, cost, seconds, moved) "
+    "VALUES (?1, ?2, ?3, ?4, ?5)";
+static const char SQL_PROGRESS[] =
+    "UPDATE jobs SET iteration = ?3, cost = ?4, seconds = ?5 WHERE seq = ?1 "
+    "AND attempts = ?2 AND status = 'running'";
+static const char SQL_FINISH[] =
+    "UPDATE jobs SET status = ?3, finished = ?4, result = ?5, error_code = ?6, "
+    "error_message = ?7, bvh_file = ?8, image_file = ?9, heatmap_file = ?10, "
+    "lease_owner = NULL, lease_expires = NULL "
+    "WHERE seq = ?1 AND attempts = ?2 AND status = 'running'";
+static const char SQL_CANCEL_QUEUED[] =
+    "UPDATE jobs SET status = 'cancelled', finished = ?2, cancel_requested = 1, "
+    "error_code = 'cancelled', error_message = 'cancelled before it started' "
+    "WHERE id = ?1 AND status = 'queued'";
+static const char SQL_CANCEL_RUNNING[] =
+    "UPDATE jobs SET cancel_requested = 1 WHERE id = ?1 AND status = 'running'";
+/* a running job's lease is expired when this process does not own it */
+#define EXPIRED "status = 'running' AND (lease_owner IS NULL OR lease_owner <> ?1)"
+static const char SQL_ANY_EXPIRED[] = "SELECT 1 FROM jobs WHERE " EXPIRED " LIMIT 1";
+static const char SQL_EXPIRE_RUNS[] =
+    "UPDATE job_runs SET ended = ?2, outcome = 'expired' WHERE ended IS NULL AND "
+    "(job_seq, attempt) IN (SELECT seq, attempts FROM jobs WHERE " EXPIRED ")";
+static const char SQL_EXPIRE_REQUEUE[] =
+    "UPDATE jobs SET status = 'queued', started = NULL, lease_owner = NULL, "
+    "lease_expires = NULL WHERE " EXPIRED " AND attempts < max_attempts";
+static const char SQL_EXPIRE_INTERRUPT[] =
+    "UPDATE jobs SET status = 'interrupted', finished = ?2, error_code = 'interrupted', "
+    "error_message = 'the daemon stopped while the job was running', "
+    "lease_owner = NULL, lease_expires = NULL WHERE " EXPIRED;
+static const char SQL_HIST_PAGE[] =
+    "SELECT iteration, cost, seconds, moved FROM history WHERE job_seq = ?1 AND iteration >= ?2 "
+    "ORDER BY iteration LIMIT ?3";
+
+static int step_done(sqlite3_stmt *st)
+{
+    int rc = sqlite3_step(st);
+    sqlite3_reset(st);
+    return rc == SQLITE_DONE ? 0 : -1;
+}
+
+static int64_t lease_end(const srv_t *s) { return util_now_ms() + (int64_t)(s->cfg.lease_s * 1000); }
+
+static int run_end(db_conn *c, const claimed_job *j, const char *outcome)
+{
+    sqlite3_stmt *st = db_prep(c, SQL_RUN_END);
+    if (!st)
+        return -1;
+    sqlite3_bind_int64(st, 1, j->seq);
+    sqlite3_bind_int(st, 2, j->attempt);
+    sqlite3_bind_int64(st, 3, util_now_ms());
+    sqlite3_bind_text(st, 4, outcome, -1, SQLITE_STATIC);
+    return step_done(st);
+}
+
+int sq_queue_claim(srv_t *s, db_conn *c, claimed_job *j)
+{
+    memset(j, 0, sizeof *j);
+    if (db_begin(c))
+        return -1;
+    sqlite3_stmt *st = db_prep(c, SQL_NEXT);
+    if (!st)
+        goto fail;
+    int rc = sqlite3_step(st);
+    if (rc == SQLITE_DONE) {
+        sqlite3_reset(st);
+        db_rollback(c);
+        return 0;
+    }
+    if (rc != SQLITE_ROW) {
+        sqlite3_reset(st);
+        goto fail;
+    }
+    j->seq = sqlite3_column_int64(st, 0);
+    snprintf(j->id, sizeof j->id, "%s", (const char *)sqlite3_column_text(st, 1));
+    snprintf(j->mesh_id, sizeof j->mesh_id, "%s", (const char *)sqlite3_column_text(st, 2));
+    const unsigned char *p = sqlite3_column_text(st, 3);
+    j->params = strdup(p ? (const char *)p : "{}");
+    j->cancel_requested = sqlite3_column_int(st, 4);
+    j->attempt = sqlite3_column_int(st, 5) + 1;
+    sqlite3_reset(st);
+    if (!j->params)
+        goto fail;
+    int64_t now = util_now_ms();
+    st = db_prep(c, SQL_START);
+    if (!st)
+        goto fail;
+    sqlite3_bind_int64(st, 1, j->seq);
+    sqlite3_bind_int64(st, 2, now);
+    sqlite3_bind_text(st, 3, s->owner, -1, SQLITE_TRANSIENT);
+    sqlite3_bind_int64(st, 4, lease_end(s));
+    if (step_done(st))
+        goto fail;
+    if (j->attempt > 1) { /* a re-run starts a new history */
+        st = db_prep(c, SQL_CLEAR_HISTORY);
+        if (!st)
+            goto fail;
+        sqlite3_bind_int64(st, 1, j->seq);
+        if (step_done(st))
+            goto fail;
+    }
+    st = db_prep(c, SQL_RUN_BEGIN);
+    if (!st)
+        goto fail;
+    sqlite3_bind_int64(st, 1, j->seq);
+    sqlite3_bind_int(st, 2, j->attempt);
+    sqlite3_bind_text(st, 3, s->owner, -1, SQLITE_TRANSIENT);
+    sqlite3_bind_int64(st, 4, now);
+    if (step_done(st) || db_commit(c))
+        goto fail;
+    faultpt("job_claimed");
+    return 1;
+fail:
+    db_rollback(c);
+    free(j->params);
+    j->params = NULL;
+    return -1;
+}
+
+int sq_queue_unclaim(db_conn *c, const claimed_job *j)
+{
+    if (db_begin(c))
+        return -1;
+    sqlite3_stmt *st = db_prep(c, SQL_UNCLAIM);
+    if (!st)
+        goto fail;
+    sqlite3_bind_int64(st, 1, j->seq);
+    sqlite3_bind_int(st, 2, j->attempt);
+    if (step_done(st))
+        goto fail;
+    st = db_prep(c, SQL_RUN_DROP);
+    if (!st)
+        goto fail;
+    sqlite3_bind_int64(st, 1, j->seq);
+    sqlite3_bind_int(st, 2, j->attempt);
+    if (step_done(st) || db_commit(c))
+        goto fail;
+    return 0;
+fail:
+    db_rollback(c);
+    return -1;
+}
+
+int sq_queue_renew(srv_t *s, db_conn *c, const claimed_job *j, int *cancel)
+{
+    sqlite3_stmt *st = db_prep(c, SQL_RENEW);
+    if (!st)
+        return -1;
+    sqlite3_bind_int64(st, 1, j->seq);
+    sqlite3_bind_int(st, 2, j->attempt);
+    sqlite3_bind_text(st, 3, s->owner, -1, SQLITE_TRANSIENT);
+    int rc = sqlite3_step(st);
+    if (rc == SQLITE_ROW) {
+        *cancel = sqlite3_column_int(st, 0);
+        sqlite3_reset(st);
+        return 1;
+    }
+    sqlite3_reset(st);
+    return rc == SQLITE_DONE ? 0 : -1;
+}
+
+int sq_queue_expire(srv_t *s, db_conn *c, int *requeued, int *interrupted)
+{
+    /* a read first: no write (and no write lock) when no lease expired */
+    sqlite3_stmt *st = db_prep(c, SQL_ANY_EXPIRED);
+    if (!st)
+        return -1;
+    sqlite3_bind_text(st, 1, s->owner, -1, SQLITE_TRANSIENT);
+    int rc = sqlite3_step(st);
+    sqlite3_reset(st);
+    if (rc == SQLITE_DONE)
+        return 0;
+    if (rc != SQLITE_ROW)
+        return -1;
+    if (db_begin(c))
+        return -1;
+    int64_t now = util_now_ms();
+    st = db_prep(c, SQL_EXPIRE_RUNS);
+    if (!st)
+        goto fail;
+    sqlite3_bind_text(st, 1, s->owner, -1, SQLITE_TRANSIENT);
+    sqlite3_bind_int64(st, 2, now);
+    if (step_done(st))
+        goto fail;
+    st = db_prep(c, SQL_EXPIRE_REQUEUE);
+    if (!st)
+        goto fail;
+    sqlite3_bind_text(st, 1, s->owner, -1, SQLITE_TRANSIENT);
+    if (step_done(st))
+        goto fail;
+    int rq = sqlite3_changes(db_handle(c));
+    st = db_prep(c, SQL_EXPIRE_INTERRUPT);
+    if (!st)
+        goto fail;
+    sqlite3_bind_text(st, 1, s->owner, -1, SQLITE_TRANSIENT);
+    sqlite3_bind_int64(st, 2, now);
+    if (step_done(st))
+        goto fail;
+    int in = sqlite3_changes(db_handle(c));
+    if (db_commit(c))
+        goto fail;
+    *requeued += rq;
+    *interrupted += in;
+    return 0;
+fail:
+    db_rollback(c);
+    return -1;
+}
+
+static int insert_rows(db_conn *c, int64_t seq, const opt_progress *rows, size_t n)
+{
+    if (!n)
+        return 0;
+    sqlite3_stmt *st = db_prep(c, SQL_HIST);
+    if (!st)
+        return -1;
+    for (size_t i = 0; i < n; i++) {
+        sqlite3_bind_int64(st, 1, seq);
+        sqlite3_bind_int64(st, 2, (sqlite3_int64)rows[i].iteration);
+        sqlite3_bind_double(st, 3, rows[i].cost);
+        sqlite3_bind_double(st, 4, rows[i].seconds);
+        sqlite3_bind_int64(st, 5, (sqlite3_int64)rows[i].moved);
+        if (step_done(st))
+            return -1;
+    }
+    return 0;
+}
+
+/* 1 set, 0 the lease is gone, -1 error. */
+static int set_progress(db_conn *c, const claimed_job *j, const opt_progress *p)
+{
+    sqlite3_stmt *st = db_prep(c, SQL_PROGRESS);
+    if (!st)
+        return -1;
+    sqlite3_bind_int64(st, 1, j->seq);
+    sqlite3_bind_int(st, 2, j->attempt);
+    sqlite3_bind_int64(st, 3, (sqlite3_int64)p->iteration);
+    sqlite3_bind_double(st, 4, p->cost);
+    sqlite3_bind_double(st, 5, p->seconds);
+    if (step_done(st))
+        return -1;
+    return sqlite3_changes(db_handle(c)) > 0;
+}
+
+int sq_queue_write_history(db_conn *c, const claimed_job *j, const opt_progress *rows,
+                           size_t n)
+{
+    if (!n)
+        return 0;
+    if (db_begin(c))
+        return -1;
+    int held = set_progress(c, j, &rows[n - 1]);
+    if (held == 0) { /* lease lost: the rows belong to no run */
+        db_rollback(c);
+        return 0;
+    }
+    if (held < 0 || insert_rows(c, j->seq, rows, n) || (faultpt("history_tx"), db_commit(c))) {
+        db_rollback(c);
+        return -1;
+    }
+    return 0;
+}
+
+static void bind_text_or_null(sqlite3_stmt *st, int i, const char *v)
+{
+    if (v)
+        sqlite3_bind_text(st, i, v, -1, SQLITE_TRANSIENT);
+    else
+        sqlite3_bind_null(st, i);
+}
+
+int sq_queue_finish(db_conn *c, const claimed_job *j, const job_final *f, int bvh, int image,
+                    int heatmap)
+{
+    if (db_begin(c))
+        return -1;
+    sqlite3_stmt *st = db_prep(c, SQL_FINISH);
+    if (!st)
+        goto fail;
+    sqlite3_bind_int64(st, 1, j->seq);
+    sqlite3_bind_int(st, 2, j->attempt);
+    sqlite3_bind_text(st, 3, f->status, -1, SQLITE_TRANSIENT);
+    sqlite3_bind_int64(st, 4, util_now_ms());
+    bind_text_or_null(st, 5, f->result);
+    bind_text_or_null(st, 6, f->error_code);
+    bind_text_or_null(st, 7, f->error_message);
+    sqlite3_bind_int(st, 8, bvh);
+    sqlite3_bind_int(st, 9, image);
+    sqlite3_bind_int(st, 10, heatmap);
+    if (step_done(st))
+        goto fail;
+    if (sqlite3_changes(db_handle(c)) == 0) { /* the lease expired: discard */
+        db_rollback(c);
+        return 1;
+    }
+    if (insert_rows(c, j->seq, f->rows, f->nrows))
+        goto fail;
+    if (f->has_progress) {
+        /* the row is final now: write the progress columns directly */
+        static const char SQL_LAST[] =
+            "UPDATE jobs SET iteration = ?2, cost = ?3, seconds = ?4 WHERE seq = ?1";
+        st = db_prep(c, SQL_LAST);
+        if (!st)
+            goto fail;
+        sqlite3_bind_int64(st, 1, j->seq);
+        sqlite3_bind_int64(st, 2, (sqlite3_int64)f->progress.iteration);
+        sqlite3_bind_double(st, 3, f->progress.cost);
+        sqlite3_bind_double(st, 4, f->progress.seconds);
+        if (step_done(st))
+            goto fail;
+    }
+    if (run_end(c, j, f->status) || (faultpt("finish_tx"), db_commit(c)))
+        goto fail;
+    return 0;
+fail:
+    util_log("db: finishing job %lld: %s", (long long)j->seq, sqlite3_errmsg(db_handle(c)));
+    db_rollback(c);
+    return -1;
+}
+
+int sq_queue_cancel(db_conn *c, const char *id)
+{
+    sqlite3_stmt *st = db_prep(c, SQL_CANCEL_QUEUED);
+    if (!st)
+        return -1;
+    sqlite3_bind_text(st, 1, id, -1, SQLITE_TRANSIENT);
+    sqlite3_bind_int64(st, 2, util_now_ms());
+    if (step_done(st))
+        return -1;
+    if (sqlite3_changes(db_handle(c)) > 0)
+        return 1;
+    st = db_prep(c, SQL_CANCEL_RUNNING);
+    if (!st)
+        return -1;
+    sqlite3_bind_text(st, 1, id, -1, SQLITE_TRANSIENT);
+    if (step_done(st))
+        return -1;
+    return sqlite3_changes(db_handle(c)) > 0 ? 2 : 0;
+}
+
+int sq_history(db_conn *c, int64_t seq, uint64_t from, uint64_t limit, hist_each_fn fn,
+               void *ctx, uint64_t *got)
+{
+    *got = 0;
+    sqlite3_stmt *st = db_prep(c, SQL_HIST_PAGE);
+    if (!st)
+        return -1;
+    sqlite3_bind_int64(st, 1, seq);
+    sqlite3_bind_int64(st, 2, (sqlite3_int64)from);
+    sqlite3_bind_int64(st, 3, limit > (uint64_t)INT64_MAX ? INT64_MAX : (sqlite3_int64)limit);
+    int rc;
+    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+        opt_progress p;
+        memset(&p, 0, sizeof p);
+        p.iteration = (uint64_t)sqlite3_column_int64(st, 0);
+        p.cost = sqlite3_column_double(st, 1);
+        p.seconds = sqlite3_column_double(st, 2);
+        p.moved = (uint64_t)sqlite3_column_int64(st, 3);
+        (*got)++;
+        if (fn(ctx, &p)) {
+            sqlite3_reset(st);
+            return -1;
+        }
+    }
+    sqlite3_reset(st);
+    return rc == SQLITE_DONE ? 0 : -1;
+}

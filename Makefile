@@ -95,7 +95,8 @@ deps:
 	fi
 
 check-deps:
-	@pkg-config --exists $(PCS) 2>/dev/null || $(MAKE) --no-print-directory deps
+	@{ pkg-config --exists $(PCS) && dpkg -s $(DEBS) >/dev/null; } 2>/dev/null || \
+	  $(MAKE) --no-print-directory deps
 
 clean:
 	rm -rf build build-asan tests/bench/out

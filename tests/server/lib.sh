@@ -4,6 +4,10 @@
 # 127.0.0.1:0 --port-file) with data under one mktemp directory, drives them
 # with curl, and prints PASS / FAIL / SKIP lines. Everything started is killed
 # and the directory removed on exit, also on failure (trap).
+#
+# BVHOPT_TEST_DB=URI runs the daemons on that PostgreSQL database (--db)
+# instead of SQLite; TEST_PREFIX prefixes every check's name (test_pg.sh runs
+# the API suite both ways).
 
 BUILD=${BUILD:-build}
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
@@ -25,9 +29,9 @@ cleanup() {
 trap cleanup EXIT
 trap 'exit 1' INT TERM
 
-pass() { echo "PASS $1"; }
-fail() { echo "FAIL $1: $2"; FAILS=$((FAILS + 1)); }
-skip() { echo "SKIP $1: $2"; }
+pass() { echo "PASS ${TEST_PREFIX:-}$1"; }
+fail() { echo "FAIL ${TEST_PREFIX:-}$1: $2"; FAILS=$((FAILS + 1)); }
+skip() { echo "SKIP ${TEST_PREFIX:-}$1: $2"; }
 
 # Skips the whole script (one SKIP line) when a tool is missing.
 need_tools() {
@@ -43,6 +47,7 @@ srv_start() {
     name=$1
     shift
     rm -f "$T/$name.port"
+    if [ -n "${BVHOPT_TEST_DB:-}" ]; then set -- --db "$BVHOPT_TEST_DB" "$@"; fi
     "$BVHOPTD" --listen 127.0.0.1:0 --data "$T/$name" --port-file "$T/$name.port" "$@" \
         2>>"$T/$name.log" &
     SRV_PID=$!

@@ -6,6 +6,7 @@
 # seed; every JSON answer is checked against schema/.
 echo "CASES 50" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 . "$(dirname "$0")/lib.sh"
+[ -n "${BVHOPT_TEST_DB:-}" ] && . "$(dirname "$0")/pglib.sh"
 need_tools server_flow
 
 mesh_obj "$T/a.obj" 2000
@@ -26,8 +27,15 @@ req POST /v1/meshes --data-binary "@$T/a.obj"
 expect flow_upload_dedup 200 mesh.schema.json
 [ "$(jget 'd["id"]')" = "$MA" ] && [ "$(jget 'd["deduplicated"]')" = true ] &&
     pass flow_dedup_same_id || fail flow_dedup_same_id "$(cat "$T/body")"
-[ "$(ls "$T/flow/meshes" | wc -l)" -eq 1 ] && pass flow_dedup_one_file ||
-    fail flow_dedup_one_file "$(ls "$T/flow/meshes")"
+stored_meshes() { # mesh files (SQLite) or mesh blobs (PostgreSQL)
+    if [ -n "${BVHOPT_TEST_DB:-}" ]; then
+        psql_q "SELECT count(*) FROM blobs b WHERE NOT EXISTS (SELECT 1 FROM jobs j WHERE
+                b.id IN (j.bvh_blob, j.image_blob, j.heatmap_blob))"
+    else
+        ls "$T/flow/meshes" | wc -l
+    fi
+}
+[ "$(stored_meshes)" -eq 1 ] && pass flow_dedup_one_file || fail flow_dedup_one_file "$(stored_meshes)"
 
 req POST /v1/meshes -F "mesh=@$T/b.obj"
 expect flow_upload_multipart 201 mesh.schema.json
@@ -158,7 +166,7 @@ req DELETE "/v1/meshes/$MB"
 [ "$CODE" = 204 ] && pass flow_mesh_delete || fail flow_mesh_delete "$CODE $(cat "$T/body")"
 req GET "/v1/meshes/$MB"
 expect flow_mesh_gone 404 error.schema.json not_found
-[ "$(ls "$T/flow/meshes" | wc -l)" -eq 1 ] && pass flow_mesh_file_removed || fail flow_mesh_file_removed "$(ls "$T/flow/meshes")"
+[ "$(stored_meshes)" -eq 1 ] && pass flow_mesh_file_removed || fail flow_mesh_file_removed "$(stored_meshes)"
 req GET "/v1/jobs/$J2/bvh?format=binary"
 [ "$CODE" = 200 ] && pass flow_results_outlive_mesh || fail flow_results_outlive_mesh "$CODE"
 

@@ -1,0 +1,51 @@
+#!/bin/sh
+# test_pg.sh - bvhoptd on PostgreSQL (--db), on a throwaway cluster
+# (pglib.sh: the Debian server, initdb in a temp dir, Unix socket only):
+#  1. the whole API suite of test_flow.sh with its schema checks, on its own
+#     database (names prefixed pg_);
+#  2. start-up faults: a malformed URI, an unreachable server, a wrong
+#     password (never printed), a database with a newer schema version: each
+#     refused with a clear message and exit status 2;
+#  3. (test_pg_cluster.sh) several daemons on one database.
+. "$(dirname "$0")/lib.sh"
+. "$(dirname "$0")/pglib.sh"
+need_tools server_pg
+pg_start server_pg || exit 0
+
+# --- 1. the API suite
+as_pg "$PGBIN/createdb" -h "$PGSOCK" -p "$PGPORT" -U bvhopt flow
+export PGSOCK PGPORT
+PGDB=flow BVHOPT_TEST_DB="postgresql://bvhopt@/flow?host=$PGSOCK&port=$PGPORT" TEST_PREFIX=pg_ \
+    sh "$(dirname "$0")/test_flow.sh" > "$T/flow.out" 2>&1
+cat "$T/flow.out"
+grep -q '^FAIL' "$T/flow.out" && FAILS=$((FAILS + 1))
+
+# --- 2. start-up faults: exit status 2, a message naming the cause, no password
+start_fails() { # NAME URI EXPECTED-TEXT
+    "$BVHOPTD" --listen 127.0.0.1:0 --data "$T/bad" --db "$2" > "$T/bad.out" 2>&1
+    rc=$?
+    if [ $rc -eq 2 ] && grep -q "$3" "$T/bad.out" && ! grep -q 's3cret' "$T/bad.out"; then
+        pass "$1"
+    else
+        fail "$1" "exit $rc: $(head -c 300 "$T/bad.out")"
+    fi
+}
+start_fails pg_bad_uri_scheme "mysql://u:s3cret@localhost/db" "not a PostgreSQL URI"
+start_fails pg_bad_uri_syntax "postgresql://u:s3cret@localhost/db?nosuchoption=1" "not a valid PostgreSQL URI"
+FREE=$("$PY" -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+start_fails pg_unreachable "postgresql://u:s3cret@127.0.0.1:$FREE/db?connect_timeout=2" "cannot connect"
+start_fails pg_no_such_db "postgresql://bvhopt:s3cret@/nosuchdb?host=$PGSOCK&port=$PGPORT" 'database "nosuchdb" does not exist'
+grep -q 'postgresql://bvhopt:\*\*\*@' "$T/bad.out" && pass pg_password_masked ||
+    fail pg_password_masked "$(head -c 300 "$T/bad.out")"
+
+as_pg "$PGBIN/createdb" -h "$PGSOCK" -p "$PGPORT" -U bvhopt newer
+NEWER="postgresql://bvhopt@/newer?host=$PGSOCK&port=$PGPORT"
+srv_start newer --db "$NEWER" && srv_stop
+psql_db() { as_pg "$PGBIN/psql" -h "$PGSOCK" -p "$PGPORT" -U bvhopt -d "$1" -XAtq -c "$2"; }
+[ "$(psql_db newer 'SELECT version FROM bvhopt_schema')" = 2 ] && pass pg_schema_version_2 ||
+    fail pg_schema_version_2 "$(psql_db newer 'SELECT * FROM bvhopt_schema')"
+psql_db newer 'UPDATE bvhopt_schema SET version = 99'
+start_fails pg_newer_schema_refused "$NEWER" "schema version 99, this bvhoptd needs version 2"
+
+schema_check pg_schemas
+[ "$FAILS" -eq 0 ]

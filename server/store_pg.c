@@ -510,11 +510,9 @@ static int p_job_list(srv_t *s, const char *status, const char *mesh_id, int64_t
     return 0;
 }
 
-static int p_job_counts(srv_t *s, int64_t counts[6])
+static int p_job_counts(srv_t *s, int64_t counts[JOB_STATE_COUNT])
 {
-    static const char *const STATES[6] = {"queued", "running", "done", "failed", "cancelled",
-                                          "interrupted"};
-    memset(counts, 0, 6 * sizeof *counts);
+    memset(counts, 0, JOB_STATE_COUNT * sizeof *counts);
     pg_conn *c = pg_get(s);
     if (!c)
         return -1;
@@ -522,8 +520,8 @@ static int p_job_counts(srv_t *s, int64_t counts[6])
     if (!r)
         return -1;
     for (int i = 0; i < PQntuples(r); i++)
-        for (int k = 0; k < 6; k++)
-            if (!strcmp(PQgetvalue(r, i, 0), STATES[k]))
+        for (int k = 0; k < JOB_STATE_COUNT; k++)
+            if (!strcmp(PQgetvalue(r, i, 0), job_state_name(k)))
                 counts[k] = i64(r, i, 1);
     PQclear(r);
     return 0;

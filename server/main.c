@@ -436,16 +436,6 @@ int main(int argc, char **argv)
         fprintf(stderr, "bvhoptd: cannot start the HTTP daemon\n");
         return 1;
     }
-    if (write_port_file(s)) {
-        http_stop(s);
-        return 1;
-    }
-    if (worker_start(s) || lease_start(s)) {
-        fprintf(stderr, "bvhoptd: cannot start the workers\n");
-        worker_stop(s);
-        http_stop(s);
-        return 1;
-    }
     util_log("bvhoptd %s listening on %s:%u (%s), storage %s, data %s, %u workers, %u HTTP "
              "threads%s",
              BVHOPTD_VERSION, s->bound_host[0] ? s->bound_host : s->cfg.listen_host,
@@ -459,6 +449,16 @@ int main(int argc, char **argv)
                  "%s:%u can submit jobs and read results",
                  s->cfg.listen_host, s->bound_port);
 
+    if (write_port_file(s)) {
+        http_stop(s);
+        return 1;
+    }
+    if (worker_start(s) || lease_start(s)) {
+        fprintf(stderr, "bvhoptd: cannot start the workers\n");
+        worker_stop(s);
+        http_stop(s);
+        return 1;
+    }
     int sig = 0;
     while (sigwait(&sigs, &sig) != 0) {
     }

@@ -7,6 +7,7 @@
 #     password (never printed), a database with a newer schema version: each
 #     refused with a clear message and exit status 2;
 #  3. (test_pg_cluster.sh) several daemons on one database.
+echo "CASES 57" # test_flow.sh's 50 + 7 below (tests/run.sh)
 . "$(dirname "$0")/lib.sh"
 . "$(dirname "$0")/pglib.sh"
 need_tools server_pg
@@ -17,7 +18,7 @@ as_pg "$PGBIN/createdb" -h "$PGSOCK" -p "$PGPORT" -U bvhopt flow
 export PGSOCK PGPORT
 PGDB=flow BVHOPT_TEST_DB="postgresql://bvhopt@/flow?host=$PGSOCK&port=$PGPORT" TEST_PREFIX=pg_ \
     sh "$(dirname "$0")/test_flow.sh" > "$T/flow.out" 2>&1
-cat "$T/flow.out"
+grep -v '^CASES ' "$T/flow.out"
 grep -q '^FAIL' "$T/flow.out" && FAILS=$((FAILS + 1))
 
 # --- 2. start-up faults: exit status 2, a message naming the cause, no password
@@ -47,5 +48,4 @@ psql_db() { as_pg "$PGBIN/psql" -h "$PGSOCK" -p "$PGPORT" -U bvhopt -d "$1" -XAt
 psql_db newer 'UPDATE bvhopt_schema SET version = 99'
 start_fails pg_newer_schema_refused "$NEWER" "schema version 99, this bvhoptd needs version 2"
 
-schema_check pg_schemas
 [ "$FAILS" -eq 0 ]

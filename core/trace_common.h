@@ -39,6 +39,21 @@ static inline void trace_best_init(trace_best *b, const trace_rs *s)
     b->tcull = s->tmax * TRACE_CULL;
 }
 
+/* Offers triangle id hit at t <= b->t with barycentrics u, w, whose own box
+ * has passed the slab test at t * TRACE_CULL; returns 1 when it becomes the
+ * best hit. */
+TRACE_INLINE int trace_offer_boxed(uint32_t id, float t, float u, float w, trace_best *b)
+{
+    if (!(t < b->t || id < b->tri))
+        return 0;
+    b->t = t;
+    b->u = u;
+    b->v = w;
+    b->tri = id;
+    b->tcull = t * TRACE_CULL;
+    return 1;
+}
+
 /* Offers triangle id (record r) hit at t <= b->t with barycentrics u, w;
  * returns 1 when it becomes the best hit. */
 TRACE_INLINE int trace_offer(const trace_rs *s, const float *r, uint32_t id, float t, float u,
@@ -118,9 +133,10 @@ static inline void trace_pack_lane(const float *v0, unsigned lanes, unsigned l,
 }
 
 /* After a pack test: offers the lanes in `bits` (accepted by the SIMD test,
- * t, u, w in ts, us, ws) and those in `zbits` (an edge function exactly 0:
- * retested by trace_tri_hit for its double-precision recomputation), in lane
- * order. Returns 1 when any_hit and a triangle was accepted. */
+ * their own boxes' slab test included, t, u, w in ts, us, ws) and those in
+ * `zbits` (an edge function exactly 0: retested by trace_tri_hit for its
+ * double-precision recomputation, then by trace_offer), in lane order.
+ * Returns 1 when any_hit and a triangle was accepted. */
 TRACE_INLINE int trace_pack_offer(const trace_rs *s, const float *v0, const uint32_t *id,
                                   unsigned lanes, unsigned bits, unsigned zbits, const float *ts,
                                   const float *us, const float *ws, trace_best *b, int any_hit)
@@ -130,17 +146,13 @@ TRACE_INLINE int trace_pack_offer(const trace_rs *s, const float *v0, const uint
         float v[TRACE_TRI_FLOATS], tt, u, w;
         if (bits >> l & 1) {
             tt = ts[l] + 0.0f; /* -0 -> +0 */
-            u = us[l];
-            w = ws[l];
-            if (tt > b->t)
-                continue;
-            trace_pack_lane(v0, lanes, l, v);
-        } else {
-            trace_pack_lane(v0, lanes, l, v);
-            if (!trace_tri_hit(s, v, b->t, &tt, &u, &w))
-                continue;
+            if (tt <= b->t && trace_offer_boxed(id[l], tt, us[l], ws[l], b) && any_hit)
+                return 1;
+            continue;
         }
-        if (trace_offer(s, v, id[l], tt, u, w, b) && any_hit)
+        trace_pack_lane(v0, lanes, l, v);
+        if (trace_tri_hit(s, v, b->t, &tt, &u, &w) && trace_offer(s, v, id[l], tt, u, w, b) &&
+            any_hit)
             return 1;
     }
     return 0;

@@ -10,8 +10,9 @@
  *   PT_LEAF            the name of the leaf test
  *   PT_FN              the functions' storage class and attributes
  *   PT_V, PT_M         the vector and mask types
- *   V(op), M(op)       the vector and mask operations by name (sub, mul, ...:
- *                      see trace_pack4.h; max/min keep SSE's NaN semantics)
+ *   V(op), M(op)       the vector and mask operations by name (sub, mul, max,
+ *                      min, ...: see trace_pack4.h; max/min keep SSE's NaN
+ *                      semantics: max(cand, acc) = cand > acc ? cand : acc)
  * and this file #undefs the PT_ names (not V and M) at its end. */
 
 /* Per-ray broadcast constants of the pack test. */
@@ -82,6 +83,30 @@ PT_FN int PT_LEAF(const PT_PACK *packs, const trace_rs *s, const PT_CONSTS *k, u
         zbits &= left >= PT_LANES ? (1u << PT_LANES) - 1u : (1u << left) - 1u;
         if (!bits && !zbits)
             continue;
+        if (bits) {
+            /* The accepted lanes' own boxes, slab-tested at t * TRACE_CULL
+             * (trace_common.h) with trace_tri_box_hit's operations lane by
+             * lane: the box's min/max in its order, trace_slab's chains. */
+            PT_V lo[3], hi[3];
+            for (unsigned a = 0; a < 3; a++) {
+                PT_V q0 = V(load)(f + a * PT_LANES), q1 = V(load)(f + vs + a * PT_LANES);
+                PT_V q2 = V(load)(f + 2 * vs + a * PT_LANES);
+                lo[a] = V(min)(q2, V(min)(q0, q1));
+                hi[a] = V(max)(q2, V(max)(q0, q1));
+            }
+            PT_V tc = V(mul)(V(add)(t, zero), V(set1)(TRACE_CULL)); /* -0 -> +0, as offered */
+            PT_V tn = zero, tf = tc;
+            for (unsigned a = 0; a < 3; a++) {
+                PT_V o = V(set1)(s->o[a]);
+                PT_V tna = V(mul)(V(sub)(s->neg[a] ? hi[a] : lo[a], o), V(set1)(s->inv[a]));
+                PT_V tfa = V(mul)(V(sub)(s->neg[a] ? lo[a] : hi[a], o), V(set1)(s->invf[a]));
+                tn = V(max)(tna, tn);
+                tf = V(min)(tfa, tf);
+            }
+            bits &= (unsigned)M(bits)(V(le)(tn, tf));
+            if (!bits && !zbits)
+                continue;
+        }
         float ts[PT_LANES], us[PT_LANES], ws[PT_LANES];
         V(store)(ts, t);
         V(store)(us, V(mul)(ev, rcp));

@@ -88,8 +88,14 @@ trace_edges trace_tri_edges_double(float ax, float ay, float bx, float by, float
  * over s) so that the compiler keeps the ray in registers. */
 TRACE_INLINE int trace_rs_init(trace_rs *s, const trace_ray *r)
 {
-    const float ox = r->o[0], oy = r->o[1], oz = r->o[2];
-    float dx = r->d[0], dy = r->d[1], dz = r->d[2], tmax = r->tmax;
+    /* One load per field (volatile keeps the compiler from merging two into
+     * an 8-byte load): callers write rays field by field just before the
+     * call, and a load spanning two such stores cannot be forwarded from the
+     * store buffer (a stall of ~a dozen cycles per ray on this Zen CPU;
+     * measured: 8-wide any-hit walk 12-35 % slower with merged loads). */
+    const volatile float *ro = r->o, *rd = r->d;
+    const float ox = ro[0], oy = ro[1], oz = ro[2];
+    float dx = rd[0], dy = rd[1], dz = rd[2], tmax = *(const volatile float *)&r->tmax;
     /* x - x is 0 for finite x and NaN for NaN or +-inf */
     float fin = (ox - ox) + (oy - oy) + (oz - oz) + (dx - dx) + (dy - dy) + (dz - dz);
     float ax = fabsf(dx), ay = fabsf(dy), az = fabsf(dz);

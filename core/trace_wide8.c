@@ -51,6 +51,8 @@ T8_INLINE __m256 v8_add(__m256 a, __m256 b) { return _mm256_add_ps(a, b); }
 T8_INLINE __m256 v8_sub(__m256 a, __m256 b) { return _mm256_sub_ps(a, b); }
 T8_INLINE __m256 v8_mul(__m256 a, __m256 b) { return _mm256_mul_ps(a, b); }
 T8_INLINE __m256 v8_div(__m256 a, __m256 b) { return _mm256_div_ps(a, b); }
+T8_INLINE __m256 v8_max(__m256 cand, __m256 acc) { return _mm256_max_ps(cand, acc); }
+T8_INLINE __m256 v8_min(__m256 cand, __m256 acc) { return _mm256_min_ps(cand, acc); }
 T8_INLINE __m256 v8_le(__m256 a, __m256 b) { return _mm256_cmp_ps(a, b, _CMP_LE_OQ); }
 T8_INLINE __m256 v8_ge(__m256 a, __m256 b) { return _mm256_cmp_ps(a, b, _CMP_GE_OQ); }
 T8_INLINE __m256 v8_lt(__m256 a, __m256 b) { return _mm256_cmp_ps(a, b, _CMP_LT_OQ); }

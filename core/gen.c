@@ -239,6 +239,31 @@ static int gen_soup(uint32_t tris, uint64_t seed, gen_mesh *g, char *err, size_t
     return 0;
 }
 
+int gen_soup_box(uint32_t tris, uint64_t seed, double lo, double width, double size, int flat,
+                 gen_mesh *out, char *err, size_t errlen)
+{
+    memset(out, 0, sizeof *out);
+    if (tris < 1 || tris > GEN_MAX_TRIS)
+        return bvh_seterr(err, errlen, BVH_EINVAL, "soup: %u triangles is not in [1, %u]", tris,
+                          GEN_MAX_TRIS);
+    int rc = gen_alloc(out, 3ull * tris, tris, err, errlen);
+    if (rc)
+        return rc;
+    for (uint32_t t = 0; t < tris; t++) {
+        double c[3], p[3][3];
+        for (int k = 0; k < 3; k++)
+            c[k] = lo + width * gen_randf(&seed);
+        for (int j = 0; j < 3; j++) /* a flat soup draws nothing for z */
+            for (int k = 0; k < 3; k++)
+                p[j][k] = (flat && k == 2) ? 0.0 : c[k] + size * (gen_randf(&seed) - 0.5);
+        uint32_t v[3];
+        for (int j = 0; j < 3; j++)
+            v[j] = gen_vert(out, p[j][0], p[j][1], p[j][2]);
+        gen_tri(out, v[0], v[1], v[2]);
+    }
+    return 0;
+}
+
 /* ---- dispatch ---- */
 
 typedef int (*gen_fn)(uint32_t, uint64_t, gen_mesh *, char *, size_t);

@@ -29,6 +29,14 @@ typedef struct gen_mesh {
 int gen_scene(const char *kind, uint32_t tris, uint64_t seed, gen_mesh *out, char *err,
               size_t errlen);
 
+/* A soup of exactly `tris` triangles with their own vertices, for tests:
+ * centres uniform in [lo, lo + width)^3, each vertex coordinate the centre's
+ * plus size * (u - 0.5), u uniform in [0, 1); flat: every z is 0 (and no
+ * number is drawn for it). Deterministic in seed (splitmix64: per triangle
+ * three centre draws, then the vertex draws in order). */
+int gen_soup_box(uint32_t tris, uint64_t seed, double lo, double width, double size, int flat,
+                 gen_mesh *out, char *err, size_t errlen);
+
 /* Space-separated list of the kind names, for --help. */
 const char *gen_kinds(void);
 

@@ -56,23 +56,6 @@ static int soup_mesh(soup *s, mesh_t *m)
     return rc;
 }
 
-/* n random triangles of size ~sz in the unit cube; flat != 0 puts them in z = 0. */
-static int mesh_random(uint32_t n, uint64_t seed, double sz, int flat, mesh_t *m)
-{
-    soup s = {0};
-    uint64_t st = seed;
-    for (uint32_t i = 0; i < n; i++) {
-        double c[3], p[3][3];
-        for (int k = 0; k < 3; k++)
-            c[k] = test_randf(&st);
-        for (int j = 0; j < 3; j++)
-            for (int k = 0; k < 3; k++)
-                p[j][k] = (flat && k == 2) ? 0.0 : c[k] + sz * (test_randf(&st) - 0.5);
-        soup_add(&s, p[0], p[1], p[2]);
-    }
-    return soup_mesh(&s, m);
-}
-
 /* k x k flat grid, two triangles per cell (many equal centroid coordinates). */
 static int mesh_grid(uint32_t k, mesh_t *m)
 {
@@ -146,23 +129,6 @@ static int mesh_chain(uint32_t n, mesh_t *m)
         double a[3] = {x - h, 0, 0}, b[3] = {x + h, 1, 0}, c[3] = {x, 0, 1};
         soup_add(&s, a, b, c);
     }
-    return soup_mesh(&s, m);
-}
-
-/* The first `n` of four fixed triangles whose boxes are unit cubes:
- * A = [0,1]x[0,1]x[0,1], B = [2,3]x[0,1]x[0,1], C = [0,1]x[4,5]x[0,1],
- * D = [2,3]x[4,5]x[0,1]. */
-static int mesh_fixed(uint32_t n, mesh_t *m)
-{
-    static const double t[4][3][3] = {
-        {{0, 0, 0}, {1, 0, 0}, {0, 1, 1}},
-        {{2, 0, 0}, {3, 0, 0}, {2, 1, 1}},
-        {{0, 4, 0}, {1, 4, 0}, {0, 5, 1}},
-        {{2, 4, 0}, {3, 4, 0}, {2, 5, 1}},
-    };
-    soup s = {0};
-    for (uint32_t i = 0; i < n; i++)
-        soup_add(&s, t[i][0], t[i][1], t[i][2]);
     return soup_mesh(&s, m);
 }
 
@@ -288,7 +254,7 @@ static void test_opts_and_names(void)
 static void test_bad_args(void)
 {
     mesh_t m;
-    CHECK(mesh_random(10, 1, 0.1, 0, &m) == 0);
+    CHECK(test_soup(&m, 10, 1, 0.1) == 0);
     bvh_build_opts o;
     bvh_build_opts_default(&o);
     bvh_t t;
@@ -325,7 +291,7 @@ static void test_random_soups(void)
     for (unsigned i = 0; i < sizeof sizes / sizeof sizes[0]; i++) {
         for (uint64_t seed = 1; seed <= 2; seed++) {
             mesh_t m;
-            CHECK(mesh_random(sizes[i], seed * 1000 + i, 0.05, 0, &m) == 0);
+            CHECK(test_soup(&m, sizes[i], seed * 1000 + i, 0.05) == 0);
             int ok = check_all(&m, "soup");
             mesh_free(&m);
             if (!ok)
@@ -337,7 +303,7 @@ static void test_random_soups(void)
 static void test_large_soup(void)
 {
     mesh_t m;
-    CHECK(mesh_random(50000, 77, 0.01, 0, &m) == 0);
+    CHECK(test_soup(&m, 50000, 77, 0.01) == 0);
     for (int b = 0; b < 3; b++)
         if (!check_build(&m, all_builders[b], 1, "soup50k", NULL))
             break;
@@ -356,7 +322,7 @@ static void test_grid(void)
 static void test_coplanar(void)
 {
     mesh_t m;
-    CHECK(mesh_random(3000, 3, 0.05, 1, &m) == 0);
+    CHECK(test_soup_in(&m, 3000, 3, 0, 1, 0.05, 1) == 0);
     int ok = check_all(&m, "coplanar");
     mesh_free(&m);
     CHECK(ok);
@@ -445,7 +411,7 @@ static void test_tiny(void)
 {
     for (uint32_t n = 1; n <= 4; n++) {
         mesh_t m;
-        CHECK(mesh_fixed(n, &m) == 0);
+        CHECK(test_four_mesh(n, &m) == 0);
         for (int b = 0; b < 3; b++) {
             bvh_t t;
             if (!check_build(&m, all_builders[b], 1, "tiny", &t)) {
@@ -462,7 +428,7 @@ static void test_tiny(void)
     }
 }
 
-/* Two triangles, boxes A = [0,1]^3 and B = [2,3]x[0,1]x[0,1] (mesh_fixed):
+/* Two triangles, boxes A = [0,1]^3 and B = [2,3]x[0,1]x[0,1] (test_four_mesh):
  *   SA(A) = SA(B) = 2(1 + 1 + 1) = 6,  root [0,3]x[0,1]x[0,1]: 2(3 + 1 + 3) = 14.
  *   C_T = C_I = 1:        (14 + 6 + 6) / 14 = 26/14
  *   C_T = 2, C_I = 0.5:   (2*14 + 0.5*6 + 0.5*6) / 14 = 34/14
@@ -496,7 +462,7 @@ static void test_cost_two(void)
 
     /* every builder finds the only tree there is */
     mesh_t m;
-    CHECK(mesh_fixed(2, &m) == 0);
+    CHECK(test_four_mesh(2, &m) == 0);
     for (int b = 0; b < 3; b++) {
         double c = build_cost(&m, all_builders[b], 1);
         CHECKF(fabs(c - 26.0 / 14.0) < 1e-9, "%s: cost %.12f", bvh_builder_name(all_builders[b]),
@@ -505,7 +471,7 @@ static void test_cost_two(void)
     mesh_free(&m);
 }
 
-/* Four triangles (mesh_fixed): A, B, C, D unit-cube boxes, SA 6 each.
+/* Four triangles (test_four_mesh): A, B, C, D unit-cube boxes, SA 6 each.
  *   pairs {A,B}: [0,3]x[0,1]x[0,1] SA 14;  {C,D}: [0,3]x[4,5]x[0,1] SA 14
  *   root [0,3]x[0,5]x[0,1]: 2(15 + 5 + 3) = 46
  *   cost = (46 + 14 + 14 + 4*6) / 46 = 98/46
@@ -516,26 +482,14 @@ static void test_cost_four(void)
 {
     bvh_t t;
     char err[256];
-    CHECK(bvh_init(&t, 7, 4, err, sizeof err) == 0);
-    bvh_node *n = t.nodes;
-    n[0] = (bvh_node){{0, 0, 0}, {3, 5, 1}, BVH_NONE, 1, 4, 0};
-    n[1] = (bvh_node){{0, 0, 0}, {3, 1, 1}, 0, 2, 3, 0};
-    n[2] = (bvh_node){{0, 0, 0}, {1, 1, 1}, 1, 0, BVH_NONE, 1};
-    n[3] = (bvh_node){{2, 0, 0}, {3, 1, 1}, 1, 1, BVH_NONE, 1};
-    n[4] = (bvh_node){{0, 4, 0}, {3, 5, 1}, 0, 5, 6, 0};
-    n[5] = (bvh_node){{0, 4, 0}, {1, 5, 1}, 4, 2, BVH_NONE, 1};
-    n[6] = (bvh_node){{2, 4, 0}, {3, 5, 1}, 4, 3, BVH_NONE, 1};
-    for (uint32_t i = 0; i < 4; i++)
-        t.tris[i] = i;
-    t.nnodes = 7;
-    t.root = 0;
+    CHECK(test_four_tree(&t, err, sizeof err) == 0);
     CHECK(bvh_validate(&t, NULL, err, sizeof err) == 0);
     CHECK(fabs(bvh_cost(&t, BVH_COST_DEFAULT) - 98.0 / 46.0) < 1e-12);
     CHECK(bvh_depth(&t) == 3 && bvh_leaves(&t) == 4);
     bvh_free(&t);
 
     mesh_t m;
-    CHECK(mesh_fixed(4, &m) == 0);
+    CHECK(test_four_mesh(4, &m) == 0);
     for (int b = 0; b < 3; b++) {
         double c = build_cost(&m, all_builders[b], 1);
         CHECKF(fabs(c - 98.0 / 46.0) < 1e-9, "%s: cost %.12f", bvh_builder_name(all_builders[b]),
@@ -575,7 +529,7 @@ static void test_leaf_decision(void)
 static void test_big_leaves(void)
 {
     mesh_t m;
-    CHECK(mesh_random(3000, 31, 0.05, 0, &m) == 0);
+    CHECK(test_soup(&m, 3000, 31, 0.05) == 0);
     for (int b = 0; b < 3; b++) {
         bvh_build_opts o;
         bvh_build_opts_default(&o);
@@ -653,7 +607,7 @@ static void test_quality_order(void)
 {
     for (uint64_t seed = 11; seed <= 13; seed++) {
         mesh_t m;
-        CHECK(mesh_random(20000, seed, 0.03, 0, &m) == 0);
+        CHECK(test_soup(&m, 20000, seed, 0.03) == 0);
         double cm = build_cost(&m, BVH_BUILD_MEDIAN, 1);
         double cb = build_cost(&m, BVH_BUILD_SAH_BINNED, 1);
         double cs = build_cost(&m, BVH_BUILD_SAH_SWEEP, 1);
@@ -667,7 +621,7 @@ static void test_quality_order(void)
 static void test_bins_option(void)
 {
     mesh_t m;
-    CHECK(mesh_random(3000, 21, 0.05, 0, &m) == 0);
+    CHECK(test_soup(&m, 3000, 21, 0.05) == 0);
     static const uint32_t bins[] = {2, 3, 8, 64, 256};
     for (unsigned i = 0; i < sizeof bins / sizeof bins[0]; i++) {
         bvh_build_opts o;
@@ -759,7 +713,7 @@ static void test_drive(void)
 {
     const uint32_t n = 3000;
     mesh_t m;
-    CHECK(mesh_random(n, 11, 0.01, 0, &m) == 0);
+    CHECK(test_soup(&m, n, 11, 0.01) == 0);
     build_ref *refs = malloc((size_t)n * sizeof *refs);
     CHECK(refs != NULL);
     build_refs_init(&m, refs);

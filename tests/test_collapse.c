@@ -14,30 +14,6 @@
 
 /* ---- meshes ---------------------------------------------------------------- */
 
-static int mesh_soup(uint32_t n, uint64_t seed, double sz, mesh_t *m)
-{
-    double *v = malloc((size_t)n * 9 * sizeof *v);
-    uint32_t *idx = malloc((size_t)n * 3 * sizeof *idx);
-    if (!v || !idx)
-        abort();
-    uint64_t st = seed;
-    for (uint32_t i = 0; i < n; i++) {
-        double c[3];
-        for (int k = 0; k < 3; k++)
-            c[k] = test_randf(&st);
-        for (int j = 0; j < 3; j++) {
-            for (int k = 0; k < 3; k++)
-                v[9 * (size_t)i + 3 * j + k] = c[k] + sz * (test_randf(&st) - 0.5);
-            idx[3 * (size_t)i + j] = 3 * i + j;
-        }
-    }
-    char err[256];
-    int rc = mesh_from_doubles(v, 3 * n, idx, n, m, err, sizeof err);
-    free(v);
-    free(idx);
-    return rc;
-}
-
 /* n copies of one triangle, or a row of unit triangles along x when spread. */
 static int mesh_row(uint32_t n, int spread, mesh_t *m)
 {
@@ -206,19 +182,7 @@ static void test_hand_four(void)
 {
     bvh_t t;
     char err[256];
-    CHECK(bvh_init(&t, 7, 4, err, sizeof err) == 0);
-    bvh_node *n = t.nodes;
-    n[0] = (bvh_node){{0, 0, 0}, {3, 5, 1}, BVH_NONE, 1, 4, 0};
-    n[1] = (bvh_node){{0, 0, 0}, {3, 1, 1}, 0, 2, 3, 0};
-    n[2] = (bvh_node){{0, 0, 0}, {1, 1, 1}, 1, 0, BVH_NONE, 1};
-    n[3] = (bvh_node){{2, 0, 0}, {3, 1, 1}, 1, 1, BVH_NONE, 1};
-    n[4] = (bvh_node){{0, 4, 0}, {3, 5, 1}, 0, 5, 6, 0};
-    n[5] = (bvh_node){{0, 4, 0}, {1, 5, 1}, 4, 2, BVH_NONE, 1};
-    n[6] = (bvh_node){{2, 4, 0}, {3, 5, 1}, 4, 3, BVH_NONE, 1};
-    for (uint32_t i = 0; i < 4; i++)
-        t.tris[i] = i;
-    t.nnodes = 7;
-    t.root = 0;
+    CHECK(test_four_tree(&t, err, sizeof err) == 0);
     CHECK(bvh_validate(&t, NULL, err, sizeof err) == 0);
     bvh_cost_model c1 = {1, 1}, c3 = {3, 1};
     CHECK(fabs(bvh_cost(&t, c3) - 246.0 / 46.0) < 1e-12);
@@ -279,7 +243,7 @@ static void test_hand_two(void)
 static void test_bad_args(void)
 {
     mesh_t m;
-    CHECK(mesh_soup(50, 1, 0.1, &m) == 0);
+    CHECK(test_soup(&m, 50, 1, 0.1) == 0);
     bvh_t t;
     CHECK(build(&m, BVH_BUILD_SAH_BINNED, 1, &t) == 0);
     char err[256];
@@ -298,7 +262,7 @@ static void test_built_trees(void)
                                            BVH_BUILD_SAH_SWEEP};
     for (uint64_t seed = 1; seed <= 3; seed++) {
         mesh_t m;
-        CHECK(mesh_soup(seed == 1 ? 3 : 2000 * (uint32_t)seed, seed, 0.04, &m) == 0);
+        CHECK(test_soup(&m, seed == 1 ? 3 : 2000 * (uint32_t)seed, seed, 0.04) == 0);
         for (int b = 0; b < 3; b++) {
             bvh_t t;
             CHECK(build(&m, builders[b], 1, &t) == 0);
@@ -320,7 +284,7 @@ static void test_built_trees(void)
 static void test_merges_and_idempotent(void)
 {
     mesh_t m;
-    CHECK(mesh_soup(5000, 9, 0.05, &m) == 0);
+    CHECK(test_soup(&m, 5000, 9, 0.05) == 0);
     bvh_t t;
     CHECK(build(&m, BVH_BUILD_SAH_BINNED, 1, &t) == 0);
     char err[256];
@@ -343,7 +307,7 @@ static void test_merges_and_idempotent(void)
 static void test_big_leaves_kept(void)
 {
     mesh_t m;
-    CHECK(mesh_soup(3000, 4, 0.05, &m) == 0);
+    CHECK(test_soup(&m, 3000, 4, 0.05) == 0);
     bvh_t t;
     CHECK(build(&m, BVH_BUILD_MEDIAN, 8, &t) == 0);
     CHECK(max_leaf_size(&t) > 2);
@@ -358,7 +322,7 @@ static void test_big_leaves_kept(void)
 static void test_scrambled(void)
 {
     mesh_t m;
-    CHECK(mesh_soup(4000, 12, 0.05, &m) == 0);
+    CHECK(test_soup(&m, 4000, 12, 0.05) == 0);
     bvh_t t, s;
     CHECK(build(&m, BVH_BUILD_SAH_SWEEP, 1, &t) == 0);
     CHECK(scramble(&t, 77, &s) == 0);

@@ -375,6 +375,32 @@ static void test_errors(void)
     CHECK(count == (int)NKINDS);
 }
 
+/* The test soups (gen_soup_box): counts, the box, flat, determinism, errors. */
+static void test_soup_box(void)
+{
+    char err[256];
+    gen_mesh a, b;
+    CHECK(gen_soup_box(500, 9, -1, 2, 0.3, 0, &a, err, sizeof err) == 0);
+    CHECK(a.ntris == 500 && a.nverts == 1500);
+    for (uint32_t i = 0; i < 3 * a.nverts; i++)
+        CHECKF(a.v[i] >= -1.15 && a.v[i] < 1.15, "coordinate %g", a.v[i]);
+    CHECK(gen_soup_box(500, 9, -1, 2, 0.3, 0, &b, err, sizeof err) == 0);
+    CHECK(!memcmp(a.v, b.v, 9 * 500 * sizeof *a.v) && !memcmp(a.idx, b.idx, 1500 * sizeof *a.idx));
+    gen_free(&b);
+    CHECK(gen_soup_box(500, 10, -1, 2, 0.3, 0, &b, err, sizeof err) == 0);
+    CHECK(memcmp(a.v, b.v, 9 * 500 * sizeof *a.v) != 0);
+    gen_free(&a);
+    gen_free(&b);
+    CHECK(gen_soup_box(300, 3, 0, 1, 0.05, 1, &a, err, sizeof err) == 0);
+    int flat = 1;
+    for (uint32_t i = 0; i < a.nverts; i++)
+        flat &= a.v[3 * i + 2] == 0;
+    CHECK(flat);
+    gen_free(&a);
+    CHECK(gen_soup_box(0, 3, 0, 1, 0.05, 0, &a, err, sizeof err) == BVH_EINVAL);
+    CHECK(a.v == NULL && a.idx == NULL);
+}
+
 static const test_case cases[] = {
     {"counts", test_counts},
     {"deterministic", test_deterministic},
@@ -385,6 +411,7 @@ static const test_case cases[] = {
     {"write_obj", test_write_obj},
     {"obj_loads", test_obj_loads},
     {"errors", test_errors},
+    {"soup_box", test_soup_box},
     {NULL, NULL},
 };
 

@@ -54,24 +54,6 @@ static int sc_mesh(scene *s, mesh_t *m)
     return rc;
 }
 
-/* Random triangles of size ~scale in a unit cube (offset by off). */
-static int make_soup(mesh_t *m, uint32_t n, uint64_t seed, double scale, double off)
-{
-    scene s;
-    sc_init(&s, n);
-    uint64_t st = seed;
-    for (uint32_t i = 0; i < n; i++) {
-        double c[3], p[3][3];
-        for (int k = 0; k < 3; k++)
-            c[k] = test_randf(&st);
-        for (int j = 0; j < 3; j++)
-            for (int k = 0; k < 3; k++)
-                p[j][k] = off + c[k] + scale * (test_randf(&st) - 0.5);
-        sc_tri(&s, p[0], p[1], p[2]);
-    }
-    return sc_mesh(&s, m);
-}
-
 /* The hard cases of DESIGN.md section 5, small. */
 static int make_hard(mesh_t *m, const char *kind, uint64_t seed)
 {
@@ -289,7 +271,7 @@ static void test_params_rejected(void)
 static void test_insertion_needs_leaf_size_one(void)
 {
     mesh_t m;
-    CHECK(make_soup(&m, 300, 5, 0.05, 0) == 0);
+    CHECK(test_soup(&m, 300, 5, 0.05) == 0);
     bvh_t t;
     CHECK(build(&m, BVH_BUILD_SAH_BINNED, 8, &t) == 0);
     int fat = 0;
@@ -315,7 +297,7 @@ static void test_insertion_needs_leaf_size_one(void)
 static void test_none(void)
 {
     mesh_t m;
-    CHECK(make_soup(&m, 200, 9, 0.05, 0) == 0);
+    CHECK(test_soup(&m, 200, 9, 0.05) == 0);
     bvh_t t, copy;
     CHECK(build(&m, BVH_BUILD_MEDIAN, 1, &t) == 0);
     char err[256];
@@ -338,7 +320,7 @@ static void test_tiny_trees(void)
 {
     for (uint32_t n = 1; n <= 4; n++) {
         mesh_t m;
-        CHECK(make_soup(&m, n, 100 + n, 0.2, 0) == 0);
+        CHECK(test_soup(&m, n, 100 + n, 0.2) == 0);
         for (int meth = OPT_INSERTION; meth <= OPT_ANNEALING; meth++) {
             for (int b = 0; b < 2; b++) {
                 opt_params p = quiet((opt_method)meth, 20);
@@ -362,7 +344,7 @@ static void test_soups_every_selection(void)
 {
     for (uint64_t seed = 1; seed <= 2; seed++) {
         mesh_t m;
-        CHECK(make_soup(&m, 1200, seed, 0.06, 0) == 0);
+        CHECK(test_soup(&m, 1200, seed, 0.06) == 0);
         for (int sel = OPT_SEL_COMB; sel <= OPT_SEL_RANDOM; sel++) {
             for (int variant = 0; variant < 2; variant++) {
                 opt_params p = quiet(OPT_INSERTION, 30);
@@ -435,7 +417,7 @@ static void test_hard_cases(void)
 static void test_drift_many_moves(void)
 {
     mesh_t m;
-    CHECK(make_soup(&m, 3000, 11, 0.05, 0) == 0);
+    CHECK(test_soup(&m, 3000, 11, 0.05) == 0);
     opt_params p = quiet(OPT_INSERTION, 200);
     p.selection = OPT_SEL_RANDOM;
     p.check_every = 20;
@@ -458,7 +440,7 @@ static void test_returns_best_when_worse(void)
 {
     /* accepting every step makes later batches worse than earlier ones */
     mesh_t m;
-    CHECK(make_soup(&m, 2000, 21, 0.08, 0) == 0);
+    CHECK(test_soup(&m, 2000, 21, 0.08) == 0);
     opt_params p = quiet(OPT_INSERTION, 120);
     p.selection = OPT_SEL_RANDOM;
     p.batch = 0.05;
@@ -484,7 +466,7 @@ static void test_best_copy_path(void)
     /* a tiny log cap is not settable; a long wander without a new best forces
      * the log past its cap on a small tree: 4096 entries + n/8 */
     mesh_t m;
-    CHECK(make_soup(&m, 400, 23, 0.1, 0) == 0);
+    CHECK(test_soup(&m, 400, 23, 0.1) == 0);
     opt_params p = quiet(OPT_INSERTION, 400);
     p.selection = OPT_SEL_RANDOM;
     p.batch = 0.5;
@@ -508,7 +490,7 @@ static void test_best_copy_path(void)
 static void test_determinism(void)
 {
     mesh_t m;
-    CHECK(make_soup(&m, 1500, 31, 0.06, 0) == 0);
+    CHECK(test_soup(&m, 1500, 31, 0.06) == 0);
     for (int meth = OPT_INSERTION; meth <= OPT_ANNEALING; meth++) {
         bvh_t t[3];
         opt_result r[3];
@@ -557,7 +539,7 @@ static void on_progress(void *ctx, const opt_progress *e)
 static void test_stop_max_iterations(void)
 {
     mesh_t m;
-    CHECK(make_soup(&m, 800, 41, 0.05, 0) == 0);
+    CHECK(test_soup(&m, 800, 41, 0.05) == 0);
     opt_params p = quiet(OPT_INSERTION, 7);
     counter cnt = {0, 0, 1};
     p.progress = on_progress;
@@ -577,7 +559,7 @@ static void test_stop_max_iterations(void)
 static void test_stop_target_cost(void)
 {
     mesh_t m;
-    CHECK(make_soup(&m, 1500, 43, 0.05, 0) == 0);
+    CHECK(test_soup(&m, 1500, 43, 0.05) == 0);
     bvh_t t;
     CHECK(build(&m, BVH_BUILD_MEDIAN, 1, &t) == 0);
     double c0 = bvh_cost(&t, BVH_COST_DEFAULT);
@@ -597,7 +579,7 @@ static void test_stop_target_cost(void)
 static void test_stop_converged(void)
 {
     mesh_t m;
-    CHECK(make_soup(&m, 800, 47, 0.05, 0) == 0);
+    CHECK(test_soup(&m, 800, 47, 0.05) == 0);
     opt_params p = quiet(OPT_INSERTION, 0);
     p.window = 4;
     p.epsilon = 0.5; /* no window of 4 batches gains 50 % */
@@ -622,7 +604,7 @@ static void test_stop_converged(void)
 static void test_stop_time_limit(void)
 {
     mesh_t m;
-    CHECK(make_soup(&m, 2000, 53, 0.05, 0) == 0);
+    CHECK(test_soup(&m, 2000, 53, 0.05) == 0);
     for (int meth = OPT_INSERTION; meth <= OPT_ANNEALING; meth++) {
         opt_params p = quiet((opt_method)meth, 0);
         p.time_limit_s = 0.05;
@@ -645,7 +627,7 @@ static void test_stop_time_limit(void)
 static void test_stop_cancel_before(void)
 {
     mesh_t m;
-    CHECK(make_soup(&m, 500, 59, 0.05, 0) == 0);
+    CHECK(test_soup(&m, 500, 59, 0.05) == 0);
     atomic_int flag = 1;
     opt_params p = quiet(OPT_INSERTION, 0);
     p.cancel = &flag;
@@ -687,7 +669,7 @@ static void mark_started(void *ctx, const opt_progress *e)
 static void test_cancel_from_thread(void)
 {
     mesh_t m;
-    CHECK(make_soup(&m, 3000, 61, 0.05, 0) == 0);
+    CHECK(test_soup(&m, 3000, 61, 0.05) == 0);
     for (int meth = OPT_INSERTION; meth <= OPT_ANNEALING; meth += 2) {
         atomic_int flag = 0, started = 0;
         canceller cc = {&flag, &started};
@@ -721,7 +703,7 @@ static void test_time_limit_inside_batch(void)
      * stops with 0 iterations; such attempts are retried with a longer limit
      * (each attempt must still stop by the limit, with at most one batch). */
     mesh_t m;
-    CHECK(make_soup(&m, 6000, 57, 0.05, 0) == 0);
+    CHECK(test_soup(&m, 6000, 57, 0.05) == 0);
     int cut = 0;
     for (int attempt = 0; attempt < 6 && !cut; attempt++) {
         opt_params p = quiet(OPT_INSERTION, 0);
@@ -751,7 +733,7 @@ static void test_deep_chain_tree(void)
 {
     uint32_t n = 3000;
     mesh_t m;
-    CHECK(make_soup(&m, n, 63, 0.02, 0) == 0);
+    CHECK(test_soup(&m, n, 63, 0.02) == 0);
     bvh_t t;
     char err[256];
     CHECK(test_chain_tree(&t, &m, 1, err, sizeof err) == 0);
@@ -827,7 +809,7 @@ static void test_insertion_from_median_gains(void)
 static void test_rotation_and_annealing(void)
 {
     mesh_t m;
-    CHECK(make_soup(&m, 1500, 73, 0.05, 0) == 0);
+    CHECK(test_soup(&m, 1500, 73, 0.05) == 0);
     for (int meth = OPT_ROTATION; meth <= OPT_ANNEALING; meth++) {
         for (int b = 0; b < 2; b++) {
             opt_params p = quiet((opt_method)meth, 60);
@@ -895,7 +877,7 @@ static void search_vs_brute(const char *what, const bvh_t *t, uint64_t seed)
 static void test_search_is_exact(void)
 {
     mesh_t m;
-    CHECK(make_soup(&m, 600, 81, 0.1, 0) == 0);
+    CHECK(test_soup(&m, 600, 81, 0.1) == 0);
     bvh_t t;
     CHECK(build(&m, BVH_BUILD_MEDIAN, 1, &t) == 0);
     search_vs_brute("soup", &t, 5);
@@ -976,7 +958,7 @@ static void test_topk_selection(void)
 static void test_random_picks_distinct(void)
 {
     mesh_t m;
-    CHECK(make_soup(&m, 500, 93, 0.05, 0) == 0);
+    CHECK(test_soup(&m, 500, 93, 0.05) == 0);
     bvh_t t;
     CHECK(build(&m, BVH_BUILD_SAH_BINNED, 1, &t) == 0);
     uint32_t cand = opt_candidates(&t);

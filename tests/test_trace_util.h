@@ -127,23 +127,7 @@ static inline int mk_cube(mesh_t *m, int n, const double c[3], double h)
 /* n random triangles of size ~sz in [-1, 1]^3 (own vertices each). */
 static inline int mk_soup(mesh_t *m, uint32_t n, uint64_t seed, double sz)
 {
-    double *v = malloc(9 * sizeof *v * n);
-    uint32_t *idx = malloc(3 * sizeof *idx * n);
-    for (uint32_t t = 0; t < n; t++) {
-        double c[3];
-        for (int k = 0; k < 3; k++)
-            c[k] = 2 * test_randf(&seed) - 1;
-        for (int j = 0; j < 3; j++) {
-            for (int k = 0; k < 3; k++)
-                v[9 * t + 3 * j + k] = c[k] + sz * (test_randf(&seed) - 0.5);
-            idx[3 * t + j] = 3 * t + (uint32_t)j;
-        }
-    }
-    char err[256];
-    int rc = mesh_from_doubles(v, 3 * n, idx, n, m, err, sizeof err);
-    free(v);
-    free(idx);
-    return rc;
+    return test_soup_in(m, n, seed, -1, 2, sz, 0);
 }
 
 /* Open heightfield grid over [-1, 1]^2 with gentle relief, n x n quads. */

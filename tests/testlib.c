@@ -5,6 +5,8 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "gen.h"
+
 static int g_failed;
 static const char *g_skip;
 static char g_msg[1024];
@@ -69,6 +71,63 @@ uint64_t test_rand(uint64_t *s)
 }
 
 double test_randf(uint64_t *s) { return (double)(test_rand(s) >> 11) * (1.0 / 9007199254740992.0); }
+
+int test_soup_in(mesh_t *m, uint32_t n, uint64_t seed, double lo, double width, double size,
+                 int flat)
+{
+    char err[256];
+    gen_mesh g;
+    int rc = gen_soup_box(n, seed, lo, width, size, flat, &g, err, sizeof err);
+    if (!rc)
+        rc = gen_to_mesh(&g, m, err, sizeof err);
+    gen_free(&g);
+    if (rc)
+        fprintf(stderr, "test_soup: %s\n", err);
+    return rc;
+}
+
+int test_soup(mesh_t *m, uint32_t n, uint64_t seed, double size)
+{
+    return test_soup_in(m, n, seed, 0, 1, size, 0);
+}
+
+int test_four_mesh(uint32_t n, mesh_t *m)
+{
+    static const double v[4][3][3] = {
+        {{0, 0, 0}, {1, 0, 0}, {0, 1, 1}},
+        {{2, 0, 0}, {3, 0, 0}, {2, 1, 1}},
+        {{0, 4, 0}, {1, 4, 0}, {0, 5, 1}},
+        {{2, 4, 0}, {3, 4, 0}, {2, 5, 1}},
+    };
+    uint32_t idx[12];
+    for (uint32_t i = 0; i < 12; i++)
+        idx[i] = i;
+    char err[256];
+    int rc = mesh_from_doubles(&v[0][0][0], 3 * n, idx, n, m, err, sizeof err);
+    if (rc)
+        fprintf(stderr, "test_four_mesh: %s\n", err);
+    return rc;
+}
+
+int test_four_tree(bvh_t *t, char *err, size_t errlen)
+{
+    int rc = bvh_init(t, 7, 4, err, errlen);
+    if (rc)
+        return rc;
+    bvh_node *n = t->nodes;
+    n[0] = (bvh_node){{0, 0, 0}, {3, 5, 1}, BVH_NONE, 1, 4, 0};
+    n[1] = (bvh_node){{0, 0, 0}, {3, 1, 1}, 0, 2, 3, 0};
+    n[2] = (bvh_node){{0, 0, 0}, {1, 1, 1}, 1, 0, BVH_NONE, 1};
+    n[3] = (bvh_node){{2, 0, 0}, {3, 1, 1}, 1, 1, BVH_NONE, 1};
+    n[4] = (bvh_node){{0, 4, 0}, {3, 5, 1}, 0, 5, 6, 0};
+    n[5] = (bvh_node){{0, 4, 0}, {1, 5, 1}, 4, 2, BVH_NONE, 1};
+    n[6] = (bvh_node){{2, 4, 0}, {3, 5, 1}, 4, 3, BVH_NONE, 1};
+    for (uint32_t i = 0; i < 4; i++)
+        t->tris[i] = i;
+    t->nnodes = 7;
+    t->root = 0;
+    return 0;
+}
 
 int test_chain_tree(bvh_t *t, const mesh_t *m, int leaf_left, char *err, size_t errlen)
 {

@@ -95,6 +95,30 @@ static void print_summary(const mesh_t *m, const job_params *p, const job_result
                "%.1f %% faster\n",
                p->rp.width, p->rp.height, p->rp.shadows ? " + shadows" : "", a->seconds,
                a->mrays_per_s, a->nodes_per_ray, a->tris_per_ray, r->improvement_pct);
+        uint32_t inside = 0;
+        for (uint32_t v = 0; v < a->nviews; v++)
+            inside += a->views[v].view.inside;
+        printf("render rays: %u view(s) (%u inside), %llu primary, %llu shadow, %llu diffuse\n",
+               a->nviews, inside, (unsigned long long)a->primary_rays,
+               (unsigned long long)a->shadow_rays, (unsigned long long)a->diffuse_rays);
+        for (int w = 0; w < RENDER_WALKS; w++) {
+            const render_walk_stats *wb = &b->walk[w], *wa = &a->walk[w];
+            if (!wb->timed || !wa->timed)
+                continue;
+            printf("  %-6s walk (%s): %+.1f %% faster, nodes/ray %.1f -> %.1f, tris/ray %.2f -> %.2f;",
+                   render_tracer_name((render_tracer)w), wa->tracer ? wa->tracer : "?",
+                   wb->seconds > 0 ? 100.0 * (wb->seconds - wa->seconds) / wb->seconds : 0.0,
+                   wb->nodes_per_ray, wa->nodes_per_ray, wb->tris_per_ray, wa->tris_per_ray);
+            for (int k = 0; k < RENDER_KINDS; k++) {
+                double sb = wb->kind[k].seconds, sa = wa->kind[k].seconds;
+                if (wb->kind[k].rays)
+                    printf(" %s %+.1f %%", render_kind_name((render_kind)k),
+                           sb > 0 ? 100.0 * (sb - sa) / sb : 0.0);
+            }
+            printf("\n");
+        }
+    } else if (r->render_error[0]) {
+        printf("render: not made: %s\n", r->render_error);
     }
 }
 

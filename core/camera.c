@@ -41,11 +41,14 @@ static double fit_point(const double p[3], const double dir[3], const double rig
     return fmax(dist, along + y / (tv * margin));
 }
 
-void camera_default_view(const mesh_t *m, double fov_deg, uint32_t w, uint32_t h, double eye[3],
-                         double target[3], double up[3])
+void camera_fit_view(const mesh_t *m, const double view_dir[3], double fov_deg, uint32_t w,
+                     uint32_t h, double eye[3], double target[3], double up[3])
 {
-    double dir[3] = CAMERA_DEFAULT_DIR, yup[3] = {0, 1, 0}, right[3], cup[3];
-    normalize3(dir);
+    double dir[3] = {view_dir[0], view_dir[1], view_dir[2]}, yup[3] = {0, 1, 0}, right[3], cup[3];
+    if (normalize3(dir))
+        dir[0] = 0, dir[1] = 0, dir[2] = 1;
+    if (fabs(dir[1]) > 0.999) /* looking along y: +z is up */
+        yup[1] = 0, yup[2] = 1;
     double cmax = 0, ctr[3]; /* ctr: the box centre in the mesh frame */
     for (int k = 0; k < 3; k++) {
         target[k] = 0.5 * (m->lo[k] + m->hi[k]);
@@ -79,9 +82,17 @@ void camera_default_view(const mesh_t *m, double fov_deg, uint32_t w, uint32_t h
         }
     }
     dist = fmax(dist, 1.05 * r); /* the eye stays outside that sphere */
-    for (int k = 0; k < 3; k++)
+    for (int k = 0; k < 3; k++) {
         eye[k] = target[k] + dist * dir[k];
-    up[0] = 0, up[1] = 1, up[2] = 0;
+        up[k] = yup[k];
+    }
+}
+
+void camera_default_view(const mesh_t *m, double fov_deg, uint32_t w, uint32_t h, double eye[3],
+                         double target[3], double up[3])
+{
+    const double dir[3] = CAMERA_DEFAULT_DIR;
+    camera_fit_view(m, dir, fov_deg, w, h, eye, target, up);
 }
 
 int camera_init(camera *c, const double eye[3], const double target[3], const double up[3],

@@ -35,6 +35,13 @@ typedef struct camera {
 void camera_default_view(const mesh_t *m, double fov_deg, uint32_t w, uint32_t h, double eye[3],
                          double target[3], double up[3]);
 
+/* The same fit looking at the box centre from direction view_dir (need not
+ * be unit; from the centre towards the eye); up = +y, or +z when view_dir is
+ * within 2.6 degrees of the y axis. camera_default_view is this with
+ * CAMERA_DEFAULT_DIR. */
+void camera_fit_view(const mesh_t *m, const double view_dir[3], double fov_deg, uint32_t w,
+                     uint32_t h, double eye[3], double target[3], double up[3]);
+
 /* Sets up the camera. Fails (BVH_EINVAL) when eye == target, a value is not
  * finite, fov_deg is outside (0, 180) or the size is empty. An up vector that
  * is zero or parallel to the view direction is replaced by +y (or +z when the

@@ -264,6 +264,39 @@ int gen_soup_box(uint32_t tris, uint64_t seed, double lo, double width, double s
     return 0;
 }
 
+/* ---- room: an enclosure, as a game map in its sky box ---- */
+
+/* A closed box of side 100 wound inwards (its faces look into the room,
+ * few and large: 2 x 2 quads a side) holding closed objects wound outwards:
+ * spheres and cubes of seeded sizes on a 3 x 2 x 3 lattice, resting on the
+ * floor or floating, with the rest of the triangles shared among them. */
+static int gen_room(uint32_t tris, uint64_t seed, gen_mesh *g, char *err, size_t errlen)
+{
+    enum { NOBJ = 18 };
+    uint32_t hull = 2, per = tris > 48 + NOBJ * 12 ? (tris - 48) / NOBJ : 12;
+    uint32_t n = gen_closed_grid_size(per);
+    int rc = gen_alloc(g, gen_closed_verts(hull) + NOBJ * gen_closed_verts(n),
+                       12ull * hull * hull + NOBJ * 12ull * n * n, err, errlen);
+    if (rc)
+        return rc;
+    static const double mid[3] = {50, 50, 50};
+    uint32_t t0 = g->ntris;
+    gen_closed_box(g, hull, 0, mid, 100.0, &seed);
+    for (uint32_t t = t0; t < g->ntris; t++) { /* wound inwards */
+        uint32_t x = g->idx[3 * (size_t)t + 1];
+        g->idx[3 * (size_t)t + 1] = g->idx[3 * (size_t)t + 2];
+        g->idx[3 * (size_t)t + 2] = x;
+    }
+    for (int o = 0; o < NOBJ; o++) {
+        double size = 6.0 + 8.0 * gen_randf(&seed), c[3];
+        c[0] = 15.0 + 35.0 * (o % 3) + 6.0 * (gen_randf(&seed) - 0.5);
+        c[2] = 15.0 + 35.0 * ((o / 3) % 3) + 6.0 * (gen_randf(&seed) - 0.5);
+        c[1] = o < 9 ? 0.5 * size + 0.01 : 40.0 + 40.0 * gen_randf(&seed);
+        gen_closed_box(g, n, (int)(gen_rand(&seed) & 1), c, size, &seed);
+    }
+    return 0;
+}
+
 /* ---- dispatch ---- */
 
 typedef int (*gen_fn)(uint32_t, uint64_t, gen_mesh *, char *, size_t);
@@ -287,12 +320,13 @@ static const struct {
     {"far_offset", gen_far_offset}, {"degenerate_mix", gen_degenerate_mix},
     {"slivers", gen_slivers},     {"coplanar", gen_coplanar},
     {"duplicates", gen_duplicates}, {"multiscale", gen_multiscale},
+    {"room", gen_room},
 };
 
 const char *gen_kinds(void)
 {
     return "sphere cube grid soup far_offset degenerate_mix slivers coplanar duplicates "
-           "multiscale";
+           "multiscale room";
 }
 
 int gen_scene(const char *kind, uint32_t tris, uint64_t seed, gen_mesh *out, char *err,

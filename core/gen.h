@@ -6,7 +6,9 @@
  * triangles 1e7 from the origin), "degenerate_mix" (zero-area triangles of
  * several kinds among normal ones), "slivers" (long thin diagonal triangles),
  * "coplanar" (everything in z = 0), "duplicates" (one triangle repeated
- * thousands of times plus a few others), "multiscale" (sizes 1e-6 .. 1e3).
+ * thousands of times plus a few others), "multiscale" (sizes 1e-6 .. 1e3),
+ * and "room" (closed objects inside an inward-wound box: an enclosure, as a
+ * game map inside its sky box).
  * Coordinates are doubles so the far-offset case can be written exactly. */
 #ifndef BVH_GEN_H
 #define BVH_GEN_H

@@ -42,10 +42,18 @@ int job_run(const mesh_t *m, const job_params *p, job_result *r, char *err, size
     r->build_nodes = r->tree.nnodes;
     r->build_depth = bvh_depth(&r->tree);
 
-    if (p->render) {
-        rc = render_tree(m, &r->tree, p, &r->before, NULL, NULL, err, errlen);
-        if (rc)
+    /* A render that cannot be made (nothing visible from any eye, a camera
+     * inside out) is reported in the result; the job itself goes on. */
+    int render = p->render;
+    if (render) {
+        rc = render_tree(m, &r->tree, p, &r->before, NULL, NULL, r->render_error,
+                         sizeof r->render_error);
+        if (rc == BVH_ENOMEM || rc == BVH_ECANCEL) {
+            bvh_seterr(err, errlen, rc, "%s", r->render_error);
             goto fail;
+        }
+        if (rc)
+            render = 0;
     }
 
     opt_params op = p->opt;
@@ -71,11 +79,16 @@ int job_run(const mesh_t *m, const job_params *p, job_result *r, char *err, size
     r->final_cost = bvh_cost(&r->tree, p->build.cost);
     r->final_depth = bvh_depth(&r->tree);
 
-    if (p->render && !cancelled) {
+    if (render && !cancelled) {
         rc = render_tree(m, &r->tree, p, &r->after, p->want_image ? &r->image : NULL,
-                         p->want_heatmap ? &r->heatmap : NULL, err, errlen);
-        if (rc)
+                         p->want_heatmap ? &r->heatmap : NULL, r->render_error,
+                         sizeof r->render_error);
+        if (rc == BVH_ENOMEM) {
+            bvh_seterr(err, errlen, rc, "%s", r->render_error);
             goto fail;
+        }
+    }
+    if (render && !cancelled && !rc) {
         r->rendered = 1;
         if (r->before.seconds > 0)
             r->improvement_pct = 100.0 * (r->before.seconds - r->after.seconds) / r->before.seconds;
@@ -114,29 +127,156 @@ static double pct_change(double before, double after)
     return before != 0 ? 100.0 * (after - before) / before : 0.0;
 }
 
+/* A measured figure (a time, a rate, work per ray): float precision is
+ * plenty, and keeps the per-view sections short. */
+static void meas(json_out *j, const char *key, double v)
+{
+    json_key(j, key);
+    isfinite(v) ? json_float(j, (float)v) : json_null(j);
+}
+
+static void write_kind_stats(json_out *j, const render_kind_stats *k, int brief)
+{
+    json_obj_begin(j);
+    json_key(j, "rays"), json_uint(j, k->rays);
+    json_key(j, "hits"), json_uint(j, k->hits);
+    meas(j, "seconds", k->seconds);
+    if (!brief)
+        meas(j, "mrays_per_s", k->mrays_per_s);
+    meas(j, "nodes_per_ray", k->nodes_per_ray);
+    meas(j, "tris_per_ray", k->tris_per_ray);
+    json_obj_end(j);
+}
+
+/* The walks of one render (all views, or one view, brief):
+ * {"fast": {...}, "binary": {...}}. */
+static void write_walks(json_out *j, const render_walk_stats *w, int brief)
+{
+    json_key(j, "walks");
+    json_obj_begin(j);
+    for (int i = 0; i < RENDER_WALKS; i++) {
+        if (!w[i].timed)
+            continue;
+        json_key(j, render_tracer_name((render_tracer)i));
+        json_obj_begin(j);
+        if (!brief) {
+            json_key(j, "tracer"), json_str(j, w[i].tracer ? w[i].tracer : "");
+            json_key(j, "shadow_tracer"), json_str(j, w[i].shadow_tracer ? w[i].shadow_tracer : "");
+        }
+        meas(j, "seconds", w[i].seconds);
+        if (!brief)
+            meas(j, "mrays_per_s", w[i].mrays_per_s);
+        meas(j, "nodes_per_ray", w[i].nodes_per_ray);
+        meas(j, "tris_per_ray", w[i].tris_per_ray);
+        for (int k = 0; k < RENDER_KINDS; k++) {
+            json_key(j, render_kind_name((render_kind)k));
+            write_kind_stats(j, &w[i].kind[k], brief);
+        }
+        json_obj_end(j);
+    }
+    json_obj_end(j);
+}
+
 static void write_render_stats(json_out *j, const char *key, const render_stats *s)
 {
     json_key(j, key);
     json_obj_begin(j);
     json_key(j, "primary_rays"), json_uint(j, s->primary_rays);
     json_key(j, "shadow_rays"), json_uint(j, s->shadow_rays);
+    json_key(j, "diffuse_rays"), json_uint(j, s->diffuse_rays);
     json_key(j, "hits"), json_uint(j, s->primary_hits);
     json_key(j, "shadow_hits"), json_uint(j, s->shadow_hits);
+    json_key(j, "diffuse_hits"), json_uint(j, s->diffuse_hits);
     json_key(j, "seconds"), json_num(j, s->seconds);
+    json_key(j, "pass_seconds"), json_num(j, s->pass_seconds);
     json_key(j, "mrays_per_s"), json_num(j, s->mrays_per_s);
     json_key(j, "primary_mrays_per_s"), json_num(j, s->primary_mrays_per_s);
     json_key(j, "shadow_mrays_per_s"), json_num(j, s->shadow_mrays_per_s);
+    json_key(j, "diffuse_mrays_per_s"), json_num(j, s->diffuse_mrays_per_s);
     json_key(j, "nodes_per_ray"), json_num(j, s->nodes_per_ray);
     json_key(j, "tris_per_ray"), json_num(j, s->tris_per_ray);
     json_key(j, "primary_seconds"), json_num(j, s->primary_seconds);
     json_key(j, "shadow_seconds"), json_num(j, s->shadow_seconds);
+    json_key(j, "diffuse_seconds"), json_num(j, s->diffuse_seconds);
     json_key(j, "primary_nodes_per_ray"), json_num(j, s->primary_nodes_per_ray);
     json_key(j, "primary_tris_per_ray"), json_num(j, s->primary_tris_per_ray);
     json_key(j, "shadow_nodes_per_ray"), json_num(j, s->shadow_nodes_per_ray);
     json_key(j, "shadow_tris_per_ray"), json_num(j, s->shadow_tris_per_ray);
+    json_key(j, "diffuse_nodes_per_ray"), json_num(j, s->diffuse_nodes_per_ray);
+    json_key(j, "diffuse_tris_per_ray"), json_num(j, s->diffuse_tris_per_ray);
     json_key(j, "sah_cost"), json_num(j, s->sah_cost);
     json_key(j, "tracer"), json_str(j, s->tracer ? s->tracer : "");
     json_key(j, "shadow_tracer"), json_str(j, s->shadow_tracer ? s->shadow_tracer : "");
+    write_walks(j, s->walk, 0);
+    json_key(j, "views");
+    json_arr_begin(j);
+    for (uint32_t v = 0; v < s->nviews; v++) {
+        const render_view *vw = &s->views[v].view;
+        json_obj_begin(j);
+        vec3(j, "eye", vw->eye);
+        vec3(j, "target", vw->target);
+        vec3(j, "up", vw->up);
+        meas(j, "fov", vw->fov_deg);
+        vec3(j, "light", vw->light);
+        json_key(j, "inside"), json_bool(j, vw->inside);
+        meas(j, "front_fraction", vw->front);
+        write_walks(j, s->views[v].walk, 1);
+        json_obj_end(j);
+    }
+    json_arr_end(j);
+    json_obj_end(j);
+}
+
+static void pct(json_out *j, const char *key, double before, double after)
+{
+    json_key(j, key);
+    before > 0 ? json_float(j, (float)(100.0 * (after - before) / before)) : json_null(j);
+}
+
+/* Before -> after of one walk: the time gain (+ = faster) and the work
+ * change (- = less), in total and per ray kind. */
+static void write_walk_gain(json_out *j, const render_walk_stats *b, const render_walk_stats *a)
+{
+    json_obj_begin(j);
+    json_key(j, "improvement_pct");
+    b->seconds > 0 ? json_float(j, (float)(100.0 * (b->seconds - a->seconds) / b->seconds))
+                   : json_null(j);
+    pct(j, "nodes_per_ray_change_pct", b->nodes_per_ray, a->nodes_per_ray);
+    pct(j, "tris_per_ray_change_pct", b->tris_per_ray, a->tris_per_ray);
+    for (int k = 0; k < RENDER_KINDS; k++) {
+        const render_kind_stats *kb = &b->kind[k], *ka = &a->kind[k];
+        json_key(j, render_kind_name((render_kind)k));
+        json_obj_begin(j);
+        json_key(j, "improvement_pct");
+        kb->seconds > 0
+            ? json_float(j, (float)(100.0 * (kb->seconds - ka->seconds) / kb->seconds))
+            : json_null(j);
+        pct(j, "nodes_per_ray_change_pct", kb->nodes_per_ray, ka->nodes_per_ray);
+        pct(j, "tris_per_ray_change_pct", kb->tris_per_ray, ka->tris_per_ray);
+        json_obj_end(j);
+    }
+    json_obj_end(j);
+}
+
+/* render.gain: per walk the total, per kind and per view gains. */
+static void write_gains(json_out *j, const render_stats *b, const render_stats *a)
+{
+    json_key(j, "gain");
+    json_obj_begin(j);
+    for (int w = 0; w < RENDER_WALKS; w++) {
+        if (!b->walk[w].timed || !a->walk[w].timed)
+            continue;
+        json_key(j, render_tracer_name((render_tracer)w));
+        json_obj_begin(j);
+        json_key(j, "total");
+        write_walk_gain(j, &b->walk[w], &a->walk[w]);
+        json_key(j, "views");
+        json_arr_begin(j);
+        for (uint32_t v = 0; v < b->nviews && v < a->nviews; v++)
+            write_walk_gain(j, &b->views[v].walk[w], &a->views[v].walk[w]);
+        json_arr_end(j);
+        json_obj_end(j);
+    }
     json_obj_end(j);
 }
 
@@ -244,6 +384,8 @@ void job_write_json(json_out *j, const mesh_t *m, const job_params *p, const job
         json_key(j, "tracer"), json_str(j, render_tracer_name(p->rp.tracer));
         json_key(j, "threads"), json_uint(j, p->opt.threads);
         json_key(j, "repeats"), json_uint(j, p->rp.repeats);
+        json_key(j, "views"), json_uint(j, p->rp.has_camera ? 1 : p->rp.views);
+        json_key(j, "bounces"), json_uint(j, p->rp.bounces);
         write_render_stats(j, "before", &r->before);
         write_render_stats(j, "after", &r->after);
         json_key(j, "improvement_pct"), json_num(j, r->improvement_pct);
@@ -251,6 +393,14 @@ void job_write_json(json_out *j, const mesh_t *m, const job_params *p, const job
             json_num(j, pct_change(r->before.nodes_per_ray, r->after.nodes_per_ray));
         json_key(j, "tris_per_ray_change_pct"),
             json_num(j, pct_change(r->before.tris_per_ray, r->after.tris_per_ray));
+        write_gains(j, &r->before, &r->after);
+        json_obj_end(j);
+    } else if (r->render_error[0]) {
+        json_key(j, "render");
+        json_obj_begin(j);
+        json_key(j, "width"), json_uint(j, p->rp.width);
+        json_key(j, "height"), json_uint(j, p->rp.height);
+        json_key(j, "error"), json_str(j, r->render_error);
         json_obj_end(j);
     }
 

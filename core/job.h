@@ -46,6 +46,7 @@ typedef struct job_result {
     double collapse_seconds, collapse_cost;
     uint32_t collapse_nodes, collapse_leaves;
     int rendered;
+    char render_error[256];  /* why the job could not render (rendered = 0), or "" */
     render_stats before, after;
     double improvement_pct;  /* wall time of the same rays, before vs after */
     size_t trace_bytes;      /* traversal layout of the final tree (0 unless rendered) */

@@ -71,6 +71,11 @@
       "walk for the timed renders (fast: 8-wide with AVX2, else 4-wide; binary: portable)")     \
     P(REPEATS, "render.repeats", PT_UINT, rp.repeats, 1, 100, 3, 0, NOSET, NULL, "--repeats",   \
       "N", "timed renders per tree; the median time is reported")                               \
+    P(VIEWS, "render.views", PT_UINT, rp.views, 1, RENDER_MAX_VIEWS, RENDER_DEFAULT_VIEWS, 0,  \
+      NOSET, NULL, "--views", "N",                                                              \
+      "automatic views, each WxH: inside an enclosure, else around the object")                 \
+    P(BOUNCES, "render.bounces", PT_UINT, rp.bounces, 0, RENDER_MAX_BOUNCES, 1, 0, NOSET, NULL, \
+      "--bounces", "N", "diffuse bounce depth per primary hit (0: none)")                       \
     P(FOV, "render.fov", PT_NUM, rp.fov_deg, 1, 179, 45, 0, NOSET, NULL, "--fov", "DEG",        \
       "vertical field of view in degrees")                                                      \
     P(EYE, "render.eye", PT_VEC3, rp.eye, -1e18, 1e18, 0, 0, SET(rp.has_camera), NULL, "--eye", \

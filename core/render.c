@@ -1,5 +1,6 @@
-/* render.c - render statistics (render.h): primary and shadow rays through a
- * BVH, tiles shared by threads, an untimed counting pass and timed repeats. */
+/* render.c - render statistics (render.h): primary, shadow and diffuse
+ * bounce rays of several views through a BVH, tiles shared by threads,
+ * untimed counting passes and timed repeats of each walk. */
 #include "render.h"
 
 #include <math.h>
@@ -14,8 +15,10 @@
 #include "trace.h"
 
 #define TILE 16
+#define TPIX (TILE * TILE)
 #define SHADOW_OFFSET (1.0 / 16384.0) /* 2^-14, see render.h */
 #define SHADOW_TMAX (1.0f - 1.0f / 8192.0f)
+#define R_PI 3.14159265358979323846
 
 void render_params_default(render_params *p)
 {
@@ -28,6 +31,8 @@ void render_params_default(render_params *p)
     p->up[1] = 1.0;
     p->fov_deg = 45.0;
     p->tracer = RENDER_TRACER_WIDE;
+    p->views = RENDER_DEFAULT_VIEWS;
+    p->bounces = 1;
 }
 
 const char *render_tracer_name(render_tracer t)
@@ -44,6 +49,11 @@ int render_tracer_parse(const char *name, render_tracer *out)
     else
         return -1;
     return 0;
+}
+
+const char *render_kind_name(render_kind k)
+{
+    return k == RENDER_PRIMARY ? "primary" : k == RENDER_SHADOW ? "shadow" : "diffuse";
 }
 
 void render_default_light(const mesh_t *m, double light[3])
@@ -66,36 +76,26 @@ static double now_s(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-typedef struct rctx {
-    const trace_bvh *tb;
-    const mesh_t *m;
-    camera cam;
-    double light[3]; /* mesh frame */
-    int shadows;
-    int counting;    /* counting pass: binary tracer with counters, image, heat */
-    render_tracer tracer;
-    uint32_t tiles_x, ntiles;
-    atomic_uint next;
-    image_rgb *img;
-    uint32_t *heat;
-} rctx;
+/* CPU time of the calling thread: a walk's time is what it computed, not
+ * what the scheduler gave to others while it waited. */
+static double thread_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
 
-typedef struct rworker {
-    rctx *c;
-    pthread_t th;
-    uint64_t prim, shad, phits, shits;
-    trace_counters pc, sc;
-    double tp, ts;
-} rworker;
-
-void render_shadow_ray(const mesh_t *m, const trace_hit *h, const float dir[3],
-                       const double light[3], trace_ray *sr, double nview[3], double ldir[3])
+/* The hit point of h (mesh frame, double), the unit geometric normal n (by
+ * winding), the same normal facing the side dir came from, and the offset
+ * distance of render.h. */
+static void hit_frame(const mesh_t *m, const trace_hit *h, const float dir[3], double p[3],
+                      double n[3], double nview[3], double *delta)
 {
     const uint32_t *ix = m->idx + 3 * (size_t)h->tri;
     const float *v[3] = {m->pos + 3 * (size_t)ix[0], m->pos + 3 * (size_t)ix[1],
                          m->pos + 3 * (size_t)ix[2]};
     double w[3] = {1.0 - (double)h->u - (double)h->v, h->u, h->v};
-    double p[3], e1[3], e2[3], n[3], l[3];
+    double e1[3], e2[3];
     double mag = 0;
     for (int k = 0; k < 3; k++) {
         p[k] = w[0] * v[0][k] + w[1] * v[1][k] + w[2] * v[2][k];
@@ -108,20 +108,31 @@ void render_shadow_ray(const mesh_t *m, const trace_hit *h, const float dir[3],
     n[0] = e1[1] * e2[2] - e1[2] * e2[1];
     n[1] = e1[2] * e2[0] - e1[0] * e2[2];
     n[2] = e1[0] * e2[1] - e1[1] * e2[0];
-    double nl = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-    double ll = 0, nd = 0, nlight = 0;
+    double nl = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]), nd = 0;
     for (int k = 0; k < 3; k++) {
         n[k] = nl > 0 ? n[k] / nl : 0.0;
+        nd += n[k] * dir[k];
+    }
+    double sv = nd > 0 ? -1.0 : 1.0;
+    for (int k = 0; k < 3; k++)
+        nview[k] = sv * n[k];
+    *delta = fmax(mag, 1e-30) * SHADOW_OFFSET;
+}
+
+void render_shadow_ray(const mesh_t *m, const trace_hit *h, const float dir[3],
+                       const double light[3], trace_ray *sr, double nview[3], double ldir[3])
+{
+    double p[3], n[3], l[3], delta, ll = 0, nlight = 0;
+    hit_frame(m, h, dir, p, n, nview, &delta);
+    for (int k = 0; k < 3; k++) {
         l[k] = light[k] - p[k];
         ll += l[k] * l[k];
-        nd += n[k] * dir[k];
         nlight += n[k] * l[k];
     }
     ll = sqrt(ll);
-    double sv = nd > 0 ? -1.0 : 1.0, sl = nlight < 0 ? -1.0 : 1.0;
-    double delta = fmax(mag, 1e-30) * SHADOW_OFFSET;
+    /* the origin moves to the light's side */
+    double sl = nlight < 0 ? -1.0 : 1.0;
     for (int k = 0; k < 3; k++) {
-        nview[k] = sv * n[k];
         ldir[k] = ll > 0 ? l[k] / ll : 0.0;
         sr->o[k] = (float)(p[k] + sl * n[k] * delta);
     }
@@ -130,79 +141,250 @@ void render_shadow_ray(const mesh_t *m, const trace_hit *h, const float dir[3],
     sr->tmax = SHADOW_TMAX;
 }
 
-static void do_tile(rctx *c, rworker *w, uint32_t tile)
+static uint64_t hash64(uint64_t z)
 {
-    trace_ray rays[TILE * TILE], srays[TILE * TILE];
-    trace_hit hits[TILE * TILE];
-    double nview[TILE * TILE][3], ldir[TILE * TILE][3];
-    unsigned char occl[TILE * TILE];
-    uint32_t x0 = (tile % c->tiles_x) * TILE, y0 = (tile / c->tiles_x) * TILE;
-    uint32_t x1 = x0 + TILE < c->cam.width ? x0 + TILE : c->cam.width;
-    uint32_t y1 = y0 + TILE < c->cam.height ? y0 + TILE : c->cam.height;
+    z += 0x9e3779b97f4a7c15ull;
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+}
+
+uint64_t render_bounce_key(uint32_t v, uint64_t px, uint32_t b)
+{
+    return hash64(((uint64_t)v << 56) ^ (px << 3) ^ (uint64_t)b ^ 0x5eedb0b5ull);
+}
+
+void render_bounce_ray(const mesh_t *m, const trace_hit *h, const float dir[3], uint64_t key,
+                       trace_ray *out)
+{
+    double p[3], n0[3], n[3], delta;
+    hit_frame(m, h, dir, p, n0, n, &delta);
+    uint64_t a = hash64(key), b = hash64(a);
+    double u1 = (double)(a >> 11) * (1.0 / 9007199254740992.0);
+    double u2 = (double)(b >> 11) * (1.0 / 9007199254740992.0);
+    /* orthonormal basis about n (Frisvad's construction, sign-safe form) */
+    double s = n[2] >= 0 ? 1.0 : -1.0, q = -1.0 / (s + n[2]), bxy = n[0] * n[1] * q;
+    double t1[3] = {1.0 + s * n[0] * n[0] * q, s * bxy, -s * n[0]};
+    double t2[3] = {bxy, s + n[1] * n[1] * q, -n[1]};
+    double r = sqrt(u1), phi = 2.0 * R_PI * u2, x = r * cos(phi), y = r * sin(phi),
+           z = sqrt(fmax(0.0, 1.0 - u1));
+    for (int k = 0; k < 3; k++) {
+        out->o[k] = (float)(p[k] + n[k] * delta);
+        out->d[k] = (float)(x * t1[k] + y * t2[k] + z * n[k]);
+    }
+    out->tmax = (float)INFINITY;
+}
+
+int render_pick_views(const mesh_t *m, const trace_bvh *tb, const render_params *p,
+                      render_view *out, uint32_t *nout, char *err, size_t errlen)
+{
+    double fov = p->fov_deg > 0 ? p->fov_deg : 45.0;
+    if (p->has_camera) {
+        memset(out, 0, sizeof *out);
+        memcpy(out->eye, p->eye, sizeof out->eye);
+        memcpy(out->target, p->target, sizeof out->target);
+        memcpy(out->up, p->up, sizeof out->up);
+        out->fov_deg = fov;
+        render_default_light(m, out->light);
+        *nout = 1;
+    } else {
+        uint32_t n = p->views ? p->views : RENDER_DEFAULT_VIEWS;
+        int rc = render_views_pick(m, tb, n, fov, p->width, p->height, out, nout, err, errlen);
+        if (rc)
+            return rc;
+    }
+    if (p->has_light)
+        for (uint32_t v = 0; v < *nout; v++)
+            memcpy(out[v].light, p->light, sizeof out[v].light);
+    return BVH_OK;
+}
+
+/* What a pass does: count with the binary walk (and make the image), count
+ * with the fast walk, or time one of them. */
+typedef enum { PASS_COUNT_BINARY, PASS_COUNT_FAST, PASS_TIME_FAST, PASS_TIME_BINARY } pass_kind;
+
+typedef struct rview {
+    camera cam;
+    double light[3]; /* mesh frame */
+} rview;
+
+typedef struct rctx {
+    const trace_bvh *tb;
+    const mesh_t *m;
+    rview *views;
+    uint32_t nviews;
+    int shadows;
+    uint32_t bounces;
+    pass_kind pass;
+    uint32_t tiles_x, tiles_per_view, ntiles;
+    atomic_uint next;
+    image_rgb *img;  /* view 0, counting pass */
+    uint32_t *heat;
+} rctx;
+
+/* Per (view, kind) accumulators of one worker. */
+typedef struct racc {
+    uint64_t rays, hits;
+    trace_counters cnt;
+    double sec;
+} racc;
+
+typedef struct rworker {
+    rctx *c;
+    pthread_t th;
+    racc *acc; /* nviews * RENDER_KINDS */
+} rworker;
+
+/* Traces n rays closest-hit with the pass's walk; returns the hits. With
+ * heat_row (binary counting pass, view 0) the nodes of each ray go there. */
+static uint64_t trace_batch(const rctx *c, const trace_ray *rays, trace_hit *hits, int n,
+                            racc *a, uint32_t *heat_row, uint32_t x0, uint32_t tw)
+{
+    const trace_bvh *tb = c->tb;
+    uint64_t hit = 0;
+    double t0 = thread_s();
+    switch (c->pass) {
+    case PASS_COUNT_BINARY:
+        for (int i = 0; i < n; i++) {
+            uint64_t before = a->cnt.nodes;
+            hit += (uint64_t)trace_closest(tb, &rays[i], &hits[i], &a->cnt);
+            if (heat_row) {
+                uint64_t d = a->cnt.nodes - before;
+                heat_row[(size_t)((uint32_t)i / tw) * c->views[0].cam.width + x0 + (uint32_t)i % tw] =
+                    d > UINT32_MAX ? UINT32_MAX : (uint32_t)d;
+            }
+        }
+        break;
+    case PASS_COUNT_FAST:
+        for (int i = 0; i < n; i++)
+            hit += (uint64_t)trace_closest4(tb, &rays[i], &hits[i], &a->cnt);
+        break;
+    case PASS_TIME_FAST:
+        for (int i = 0; i < n; i++)
+            hit += (uint64_t)trace_closest4(tb, &rays[i], &hits[i], NULL);
+        break;
+    case PASS_TIME_BINARY:
+        for (int i = 0; i < n; i++)
+            hit += (uint64_t)trace_closest(tb, &rays[i], &hits[i], NULL);
+        break;
+    }
+    a->sec += thread_s() - t0;
+    a->rays += (uint64_t)n;
+    a->hits += hit;
+    return hit;
+}
+
+static void occl_batch(const rctx *c, const trace_ray *rays, unsigned char *occl, int n, racc *a)
+{
+    const trace_bvh *tb = c->tb;
+    double t0 = thread_s();
+    switch (c->pass) {
+    case PASS_COUNT_BINARY:
+        for (int i = 0; i < n; i++)
+            occl[i] = (unsigned char)trace_occluded(tb, &rays[i], NULL, &a->cnt);
+        break;
+    case PASS_COUNT_FAST:
+        for (int i = 0; i < n; i++)
+            occl[i] = (unsigned char)trace_occluded4(tb, &rays[i], NULL, &a->cnt);
+        break;
+    case PASS_TIME_FAST:
+        for (int i = 0; i < n; i++)
+            occl[i] = (unsigned char)trace_occluded4(tb, &rays[i], NULL, NULL);
+        break;
+    case PASS_TIME_BINARY:
+        for (int i = 0; i < n; i++)
+            occl[i] = (unsigned char)trace_occluded(tb, &rays[i], NULL, NULL);
+        break;
+    }
+    a->sec += thread_s() - t0;
+    a->rays += (uint64_t)n;
+    for (int i = 0; i < n; i++)
+        a->hits += occl[i];
+}
+
+/* Scratch of one tile (kept off the thread's stack: it is large). */
+typedef struct tile_buf {
+    trace_ray rays[TPIX], srays[TPIX], brays[TPIX];
+    trace_hit hits[TPIX], bhits[TPIX];
+    double nview[TPIX][3], ldir[TPIX][3];
+    unsigned char occl[TPIX], socc[TPIX];
+    int sidx[TPIX], bidx[TPIX], bnext[TPIX];
+} tile_buf;
+
+static void do_tile(rctx *c, rworker *w, tile_buf *b, uint32_t tile)
+{
+    uint32_t v = tile / c->tiles_per_view, vt = tile % c->tiles_per_view;
+    const rview *rv = &c->views[v];
+    racc *acc = w->acc + (size_t)v * RENDER_KINDS;
+    uint32_t x0 = (vt % c->tiles_x) * TILE, y0 = (vt / c->tiles_x) * TILE;
+    uint32_t x1 = x0 + TILE < rv->cam.width ? x0 + TILE : rv->cam.width;
+    uint32_t y1 = y0 + TILE < rv->cam.height ? y0 + TILE : rv->cam.height;
+    uint32_t tw = x1 - x0;
     int n = 0;
     for (uint32_t y = y0; y < y1; y++)
         for (uint32_t x = x0; x < x1; x++)
-            camera_ray(&c->cam, x, y, &rays[n++]);
-    const trace_bvh *tb = c->tb;
-    int wide = c->tracer == RENDER_TRACER_WIDE;
-    double t0 = now_s();
-    if (c->counting) {
-        for (int i = 0; i < n; i++) {
-            uint64_t before = w->pc.nodes;
-            trace_closest(tb, &rays[i], &hits[i], &w->pc);
-            if (c->heat) {
-                uint32_t x = x0 + (uint32_t)i % (x1 - x0), y = y0 + (uint32_t)i / (x1 - x0);
-                uint64_t d = w->pc.nodes - before;
-                c->heat[(size_t)y * c->cam.width + x] = d > UINT32_MAX ? UINT32_MAX : (uint32_t)d;
-            }
-        }
-    } else if (wide) {
-        for (int i = 0; i < n; i++)
-            trace_closest4(tb, &rays[i], &hits[i], NULL);
-    } else {
-        for (int i = 0; i < n; i++)
-            trace_closest(tb, &rays[i], &hits[i], NULL);
-    }
-    double t1 = now_s();
-    w->tp += t1 - t0;
-    w->prim += (uint64_t)n;
+            camera_ray(&rv->cam, x, y, &b->rays[n++]);
+    uint32_t *heat = c->heat && v == 0 && c->pass == PASS_COUNT_BINARY
+                         ? c->heat + (size_t)y0 * rv->cam.width
+                         : NULL;
+    trace_batch(c, b->rays, b->hits, n, &acc[RENDER_PRIMARY], heat, x0, tw);
+
     int ns = 0;
-    int sidx[TILE * TILE];
     for (int i = 0; i < n; i++) {
-        occl[i] = 0;
-        if (hits[i].tri == UINT32_MAX)
+        b->occl[i] = 0;
+        if (b->hits[i].tri == UINT32_MAX)
             continue;
-        w->phits++;
-        render_shadow_ray(c->m, &hits[i], rays[i].d, c->light, &srays[ns], nview[i], ldir[i]);
-        sidx[ns++] = i;
+        render_shadow_ray(c->m, &b->hits[i], b->rays[i].d, rv->light, &b->srays[ns], b->nview[i],
+                          b->ldir[i]);
+        b->sidx[ns++] = i;
     }
-    if (c->shadows) {
-        t0 = now_s();
-        if (c->counting) {
-            for (int j = 0; j < ns; j++)
-                occl[sidx[j]] = (unsigned char)trace_occluded(tb, &srays[j], NULL, &w->sc);
-        } else if (wide) {
-            for (int j = 0; j < ns; j++)
-                occl[sidx[j]] = (unsigned char)trace_occluded4(tb, &srays[j], NULL, NULL);
-        } else {
-            for (int j = 0; j < ns; j++)
-                occl[sidx[j]] = (unsigned char)trace_occluded(tb, &srays[j], NULL, NULL);
-        }
-        w->ts += now_s() - t0;
-        w->shad += (uint64_t)ns;
+    if (c->shadows && ns) {
+        occl_batch(c, b->srays, b->socc, ns, &acc[RENDER_SHADOW]);
         for (int j = 0; j < ns; j++)
-            w->shits += occl[sidx[j]];
+            b->occl[b->sidx[j]] = b->socc[j];
     }
-    if (c->img) {
+
+    /* bounces: b->bidx[j] is the pixel (in the tile) of bounce ray j */
+    int nb = 0;
+    for (int i = 0; i < n && c->bounces; i++) {
+        if (b->hits[i].tri == UINT32_MAX)
+            continue;
+        uint64_t px = (uint64_t)(y0 + (uint32_t)i / tw) * rv->cam.width + x0 + (uint32_t)i % tw;
+        render_bounce_ray(c->m, &b->hits[i], b->rays[i].d, render_bounce_key(v, px, 1),
+                          &b->brays[nb]);
+        b->bidx[nb++] = i;
+    }
+    for (uint32_t depth = 1; nb; depth++) {
+        trace_batch(c, b->brays, b->bhits, nb, &acc[RENDER_DIFFUSE], NULL, 0, 1);
+        if (depth == c->bounces)
+            break;
+        int nn = 0;
+        for (int j = 0; j < nb; j++) {
+            if (b->bhits[j].tri == UINT32_MAX)
+                continue;
+            int i = b->bidx[j];
+            uint64_t px =
+                (uint64_t)(y0 + (uint32_t)i / tw) * rv->cam.width + x0 + (uint32_t)i % tw;
+            b->bnext[nn] = i;
+            render_bounce_ray(c->m, &b->bhits[j], b->brays[j].d,
+                              render_bounce_key(v, px, depth + 1), &b->srays[nn++]);
+        }
+        /* srays is free by now: it held the next depth's rays */
+        memcpy(b->brays, b->srays, (size_t)nn * sizeof *b->brays);
+        memcpy(b->bidx, b->bnext, (size_t)nn * sizeof *b->bidx);
+        nb = nn;
+    }
+
+    if (c->img && v == 0) {
         for (int i = 0; i < n; i++) {
-            uint32_t x = x0 + (uint32_t)i % (x1 - x0), y = y0 + (uint32_t)i / (x1 - x0);
+            uint32_t x = x0 + (uint32_t)i % tw, y = y0 + (uint32_t)i / tw;
             uint8_t rgb[3];
-            if (hits[i].tri == UINT32_MAX) {
+            if (b->hits[i].tri == UINT32_MAX) {
                 image_background(rgb);
             } else {
-                double lam = nview[i][0] * ldir[i][0] + nview[i][1] * ldir[i][1] +
-                             nview[i][2] * ldir[i][2];
-                image_shade(lam, !occl[i], rgb);
+                double lam = b->nview[i][0] * b->ldir[i][0] + b->nview[i][1] * b->ldir[i][1] +
+                             b->nview[i][2] * b->ldir[i][2];
+                image_shade(lam, !b->occl[i], rgb);
             }
             image_put(c->img, x, y, rgb);
         }
@@ -213,18 +395,26 @@ static void *worker_main(void *arg)
 {
     rworker *w = arg;
     rctx *c = w->c;
+    tile_buf *b = malloc(sizeof *b);
+    if (!b)
+        return NULL; /* the caller sees the missing rays (render_run checks) */
     for (;;) {
         unsigned t = atomic_fetch_add(&c->next, 1u);
         if (t >= c->ntiles)
             break;
-        do_tile(c, w, t);
+        do_tile(c, w, b, t);
     }
+    free(b);
     return NULL;
 }
 
-/* One pass over all tiles on nthreads threads (the caller is worker 0). */
-static void run_pass(rctx *c, rworker *ws, uint32_t nthreads)
+/* One pass over all tiles on nthreads threads (the caller is worker 0);
+ * the accumulators start from zero. */
+static void run_pass(rctx *c, rworker *ws, uint32_t nthreads, pass_kind pass)
 {
+    c->pass = pass;
+    for (uint32_t i = 0; i < nthreads; i++)
+        memset(ws[i].acc, 0, (size_t)c->nviews * RENDER_KINDS * sizeof *ws[i].acc);
     atomic_store(&c->next, 0u);
     int started[256] = {0};
     for (uint32_t i = 1; i < nthreads; i++)
@@ -233,6 +423,22 @@ static void run_pass(rctx *c, rworker *ws, uint32_t nthreads)
     for (uint32_t i = 1; i < nthreads; i++)
         if (started[i])
             pthread_join(ws[i].th, NULL);
+}
+
+/* Sum over workers of (view, kind). */
+static racc acc_sum(const rworker *ws, uint32_t nthreads, uint32_t v, int k)
+{
+    racc s;
+    memset(&s, 0, sizeof s);
+    for (uint32_t i = 0; i < nthreads; i++) {
+        const racc *a = &ws[i].acc[(size_t)v * RENDER_KINDS + (size_t)k];
+        s.rays += a->rays;
+        s.hits += a->hits;
+        s.cnt.nodes += a->cnt.nodes;
+        s.cnt.tris += a->cnt.tris;
+        s.sec += a->sec;
+    }
+    return s;
 }
 
 static int cmp_double(const void *a, const void *b)
@@ -245,6 +451,89 @@ static double median(double *v, uint32_t n)
 {
     qsort(v, n, sizeof *v, cmp_double);
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+/* Work per ray of a counting pass into the walk's stats (per view and total). */
+static void take_counts(render_stats *st, int walk, const rworker *ws, uint32_t nthreads)
+{
+    render_walk_stats *tot = &st->walk[walk];
+    double nodes = 0, tris = 0, rays = 0;
+    double kn[RENDER_KINDS] = {0}, kt[RENDER_KINDS] = {0}, kr[RENDER_KINDS] = {0};
+    for (uint32_t v = 0; v < st->nviews; v++) {
+        render_walk_stats *vw = &st->views[v].walk[walk];
+        double vn = 0, vtr = 0, vr = 0;
+        for (int k = 0; k < RENDER_KINDS; k++) {
+            racc a = acc_sum(ws, nthreads, v, k);
+            render_kind_stats *ks = &vw->kind[k];
+            ks->rays = a.rays;
+            ks->hits = a.hits;
+            ks->nodes_per_ray = a.rays ? (double)a.cnt.nodes / (double)a.rays : 0;
+            ks->tris_per_ray = a.rays ? (double)a.cnt.tris / (double)a.rays : 0;
+            vn += (double)a.cnt.nodes, vtr += (double)a.cnt.tris, vr += (double)a.rays;
+            kn[k] += (double)a.cnt.nodes, kt[k] += (double)a.cnt.tris, kr[k] += (double)a.rays;
+            tot->kind[k].rays += a.rays;
+            tot->kind[k].hits += a.hits;
+        }
+        vw->nodes_per_ray = vr > 0 ? vn / vr : 0;
+        vw->tris_per_ray = vr > 0 ? vtr / vr : 0;
+        nodes += vn, tris += vtr, rays += vr;
+    }
+    for (int k = 0; k < RENDER_KINDS; k++) {
+        tot->kind[k].nodes_per_ray = kr[k] > 0 ? kn[k] / kr[k] : 0;
+        tot->kind[k].tris_per_ray = kr[k] > 0 ? kt[k] / kr[k] : 0;
+    }
+    tot->nodes_per_ray = rays > 0 ? nodes / rays : 0;
+    tot->tris_per_ray = rays > 0 ? tris / rays : 0;
+}
+
+static void set_rate(double *mrays, uint64_t rays, double sec)
+{
+    *mrays = sec > 0 ? (double)rays / sec / 1e6 : 0;
+}
+
+/* Medians of the timed samples into the stats of walk `walk` (samples: per
+ * repeat, `per` values: pass wall, walk total, per kind, per view x kind). */
+static void take_times(render_stats *st, int walk, int selected, const double *samples,
+                       uint32_t repeats, size_t per, double *col)
+{
+    render_walk_stats *w = &st->walk[walk];
+    for (size_t f = 0; f < per; f++) {
+        for (uint32_t r = 0; r < repeats; r++)
+            col[r] = samples[(size_t)r * per + f];
+        double med = median(col, repeats);
+        if (f == 0) {
+            if (selected)
+                st->pass_seconds = med;
+        } else if (f == 1) {
+            w->seconds = med;
+        } else if (f < 2 + RENDER_KINDS) {
+            w->kind[f - 2].seconds = med;
+        } else {
+            size_t vk = f - 2 - RENDER_KINDS;
+            st->views[vk / RENDER_KINDS].walk[walk].kind[vk % RENDER_KINDS].seconds = med;
+        }
+    }
+    w->timed = 1;
+    uint64_t all = 0;
+    for (int k = 0; k < RENDER_KINDS; k++) {
+        all += w->kind[k].rays;
+        set_rate(&w->kind[k].mrays_per_s, w->kind[k].rays, w->kind[k].seconds);
+    }
+    set_rate(&w->mrays_per_s, all, w->seconds);
+    for (uint32_t v = 0; v < st->nviews; v++) {
+        render_walk_stats *vw = &st->views[v].walk[walk];
+        uint64_t vall = 0;
+        vw->seconds = 0;
+        vw->timed = 1;
+        vw->tracer = w->tracer;
+        vw->shadow_tracer = w->shadow_tracer;
+        for (int k = 0; k < RENDER_KINDS; k++) {
+            vw->seconds += vw->kind[k].seconds;
+            vall += vw->kind[k].rays;
+            set_rate(&vw->kind[k].mrays_per_s, vw->kind[k].rays, vw->kind[k].seconds);
+        }
+        set_rate(&vw->mrays_per_s, vall, vw->seconds);
+    }
 }
 
 int render_run(const mesh_t *m, const bvh_t *t, const render_params *p, render_stats *st,
@@ -263,47 +552,62 @@ int render_run(const mesh_t *m, const bvh_t *t, const render_params *p, render_s
     uint32_t nthreads = p->threads ? p->threads : 1, repeats = p->repeats ? p->repeats : 1;
     if (nthreads > 256 || repeats > 1000)
         return bvh_seterr(err, errlen, BVH_EINVAL, "render: threads must be <= 256, repeats <= 1000");
+    if (p->views > RENDER_MAX_VIEWS)
+        return bvh_seterr(err, errlen, BVH_EINVAL, "render: views must be in [1, %d]",
+                          RENDER_MAX_VIEWS);
+    if (p->bounces > RENDER_MAX_BOUNCES)
+        return bvh_seterr(err, errlen, BVH_EINVAL, "render: bounces must be in [0, %d]",
+                          RENDER_MAX_BOUNCES);
 
+    int fast = p->tracer == RENDER_TRACER_WIDE;
+    int nwalks = fast ? 2 : 1; /* timed: fast then binary, or binary */
     rctx *c = calloc(1, sizeof *c);
     rworker *ws = calloc(nthreads, sizeof *ws);
-    double *walls = calloc(3 * (size_t)repeats, sizeof *walls);
+    render_view *views = calloc(RENDER_MAX_VIEWS, sizeof *views);
     trace_bvh tb;
     memset(&tb, 0, sizeof tb);
+    double *samples = NULL, *col = NULL;
     int rc = BVH_OK;
-    if (!c || !ws || !walls) {
+    if (!c || !ws || !views) {
         rc = bvh_seterr(err, errlen, BVH_ENOMEM, "render: out of memory");
         goto out;
     }
-    double eye[3], target[3], up[3], light[3];
-    double fov = p->fov_deg > 0 ? p->fov_deg : 45.0;
-    if (p->has_camera) {
-        memcpy(eye, p->eye, sizeof eye);
-        memcpy(target, p->target, sizeof target);
-        memcpy(up, p->up, sizeof up);
-    } else {
-        camera_default_view(m, fov, p->width, p->height, eye, target, up);
-    }
-    if ((rc = camera_init(&c->cam, eye, target, up, fov, p->width, p->height, m->offset, err,
-                          errlen)))
-        goto out;
-    if (p->has_light)
-        memcpy(light, p->light, sizeof light);
-    else
-        render_default_light(m, light);
-    for (int k = 0; k < 3; k++) {
-        if (!isfinite(light[k])) {
-            rc = bvh_seterr(err, errlen, BVH_EINVAL, "render: light position must be finite");
-            goto out;
-        }
-        c->light[k] = light[k] - m->offset[k];
-    }
     /* Only what the passes use: the binary walk (counting pass, and the
-     * timed passes with the binary tracer) and the fast path's wide tree. */
-    unsigned layouts = TRACE_LAYOUT_BINARY |
-                       (p->tracer == RENDER_TRACER_WIDE ? TRACE_LAYOUT_FAST : 0u);
+     * timed passes of the binary walk) and the fast path's wide tree. */
+    unsigned layouts = TRACE_LAYOUT_BINARY | (fast ? TRACE_LAYOUT_FAST : 0u);
     if ((rc = trace_bvh_build_layout(&tb, t, m, layouts, err, errlen)))
         goto out;
     st->trace_bytes = trace_bvh_bytes(&tb);
+    uint32_t nv = 0;
+    if ((rc = render_pick_views(m, &tb, p, views, &nv, err, errlen)))
+        goto out;
+    c->views = calloc(nv, sizeof *c->views);
+    int acc_ok = c->views != NULL;
+    for (uint32_t i = 0; acc_ok && i < nthreads; i++)
+        acc_ok = (ws[i].acc = calloc((size_t)nv * RENDER_KINDS, sizeof *ws[i].acc)) != NULL;
+    /* per repeat and walk: pass wall, walk total, per kind, per view x kind */
+    size_t per = 2 + RENDER_KINDS + (size_t)nv * RENDER_KINDS;
+    samples = calloc((size_t)repeats * (size_t)nwalks * per, sizeof *samples);
+    col = calloc(repeats, sizeof *col);
+    if (!acc_ok || !samples || !col) {
+        rc = bvh_seterr(err, errlen, BVH_ENOMEM, "render: out of memory");
+        goto out;
+    }
+    for (uint32_t v = 0; v < nv; v++) {
+        const render_view *vw = &views[v];
+        if ((rc = camera_init(&c->views[v].cam, vw->eye, vw->target, vw->up, vw->fov_deg,
+                              p->width, p->height, m->offset, err, errlen)))
+            goto out;
+        for (int k = 0; k < 3; k++) {
+            if (!isfinite(vw->light[k])) {
+                rc = bvh_seterr(err, errlen, BVH_EINVAL, "render: light position must be finite");
+                goto out;
+            }
+            c->views[v].light[k] = vw->light[k] - m->offset[k];
+        }
+        st->views[v].view = *vw;
+    }
+    st->nviews = nv;
     if (img && (rc = image_init(img, p->width, p->height, err, errlen)))
         goto out;
     if (heat) {
@@ -315,78 +619,86 @@ int render_run(const mesh_t *m, const bvh_t *t, const render_params *p, render_s
     }
     c->tb = &tb;
     c->m = m;
+    c->nviews = nv;
     c->shadows = p->shadows;
-    c->tracer = p->tracer;
+    c->bounces = p->bounces;
     c->tiles_x = (p->width + TILE - 1) / TILE;
-    c->ntiles = c->tiles_x * ((p->height + TILE - 1) / TILE);
+    c->tiles_per_view = c->tiles_x * ((p->height + TILE - 1) / TILE);
+    c->ntiles = c->tiles_per_view * nv;
     for (uint32_t i = 0; i < nthreads; i++)
         ws[i].c = c;
 
-    /* Counting pass: binary tracer, counters, image and heat map. */
-    c->counting = 1;
+    /* Counting passes: the binary walk (image, heat map), then the fast one. */
     c->img = img;
-    run_pass(c, ws, nthreads);
-    for (uint32_t i = 0; i < nthreads; i++) {
-        st->primary_rays += ws[i].prim;
-        st->shadow_rays += ws[i].shad;
-        st->primary_hits += ws[i].phits;
-        st->shadow_hits += ws[i].shits;
-        st->primary_nodes_per_ray += (double)ws[i].pc.nodes;
-        st->primary_tris_per_ray += (double)ws[i].pc.tris;
-        st->shadow_nodes_per_ray += (double)ws[i].sc.nodes;
-        st->shadow_tris_per_ray += (double)ws[i].sc.tris;
+    run_pass(c, ws, nthreads, PASS_COUNT_BINARY);
+    take_counts(st, RENDER_TRACER_BINARY, ws, nthreads);
+    c->img = NULL;
+    const render_walk_stats *bw = &st->walk[RENDER_TRACER_BINARY];
+    if (bw->kind[RENDER_PRIMARY].rays != (uint64_t)p->width * p->height * nv) {
+        rc = bvh_seterr(err, errlen, BVH_ENOMEM, "render: out of memory for tile scratch");
+        goto out;
     }
-    {
-        double np = st->primary_nodes_per_ray + st->shadow_nodes_per_ray;
-        double tp = st->primary_tris_per_ray + st->shadow_tris_per_ray;
-        double nr = (double)(st->primary_rays + st->shadow_rays);
-        st->nodes_per_ray = nr > 0 ? np / nr : 0;
-        st->tris_per_ray = nr > 0 ? tp / nr : 0;
-        double pr = (double)st->primary_rays, sr = (double)st->shadow_rays;
-        st->primary_nodes_per_ray = pr > 0 ? st->primary_nodes_per_ray / pr : 0;
-        st->primary_tris_per_ray = pr > 0 ? st->primary_tris_per_ray / pr : 0;
-        st->shadow_nodes_per_ray = sr > 0 ? st->shadow_nodes_per_ray / sr : 0;
-        st->shadow_tris_per_ray = sr > 0 ? st->shadow_tris_per_ray / sr : 0;
-    }
+    st->primary_rays = bw->kind[RENDER_PRIMARY].rays;
+    st->shadow_rays = bw->kind[RENDER_SHADOW].rays;
+    st->diffuse_rays = bw->kind[RENDER_DIFFUSE].rays;
+    st->primary_hits = bw->kind[RENDER_PRIMARY].hits;
+    st->shadow_hits = bw->kind[RENDER_SHADOW].hits;
+    st->diffuse_hits = bw->kind[RENDER_DIFFUSE].hits;
+    st->nodes_per_ray = bw->nodes_per_ray;
+    st->tris_per_ray = bw->tris_per_ray;
+    st->primary_nodes_per_ray = bw->kind[RENDER_PRIMARY].nodes_per_ray;
+    st->primary_tris_per_ray = bw->kind[RENDER_PRIMARY].tris_per_ray;
+    st->shadow_nodes_per_ray = bw->kind[RENDER_SHADOW].nodes_per_ray;
+    st->shadow_tris_per_ray = bw->kind[RENDER_SHADOW].tris_per_ray;
+    st->diffuse_nodes_per_ray = bw->kind[RENDER_DIFFUSE].nodes_per_ray;
+    st->diffuse_tris_per_ray = bw->kind[RENDER_DIFFUSE].tris_per_ray;
     if (heat && (rc = image_heatmap(heat, c->heat, p->width, p->height, err, errlen)))
         goto out;
-
-    /* Timed passes. */
-    c->counting = 0;
-    c->img = NULL;
-    for (uint32_t r = 0; r < repeats; r++) {
-        for (uint32_t i = 0; i < nthreads; i++) {
-            rworker *w = &ws[i];
-            w->prim = w->shad = w->phits = w->shits = 0;
-            w->tp = w->ts = 0;
-        }
-        double t0 = now_s();
-        run_pass(c, ws, nthreads);
-        walls[r] = now_s() - t0;
-        double tp = 0, ts = 0;
-        for (uint32_t i = 0; i < nthreads; i++) {
-            tp += ws[i].tp;
-            ts += ws[i].ts;
-        }
-        walls[repeats + r] = tp / nthreads;
-        walls[2 * repeats + r] = ts / nthreads;
+    if (fast) {
+        run_pass(c, ws, nthreads, PASS_COUNT_FAST);
+        take_counts(st, RENDER_TRACER_WIDE, ws, nthreads);
     }
-    st->seconds = median(walls, repeats);
-    st->primary_seconds = median(walls + repeats, repeats);
-    st->shadow_seconds = median(walls + 2 * repeats, repeats);
-    if (st->seconds > 0)
-        st->mrays_per_s = (double)(st->primary_rays + st->shadow_rays) / st->seconds / 1e6;
-    if (st->primary_seconds > 0)
-        st->primary_mrays_per_s = (double)st->primary_rays / st->primary_seconds / 1e6;
-    if (st->shadow_seconds > 0)
-        st->shadow_mrays_per_s = (double)st->shadow_rays / st->shadow_seconds / 1e6;
+
+    /* Timed passes: the walks alternate within each repeat, so both see the
+     * same machine. */
+    for (uint32_t r = 0; r < repeats; r++) {
+        for (int wi = 0; wi < nwalks; wi++) {
+            int walk = fast ? wi : RENDER_TRACER_BINARY;
+            double *s = samples + ((size_t)wi * repeats + r) * per;
+            double t0 = now_s();
+            run_pass(c, ws, nthreads,
+                     walk == RENDER_TRACER_WIDE ? PASS_TIME_FAST : PASS_TIME_BINARY);
+            s[0] = now_s() - t0;
+            for (uint32_t v = 0; v < nv; v++)
+                for (int k = 0; k < RENDER_KINDS; k++) {
+                    double sec = acc_sum(ws, nthreads, v, k).sec / nthreads;
+                    s[2 + RENDER_KINDS + (size_t)v * RENDER_KINDS + (size_t)k] = sec;
+                    s[2 + k] += sec;
+                    s[1] += sec;
+                }
+        }
+    }
+    for (int wi = 0; wi < nwalks; wi++) {
+        int walk = fast ? wi : RENDER_TRACER_BINARY;
+        st->walk[walk].tracer = trace_walk_kind(&tb, walk == RENDER_TRACER_WIDE, 0);
+        st->walk[walk].shadow_tracer = trace_walk_kind(&tb, walk == RENDER_TRACER_WIDE, 1);
+        take_times(st, walk, walk == (int)p->tracer, samples + (size_t)wi * repeats * per,
+                   repeats, per, col);
+    }
+    const render_walk_stats *sel = &st->walk[p->tracer];
+    st->seconds = sel->seconds;
+    st->mrays_per_s = sel->mrays_per_s;
+    st->primary_seconds = sel->kind[RENDER_PRIMARY].seconds;
+    st->shadow_seconds = sel->kind[RENDER_SHADOW].seconds;
+    st->diffuse_seconds = sel->kind[RENDER_DIFFUSE].seconds;
+    st->primary_mrays_per_s = sel->kind[RENDER_PRIMARY].mrays_per_s;
+    st->shadow_mrays_per_s = sel->kind[RENDER_SHADOW].mrays_per_s;
+    st->diffuse_mrays_per_s = sel->kind[RENDER_DIFFUSE].mrays_per_s;
+    st->tracer = sel->tracer;
+    st->shadow_tracer = sel->shadow_tracer;
     st->sah_cost = bvh_cost(t, BVH_COST_DEFAULT);
     st->threads = nthreads;
     st->repeats = repeats;
-    /* the walk the primary rays got (a deep tree can fall back to a narrower
-     * or stackless one, trace.h) */
-    st->tracer = trace_walk_kind(&tb, p->tracer == RENDER_TRACER_WIDE, 0);
-    st->shadow_tracer = trace_walk_kind(&tb, p->tracer == RENDER_TRACER_WIDE, 1);
 out:
     if (rc) {
         if (img)
@@ -395,10 +707,16 @@ out:
             image_free(heat);
     }
     trace_bvh_free(&tb);
-    if (c)
+    if (c) {
         free(c->heat);
+        free(c->views);
+    }
+    for (uint32_t i = 0; ws && i < nthreads; i++)
+        free(ws[i].acc);
     free(c);
     free(ws);
-    free(walls);
+    free(views);
+    free(samples);
+    free(col);
     return rc;
 }

@@ -36,7 +36,7 @@
  * box passes the slab test up to t * TRACE_CULL. Together these make the
  * accepted set, and so the (t, index)-smallest hit, independent of the
  * traversal order and layout (see trace_common.h). */
-#define TRACE_CULL (1.0f + 1.0f / 4096.0f)
+#define TRACE_CULL (1.0f + 1.0f / 1024.0f)
 
 /* Ize 2013: far slab distances are scaled by 1 + 2*gamma(3), gamma(n) =
  * n*u / (1 - n*u), u = 2^-24. 1 + 2*gamma(3) = 1 + 3.58e-7 is not a float;

@@ -232,7 +232,7 @@ cmp -s "$T/r2.json" "$T/c2.json"; res bvh_same_as_run_other_options $?
 # ---- render, image ----
 run render "$J1" --json
 DETAIL="rc $RC $(head -c 300 "$T/out")"
-[ "$RC" -eq 0 ] && [ "$(py '[d["job_id"], d["render"]["width"], d["render"]["before"]["primary_rays"]]' "$T/out")" = "[\"$J1\", 48, 1536]" ]; res render_json $?
+[ "$RC" -eq 0 ] && [ "$(py '[d["job_id"], d["render"]["width"], d["render"]["before"]["primary_rays"] // len(d["render"]["before"]["views"])]' "$T/out")" = "[\"$J1\", 48, 1536]" ]; res render_json $?
 run render "$J1"
 grep -q "improvement: .* faster" "$T/out"; res render_text $?
 run render "$J3"

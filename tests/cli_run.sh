@@ -84,6 +84,19 @@ check run_heatmap_png sh -c "head -c 4 '$T/heat.png' | grep -q PNG"
 check run_tracer_binary sh -c "[ $rc -eq 0 ] && grep -q '\"tracer\": *\"binary\"' '$T/rb.json' && grep -q '\"tracer\": *\"bvh2' '$T/rb.json'"
 "$B" run "$T/s.obj" --render 32x24 --tracer wide 2> "$T/err" > /dev/null; rc=$?
 check run_bad_tracer_exit2 sh -c "[ $rc -eq 2 ] && grep -q -- --tracer '$T/err'"
+for bad in "--views 0" "--views 65" "--bounces 5"; do
+    # shellcheck disable=SC2086
+    "$B" run "$T/s.obj" --render 32x24 $bad 2> "$T/err" > /dev/null; rc=$?
+    opt=${bad%% *}
+    check "run_bad_${opt#--}_$(echo "$bad" | tr -cd 0-9)_exit2" sh -c "[ $rc -eq 2 ] && grep -q -- $opt '$T/err'"
+done
+"$B" run "$T/s.obj" --max-iters 2 --render 32x24 --views 2 --bounces 2 --json > "$T/rv.json" 2>/dev/null; rc=$?
+check run_views_bounces sh -c "[ $rc -eq 0 ] && python3 -c \"
+import json; r = json.load(open('$T/rv.json'))['render']; b = r['before']
+assert r['views'] == 2 and r['bounces'] == 2 and len(b['views']) == 2
+assert b['primary_rays'] == 2 * 32 * 24 and b['diffuse_rays'] >= b['hits'] > 0
+assert set(r['gain']) == {'fast', 'binary'} and len(r['gain']['fast']['views']) == 2
+\""
 
 # trace: one ray straight through the sphere's centre must hit; one pointing away must miss.
 printf '\000\000\000\000\000\000\000\000\000\000\240\300\000\000\000\000\000\000\000\000\000\000\200\077\000\000\200\177' > "$T/rays.bin"

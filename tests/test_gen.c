@@ -11,7 +11,7 @@
 
 static const char *const kinds[] = {"sphere", "cube",     "grid",       "soup",
                                     "far_offset", "degenerate_mix", "slivers", "coplanar",
-                                    "duplicates", "multiscale"};
+                                    "duplicates", "multiscale", "room"};
 #define NKINDS (sizeof kinds / sizeof kinds[0])
 
 static int mesh_sane(const gen_mesh *g)
@@ -37,12 +37,17 @@ static void test_counts(void)
             CHECKF(mesh_sane(&g), "%s %u: bad index or coordinate", kinds[k], want[w]);
             double dev = fabs((double)g.ntris - want[w]);
             /* Structured kinds round to a grid; small counts round coarsely. */
-            CHECKF(dev <= 0.1 * want[w] + 12, "%s: asked %u, got %u", kinds[k], want[w], g.ntris);
+            /* a room has at least its hull and 18 twelve-triangle objects,
+             * each rounded to its own grid */
+            CHECKF(dev <= 0.1 * want[w] + 12 ||
+                       (!strcmp(kinds[k], "room") && g.ntris >= 264 && dev <= 0.25 * want[w] + 264),
+                   "%s: asked %u, got %u", kinds[k], want[w], g.ntris);
             if (!strcmp(kinds[k], "soup") || !strcmp(kinds[k], "slivers") ||
                 !strcmp(kinds[k], "multiscale") || !strcmp(kinds[k], "duplicates"))
                 CHECKF(g.ntris == want[w], "%s: asked %u, got %u", kinds[k], want[w], g.ntris);
             if (want[w] >= 100 && strcmp(kinds[k], "sphere") && strcmp(kinds[k], "cube") &&
-                strcmp(kinds[k], "grid") && strcmp(kinds[k], "degenerate_mix"))
+                strcmp(kinds[k], "grid") && strcmp(kinds[k], "degenerate_mix") &&
+                strcmp(kinds[k], "room"))
                 CHECKF(g.ntris == want[w], "%s: asked %u, got %u", kinds[k], want[w], g.ntris);
             gen_free(&g);
         }

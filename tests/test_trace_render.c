@@ -32,9 +32,22 @@ static void t_render_stats(void)
     image_rgb ia, ib, ha;
     char err[256];
     CHECKF(render_run(&m, &t, &p, &a, &ia, &ha, err, sizeof err) == 0, "%s", err);
-    CHECK(a.primary_rays == 67 * 45);
+    /* a closed object: the default views, each of the full size, all outside */
+    CHECKF(a.nviews == RENDER_DEFAULT_VIEWS, "%u views", a.nviews);
+    for (uint32_t v = 0; v < a.nviews; v++)
+        CHECK(!a.views[v].view.inside);
+    CHECK(a.primary_rays == 67 * 45 * a.nviews);
     CHECK(a.primary_hits > 0 && a.primary_hits < a.primary_rays);
     CHECK(a.shadow_rays == a.primary_hits && a.shadow_hits > 0 && a.shadow_hits < a.shadow_rays);
+    CHECK(a.diffuse_rays == a.primary_hits && a.diffuse_seconds > 0 && a.diffuse_nodes_per_ray > 0);
+    /* both walks timed and counted, with the same rays and hits */
+    for (int k = 0; k < RENDER_KINDS; k++) {
+        const render_kind_stats *f = &a.walk[RENDER_TRACER_WIDE].kind[k],
+                                *bk = &a.walk[RENDER_TRACER_BINARY].kind[k];
+        CHECKF(f->rays == bk->rays && f->hits == bk->hits, "kind %d: %llu/%llu rays", k,
+               (unsigned long long)f->rays, (unsigned long long)bk->rays);
+        CHECK(f->seconds > 0 && bk->seconds > 0 && f->nodes_per_ray > 0);
+    }
     CHECK(a.seconds > 0 && a.mrays_per_s > 0 && a.primary_mrays_per_s > 0 && a.shadow_mrays_per_s > 0);
     CHECK(a.nodes_per_ray > 0 && a.tris_per_ray > 0 && a.primary_nodes_per_ray > 0);
     CHECK(fabs(a.sah_cost - bvh_cost(&t, BVH_COST_DEFAULT)) < 1e-12);
@@ -59,7 +72,9 @@ static void t_render_stats(void)
     p.threads = 2;
     p.tracer = RENDER_TRACER_BINARY;
     CHECKF(render_run(&m, &t, &p, &b, &ib, NULL, err, sizeof err) == 0, "%s", err);
-    CHECK(b.primary_hits == a.primary_hits && b.shadow_hits == a.shadow_hits);
+    CHECK(b.primary_hits == a.primary_hits && b.shadow_hits == a.shadow_hits &&
+          b.diffuse_hits == a.diffuse_hits && b.diffuse_rays == a.diffuse_rays);
+    CHECK(!b.walk[RENDER_TRACER_WIDE].timed && b.walk[RENDER_TRACER_BINARY].timed);
     CHECK(b.nodes_per_ray == a.nodes_per_ray && b.tris_per_ray == a.tris_per_ray);
     CHECK(memcmp(ia.px, ib.px, (size_t)67 * 45 * 3) == 0);
     CHECK(b.threads == 2 && !strcmp(b.tracer, "bvh2") && !strcmp(b.shadow_tracer, "bvh2"));

@@ -51,7 +51,7 @@ $(addprefix $(BENCH_DIR)/,bench_opt bench_trace): $(BENCH_DIR)/%: $(BENCH_DIR)/%
 
 # The report writer and its SVG plotting need libc and libm only.
 BENCH_REPORT_OBJ := $(addprefix $(BENCH_DIR)/,bench_report.o report_db.o report_opt.o \
-  report_core.o report_scale.o svg.o)
+  report_core.o report_gain.o report_scale.o svg.o)
 $(BENCH_DIR)/bench_report: $(BENCH_REPORT_OBJ)
 	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 

@@ -6,6 +6,7 @@
 #include "bvh.h"
 #include "camera.h"
 #include "render.h"
+#include "render_views.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -19,66 +20,13 @@ static void ray_at(const bench_rays *rs, size_t i, trace_ray *ray)
     *ray = (trace_ray){{r[0], r[1], r[2]}, {r[3], r[4], r[5]}, r[6]};
 }
 
-/* 1 when the default outside view sees only an enclosure: rays from the box
- * centre along all six axis directions hit the geometry, and the primary
- * rays of the outside view (sampled on a 64 x 48 grid) hit at most one in a
- * thousand of the triangles. A game map inside its sky box passes (the view
- * sees a dozen sky triangles); a closed model such as a sphere or a statue
- * encloses its centre too but shows the camera a good share of itself. */
-static int sees_only_enclosure(const mesh_t *m, const trace_bvh *tb, double fov)
+/* Appends ray r at slot i of the set. */
+static void ray_put(bench_rays *rs, size_t i, const trace_ray *r)
 {
-    for (int a = 0; a < 6; a++) {
-        trace_ray r = {{0, 0, 0}, {0, 0, 0}, INFINITY};
-        for (int k = 0; k < 3; k++)
-            r.o[k] = (float)(0.5 * (m->lo[k] + m->hi[k]) - m->offset[k]);
-        r.d[a / 2] = (a & 1) ? -1.0f : 1.0f;
-        trace_hit h;
-        if (!trace_closest(tb, &r, &h, NULL))
-            return 0;
-    }
-    enum { SW = 64, SH = 48 };
-    double eye[3], target[3], up[3];
-    camera cam;
-    camera_default_view(m, fov, SW, SH, eye, target, up);
-    if (camera_init(&cam, eye, target, up, fov, SW, SH, m->offset, NULL, 0))
-        return 0;
-    unsigned char *seen = calloc(m->ntris / 8 + 1, 1);
-    if (!seen)
-        return 0;
-    size_t distinct = 0;
-    for (uint32_t y = 0; y < SH; y++)
-        for (uint32_t x = 0; x < SW; x++) {
-            trace_ray r;
-            trace_hit h;
-            camera_ray(&cam, x, y, &r);
-            if (trace_closest(tb, &r, &h, NULL) && !(seen[h.tri / 8] & (1u << (h.tri % 8)))) {
-                seen[h.tri / 8] |= (unsigned char)(1u << (h.tri % 8));
-                distinct++;
-            }
-        }
-    free(seen);
-    return distinct > 0 && distinct * 1000 <= m->ntris;
-}
-
-/* The inside view (see bench_rays.h): eye and light in the input's frame. */
-static void interior_view(const mesh_t *m, double eye[3], double target[3], double up[3],
-                          double light[3])
-{
-    int lng = 0, sht = 0;
-    for (int k = 1; k < 3; k++) {
-        if (m->hi[k] - m->lo[k] > m->hi[lng] - m->lo[lng])
-            lng = k;
-        if (m->hi[k] - m->lo[k] < m->hi[sht] - m->lo[sht])
-            sht = k;
-    }
-    if (sht == lng)
-        sht = (lng + 1) % 3; /* a cube: any other axis */
-    for (int k = 0; k < 3; k++) {
-        eye[k] = light[k] = 0.5 * (m->lo[k] + m->hi[k]);
-        target[k] = eye[k] + (k == lng);
-        up[k] = k == sht;
-    }
-    light[sht] += 0.25 * (m->hi[sht] - m->lo[sht]);
+    float *q = rs->r + 7 * i;
+    memcpy(q, r->o, sizeof r->o);
+    memcpy(q + 3, r->d, sizeof r->d);
+    q[6] = r->tmax;
 }
 
 int bench_make_rays(const mesh_t *m, const trace_bvh *tb, int w, int h, bench_rays *out)
@@ -86,51 +34,66 @@ int bench_make_rays(const mesh_t *m, const trace_bvh *tb, int w, int h, bench_ra
     memset(out, 0, sizeof *out);
     render_params rp;
     render_params_default(&rp);
-    double fov = rp.fov_deg > 0 ? rp.fov_deg : 45.0, eye[3], target[3], up[3], light[3];
-    out->interior = sees_only_enclosure(m, tb, fov);
-    if (out->interior) {
-        fov = BENCH_INTERIOR_FOV;
-        interior_view(m, eye, target, up, light);
-    } else {
-        camera_default_view(m, fov, (uint32_t)w, (uint32_t)h, eye, target, up);
-        render_default_light(m, light); /* the renderer's (render.h) */
+    rp.width = (uint32_t)w;
+    rp.height = (uint32_t)h;
+    render_view views[RENDER_MAX_VIEWS];
+    uint32_t nv = 0;
+    if (render_pick_views(m, tb, &rp, views, &nv, NULL, 0))
+        return -1;
+    size_t per = (size_t)w * (size_t)h, np = per * nv;
+    out->r = malloc(3 * np * 7 * sizeof(float));
+    trace_hit *hits = malloc(np * sizeof *hits);
+    if (!out->r || !hits) {
+        free(hits);
+        bench_rays_free(out);
+        return -1;
     }
-    camera cam;
-    if (camera_init(&cam, eye, target, up, fov, (uint32_t)w, (uint32_t)h, m->offset, NULL, 0))
-        return -1;
-    for (int k = 0; k < 3; k++)
-        light[k] -= m->offset[k]; /* into the mesh frame */
-
-    size_t np = (size_t)w * (size_t)h;
-    out->r = malloc(2 * np * 7 * sizeof(float));
-    if (!out->r)
-        return -1;
-    out->nprimary = np;
-    size_t ns = 0;
-    for (int y = 0; y < h; y++)
-        for (int x = 0; x < w; x++) {
-            trace_ray ray;
-            camera_ray(&cam, (uint32_t)x, (uint32_t)y, &ray);
-            float *q = out->r + 7 * ((size_t)y * w + x);
-            memcpy(q, ray.o, sizeof ray.o);
-            memcpy(q + 3, ray.d, sizeof ray.d);
-            q[6] = ray.tmax;
+    out->nviews = nv;
+    for (uint32_t v = 0; v < nv; v++) {
+        camera cam;
+        if (camera_init(&cam, views[v].eye, views[v].target, views[v].up, views[v].fov_deg,
+                        (uint32_t)w, (uint32_t)h, m->offset, NULL, 0)) {
+            free(hits);
+            bench_rays_free(out);
+            return -1;
         }
-    for (size_t i = 0; i < np; i++) { /* shadow rays of the robust tracer's hits */
+        out->ninside += (uint32_t)views[v].inside;
+        for (int y = 0; y < h; y++)
+            for (int x = 0; x < w; x++) {
+                trace_ray ray;
+                camera_ray(&cam, (uint32_t)x, (uint32_t)y, &ray);
+                ray_put(out, v * per + (size_t)y * w + x, &ray);
+            }
+    }
+    out->interior = views[0].inside;
+    /* the renderer's bounce rays (same keys) and shadow rays of the robust
+     * tracer's hits */
+    size_t nd = 0, ns = 0;
+    for (size_t i = 0; i < np; i++) {
         trace_ray ray;
         ray_at(out, i, &ray);
-        trace_hit hit;
-        if (!trace_closest(tb, &ray, &hit, NULL))
-            continue;
-        trace_ray sr;
-        double nview[3], l[3];
-        render_shadow_ray(m, &hit, ray.d, light, &sr, nview, l);
-        float *s = out->r + 7 * (np + ns++);
-        memcpy(s, sr.o, sizeof sr.o);
-        memcpy(s + 3, sr.d, sizeof sr.d);
-        s[6] = sr.tmax;
+        if (trace_closest(tb, &ray, &hits[i], NULL))
+            nd++;
     }
-    out->n = np + ns;
+    size_t di = np, si = np + nd;
+    for (size_t i = 0; i < np; i++) {
+        if (hits[i].tri == UINT32_MAX)
+            continue;
+        trace_ray ray, br, sr;
+        ray_at(out, i, &ray);
+        uint32_t v = (uint32_t)(i / per);
+        render_bounce_ray(m, &hits[i], ray.d, render_bounce_key(v, i % per, 1), &br);
+        ray_put(out, di++, &br);
+        double light[3], nview[3], l[3];
+        for (int k = 0; k < 3; k++)
+            light[k] = views[v].light[k] - m->offset[k]; /* into the mesh frame */
+        render_shadow_ray(m, &hits[i], ray.d, light, &sr, nview, l);
+        ray_put(out, si + ns++, &sr);
+    }
+    free(hits);
+    out->nprimary = np + nd;
+    out->ndiffuse = nd;
+    out->n = np + nd + ns;
     return 0;
 }
 
@@ -162,6 +125,26 @@ const char *bench_path_name(bench_path path)
 
 typedef int (*trace_fn)(const trace_bvh *, const trace_ray *, trace_hit *, trace_counters *);
 
+/* One loop of the set: rays [lo, hi) closest-hit (cl) or any-hit (oc). */
+static double trace_loop(const trace_bvh *tb, const bench_rays *rs, size_t lo, size_t hi,
+                         trace_fn cl, trace_fn oc, trace_counters *cnt, size_t *hits, int32_t *tri,
+                         float *t)
+{
+    double t0 = bench_cpu_now();
+    for (size_t i = lo; i < hi; i++) {
+        trace_ray ray;
+        trace_hit h;
+        ray_at(rs, i, &ray);
+        int got = cl ? cl(tb, &ray, &h, cnt) : oc(tb, &ray, &h, cnt);
+        *hits += (size_t)got;
+        if (tri) {
+            tri[i] = got ? (cl ? (int32_t)h.tri : 0) : -1;
+            t[i] = got ? (cl ? h.t : 0.0f) : INFINITY;
+        }
+    }
+    return bench_cpu_now() - t0;
+}
+
 void bench_trace_set(const trace_bvh *tb, const bench_rays *rs, bench_path path, int count,
                      int32_t *tri, float *t, bench_trace_res *out)
 {
@@ -169,63 +152,38 @@ void bench_trace_set(const trace_bvh *tb, const bench_rays *rs, bench_path path,
     static const trace_fn occluded[3] = {trace_occluded, trace_occluded4, trace_occluded_bvh4};
     trace_fn cl = closest[path], oc = occluded[path];
     memset(out, 0, sizeof *out);
-    double t0 = bench_cpu_now();
-    for (size_t i = 0; i < rs->nprimary; i++) {
-        trace_ray ray;
-        trace_hit h;
-        ray_at(rs, i, &ray);
-        int got = cl(tb, &ray, &h, count ? &out->prim : NULL);
-        out->hits += (size_t)got;
-        if (tri) {
-            tri[i] = got ? (int32_t)h.tri : -1;
-            t[i] = got ? h.t : INFINITY;
-        }
-    }
-    out->prim_sec = bench_cpu_now() - t0;
-    t0 = bench_cpu_now();
-    for (size_t i = rs->nprimary; i < rs->n; i++) {
-        trace_ray ray;
-        trace_hit h;
-        ray_at(rs, i, &ray);
-        int got = oc(tb, &ray, &h, count ? &out->shadow : NULL);
-        out->occluded += (size_t)got;
-        if (tri) {
-            tri[i] = got ? 0 : -1;
-            t[i] = got ? 0.0f : INFINITY;
-        }
-    }
-    out->shadow_sec = bench_cpu_now() - t0;
-}
-
-typedef struct timed_ctx {
-    const trace_bvh *tb;
-    const bench_rays *rs;
-    bench_path path;
-    bench_trace_res last;
-} timed_ctx;
-
-static void timed_pass(void *ctx, double *prim_sec, double *shadow_sec)
-{
-    timed_ctx *c = ctx;
-    bench_trace_set(c->tb, c->rs, c->path, 0, NULL, NULL, &c->last);
-    *prim_sec = c->last.prim_sec;
-    *shadow_sec = c->last.shadow_sec;
+    size_t ncam = rs->nprimary - rs->ndiffuse;
+    out->cam_sec = trace_loop(tb, rs, 0, ncam, cl, NULL, count ? &out->cam : NULL, &out->cam_hits,
+                              tri, t);
+    out->diff_sec = trace_loop(tb, rs, ncam, rs->nprimary, cl, NULL, count ? &out->diff : NULL,
+                               &out->diff_hits, tri, t);
+    out->shadow_sec = trace_loop(tb, rs, rs->nprimary, rs->n, NULL, oc,
+                                 count ? &out->shadow : NULL, &out->occluded, tri, t);
+    out->prim_sec = out->cam_sec + out->diff_sec;
+    out->hits = out->cam_hits + out->diff_hits;
+    out->prim = out->cam;
+    out->prim.rays += out->diff.rays;
+    out->prim.nodes += out->diff.nodes;
+    out->prim.tris += out->diff.tris;
+    out->prim.packs += out->diff.packs;
 }
 
 void bench_trace_timed(const trace_bvh *tb, const bench_rays *rs, bench_path path, double min_sec,
                        bench_trace_res *out)
 {
-    timed_ctx c;
-    memset(&c, 0, sizeof c);
-    c.tb = tb;
-    c.rs = rs;
-    c.path = path;
-    double a, b;
-    int k = bench_repeat(timed_pass, &c, min_sec, &a, &b);
-    memset(out, 0, sizeof *out);
-    out->prim_sec = a;
-    out->shadow_sec = b;
-    out->hits = c.last.hits;
-    out->occluded = c.last.occluded;
+    double cam = 0, diff = 0, shadow = 0;
+    int k = 0;
+    bench_trace_res last;
+    memset(&last, 0, sizeof last);
+    do {
+        bench_trace_set(tb, rs, path, 0, NULL, NULL, &last);
+        cam += last.cam_sec, diff += last.diff_sec, shadow += last.shadow_sec;
+        k++;
+    } while (cam + diff + shadow < min_sec && k < 1000000);
+    *out = last;
+    out->cam_sec = cam / k;
+    out->diff_sec = diff / k;
+    out->shadow_sec = shadow / k;
+    out->prim_sec = out->cam_sec + out->diff_sec;
     out->loops = k;
 }

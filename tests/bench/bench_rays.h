@@ -1,32 +1,24 @@
 /* bench_rays.h - the bench's ray sets and the timed loops that cast them
  * through our tracer (trace.h).
  *
- * The rays are the renderer's (render.h): its default camera (camera.h,
- * camera_default_view) gives one primary ray per pixel, and each primary hit
- * found by the robust tracer gets the renderer's shadow ray
- * (render_shadow_ray) towards its default light. Every tracer in the bench
+ * The rays are the renderer's default ones (render.h), made by the same
+ * code: the views of render_pick_views with the default parameters (four
+ * views: inside views for enclosures such as the game maps in their sky
+ * boxes, outside views around closed objects), one primary ray per pixel of
+ * each, and for each primary hit found by the robust tracer the renderer's
+ * diffuse bounce ray (render_bounce_ray, the same keys) and shadow ray
+ * (render_shadow_ray) towards the view's light. Every tracer in the bench
  * (ours and Embree) casts exactly these rays, stored as floats in the mesh
- * frame.
- *
- * Scenes that the default outside camera sees only as an enclosure (rays
- * from the box centre along all six axes hit, and the outside view hits at
- * most 0.1 % of the triangles: the game maps inside their sky boxes) would
- * give rays that see only the enclosure's outer faces and shadow rays that
- * leave the root box at once. They are seen from inside instead:
- * eye at the box centre looking along the box's longest axis, up = its
- * shortest axis, field of view BENCH_INTERIOR_FOV degrees, and the light a
- * quarter of the shortest extent above the eye. */
+ * frame: camera rays, bounce rays (closest hit), then shadow rays (any hit). */
 #ifndef BENCH_RAYS_H
 #define BENCH_RAYS_H
-
-#define BENCH_INTERIOR_FOV 90.0
 
 #include "bench_util.h"
 #include "mesh.h"
 #include "trace.h"
 
-/* Makes the primary rays of a w x h image and the shadow rays of their hits
- * (traced with trace_closest on tb). Returns 0 or -1 (out of memory). */
+/* Makes the rays above for w x h views (hits traced with trace_closest on
+ * tb). Returns 0 or -1 (out of memory, or no geometry visible). */
 int bench_make_rays(const mesh_t *m, const trace_bvh *tb, int w, int h, bench_rays *out);
 
 /* The same rays for the tree every harness starts from: builds the default
@@ -46,21 +38,25 @@ typedef enum { BENCH_ROBUST = 0, BENCH_FAST = 1, BENCH_FAST4 = 2 } bench_path;
 const char *bench_path_name(bench_path path);
 
 typedef struct bench_trace_res {
-    double prim_sec, shadow_sec; /* CPU seconds (this thread) of the primary / shadow loop */
-    trace_counters prim, shadow; /* work counters of each loop */
-    size_t hits, occluded;
+    double cam_sec, diff_sec, shadow_sec; /* CPU seconds (this thread) of the camera,
+                                             bounce and shadow loops */
+    double prim_sec;                      /* cam_sec + diff_sec: every closest-hit ray */
+    trace_counters cam, diff, shadow;     /* work counters of each loop */
+    trace_counters prim;                  /* cam + diff */
+    size_t cam_hits, diff_hits, hits, occluded; /* hits = cam_hits + diff_hits */
     int loops; /* bench_trace_timed: passes averaged */
 } bench_trace_res;
 
-/* Casts every ray of rs through tb (closest hit for the primary rays, any hit
- * for the shadow rays) on one thread and times each loop (thread CPU time). With count the work
+/* Casts every ray of rs through tb (closest hit for the camera and bounce
+ * rays, any hit for the shadow rays) on one thread and times each of the
+ * three loops (thread CPU time). With count the work
  * counters are filled (time a run without them). tri/t may be NULL; otherwise
  * they get per ray the triangle (-1 miss; shadow rays 0 / -1) and t. */
 void bench_trace_set(const trace_bvh *tb, const bench_rays *rs, bench_path path, int count,
                      int32_t *tri, float *t, bench_trace_res *out);
 
 /* One timing sample: casts the whole set (no counters) again and again until
- * at least min_sec have passed (bench_repeat), and reports the mean seconds
+ * at least min_sec have passed, and reports the mean seconds of each loop
  * per pass, so a sample is long enough to rise above the noise of a shared
  * machine. */
 void bench_trace_timed(const trace_bvh *tb, const bench_rays *rs, bench_path path, double min_sec,

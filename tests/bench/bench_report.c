@@ -130,6 +130,7 @@ int main(int argc, char **argv)
     rep_table2(f, &d);
     rep_table3(f, &d);
     rep_table4(f, &d);
+    rep_gain(f, &d);
     rep_table5(f, &d);
     rep_table6(f, &d);
     int rc = fclose(f) == 0 ? 0 : 1;

@@ -2,23 +2,29 @@
  * the same rays, and both against a double-precision brute-force reference.
  *
  *   bench_trace rays FILE W H OUT.rays
- *     writes the bench ray set (bench_rays.h: camera rays of a W x H image
- *     and the shadow rays of their hits) for FILE.
- *   bench_trace run FILE RAYS REPS WORK EMBREE_HITS|-
+ *     writes the bench ray set (bench_rays.h: the renderer's default views at
+ *     W x H, their camera rays, and the bounce and shadow rays of their hits)
+ *     for FILE.
+ *   bench_trace run FILE RAYS REPS WORK BUDGET EMBREE_HITS|-
  *     times our robust (binary) and fast (8-wide AVX2 when the CPU has it,
- *     else 4-wide; `kind` in trace_work says which) paths on two trees: the
- *     binned SAH tree with one triangle per leaf (what the optimizer works on)
- *     and the same tree collapsed to leaves of up to 4 triangles where SAH
- *     says so. When the fast path is the 8-wide one, the 4-wide SSE2 path
- *     (what CPUs without AVX2 run) is timed too, as path=fast4. Then checks
- *     a sample of rays (evenly strided over all rays; as many as WORK
- *     brute-force ray/triangle tests allow, at least 50) against
- *     bench_brute_ray, for each of our paths and for Embree's hits file.
- *     Timings are CPU seconds of the tracing thread.
+ *     else 4-wide; `kind` in trace_work says which) paths on three trees: the
+ *     binned SAH tree with one triangle per leaf (what the optimizer works on),
+ *     the same tree collapsed to leaves of up to 4 triangles where SAH says
+ *     so, and the binned tree optimized by insertion with the default
+ *     parameters for BUDGET seconds (the render gain: binned -> optimized).
+ *     When the fast path is the 8-wide one, the 4-wide SSE2 path (what CPUs
+ *     without AVX2 run) is timed too, as path=fast4. Every repetition times
+ *     every tree and path in turn, so the gain compares samples taken side by
+ *     side. Then checks a sample of rays (evenly strided over all rays; as
+ *     many as WORK brute-force ray/triangle tests allow, at least 50) against
+ *     bench_brute_ray, for each of our paths and trees and for Embree's hits
+ *     file. Timings are CPU seconds of the tracing thread.
  *
  * Records: trace (REPS timing samples per tree and path, each the mean of
- * passes over at least BENCH_MIN_SAMPLE seconds), trace_work (nodes and
- * triangles per ray), mismatch (per tracer: sample size, rays whose hit/miss
+ * passes over at least BENCH_MIN_SAMPLE seconds, per ray kind), gain (per
+ * repetition and path: the time gain binned -> optimized in %, all rays and
+ * per kind), gain_tree (the optimization), trace_work (nodes and triangles
+ * per ray, per kind), mismatch (per tracer: sample size, rays whose hit/miss
  * differs from the reference, closest hits whose t differs by more than 1e-4
  * relative, and hits on another triangle at the same t: ties, not errors). */
 #include <math.h>
@@ -44,8 +50,9 @@ static int cmd_rays(const char *path, int w, int h, const char *out)
         return 1;
     int rc = bench_make_rays_default(&m, w, h, &rs, err, sizeof err) ? 1 : 0;
     if (!rc) {
-        bench_rec("rays", "scene=%s primary=%zu shadow=%zu view=%s", name, rs.nprimary,
-                  rs.n - rs.nprimary, rs.interior ? "inside" : "outside");
+        bench_rec("rays", "scene=%s primary=%zu camera=%zu diffuse=%zu shadow=%zu views=%u "
+                  "inside=%u view=%s", name, rs.nprimary, rs.nprimary - rs.ndiffuse, rs.ndiffuse,
+                  rs.n - rs.nprimary, rs.nviews, rs.ninside, rs.interior ? "inside" : "outside");
         rc = bench_rays_write(out, &rs) ? 1 : 0;
         if (rc)
             snprintf(err, sizeof err, "cannot write %s", out);
@@ -87,7 +94,15 @@ static void check(const char *scene, const char *who, const ref_sample *s, const
               who, s->n, hitmiss, tdiff, ties);
 }
 
-static int cmd_run(const char *path, const char *rays_path, int reps, double work,
+/* The work per ray of one loop. */
+static double per_ray(uint64_t x, uint64_t rays)
+{
+    return rays ? (double)x / (double)rays : 0.0;
+}
+
+#define NTREES 3
+
+static int cmd_run(const char *path, const char *rays_path, int reps, double work, double budget,
                    const char *embree_hits)
 {
     char err[512], name[256];
@@ -114,8 +129,12 @@ static int cmd_run(const char *path, const char *rays_path, int reps, double wor
     int32_t *tri = malloc((rs.n ? rs.n : 1) * sizeof *tri);
     float *tt = malloc((rs.n ? rs.n : 1) * sizeof *tt);
     int status = 1;
-    bvh_t trees[2];
+    bvh_t trees[NTREES];
+    trace_bvh tbs[NTREES];
     memset(trees, 0, sizeof trees);
+    memset(tbs, 0, sizeof tbs);
+    opt_result orr;
+    memset(&orr, 0, sizeof orr);
     if (!s.ray || !s.tri || !s.t || !tri || !tt)
         goto out;
     double t0 = bench_now();
@@ -127,54 +146,89 @@ static int cmd_run(const char *path, const char *rays_path, int reps, double wor
     s.n = sample;
     bench_rec("reference", "scene=%s sample=%zu sec=%.6g", name, sample, bench_now() - t0);
 
+    /* binned SAH, leaf 1; the same collapsed to leaves of up to 4; the same
+     * optimized with the default insertion parameters for `budget` seconds */
     bvh_build_opts bo;
     bvh_build_opts_default(&bo);
     bo.max_leaf = 1;
+    opt_params op;
+    opt_params_default(&op);
+    op.time_limit_s = budget;
     if (bvh_build(&m, &bo, &trees[0], err, sizeof err) ||
         bvh_copy(&trees[1], &trees[0], err, sizeof err) ||
-        bvh_collapse(&trees[1], &m, BVH_COST_DEFAULT, 4, err, sizeof err)) {
+        bvh_collapse(&trees[1], &m, BVH_COST_DEFAULT, 4, err, sizeof err) ||
+        bvh_copy(&trees[2], &trees[0], err, sizeof err) ||
+        opt_run(&trees[2], &m, &op, &orr, err, sizeof err)) {
         fprintf(stderr, "bench_trace: %s: %s\n", path, err);
         goto out;
     }
-    static const char *tree_names[2] = {"binned_leaf1", "binned_collapse4"};
-    for (int ti = 0; ti < 2; ti++) {
-        trace_bvh tb;
-        if (trace_bvh_build(&tb, &trees[ti], &m, err, sizeof err)) {
+    bench_rec("gain_tree", "scene=%s tris=%u budget=%.3g iterations=%llu opt_sec=%.6g "
+              "sah_binned=%.9g sah_opt=%.9g stop=%s", name, m.ntris, budget,
+              (unsigned long long)orr.iterations, orr.seconds, bvh_cost(&trees[0], BVH_COST_DEFAULT),
+              bvh_cost(&trees[2], BVH_COST_DEFAULT), orr.stop_reason ? orr.stop_reason : "none");
+    static const char *tree_names[NTREES] = {"binned_leaf1", "binned_collapse4", "optimized"};
+    for (int ti = 0; ti < NTREES; ti++)
+        if (trace_bvh_build(&tbs[ti], &trees[ti], &m, err, sizeof err)) {
             fprintf(stderr, "bench_trace: %s: %s\n", path, err);
             goto out;
         }
-        int npaths = tb.n8 ? 3 : 2; /* fast4: the 4-wide path when the fast one is 8-wide */
+    int npaths = tbs[0].n8 ? 3 : 2; /* fast4: the 4-wide path when the fast one is 8-wide */
+    /* Timing samples: every tree and path in turn within each repetition, so
+     * the gain binned -> optimized compares samples taken side by side. */
+    for (int r = 0; r < reps; r++) {
+        bench_trace_res res[NTREES][3];
+        for (int ti = 0; ti < NTREES; ti++)
+            for (int p = 0; p < npaths; p++) {
+                bench_trace_res *q = &res[ti][p];
+                bench_trace_timed(&tbs[ti], &rs, (bench_path)p, BENCH_MIN_SAMPLE, q);
+                bench_rec("trace",
+                          "scene=%s tris=%u tree=%s path=%s rep=%d primary=%zu diffuse=%zu "
+                          "shadow=%zu prim_sec=%.9g cam_sec=%.9g diff_sec=%.9g shadow_sec=%.9g "
+                          "hits=%zu occluded=%zu loops=%d",
+                          name, m.ntris, tree_names[ti], bench_path_name((bench_path)p), r,
+                          rs.nprimary, rs.ndiffuse, rs.n - rs.nprimary, q->prim_sec, q->cam_sec,
+                          q->diff_sec, q->shadow_sec, q->hits, q->occluded, q->loops);
+            }
+        for (int p = 0; p < npaths; p++) {
+            const bench_trace_res *b = &res[0][p], *a = &res[2][p];
+            double tb_ = b->prim_sec + b->shadow_sec, ta = a->prim_sec + a->shadow_sec;
+            bench_rec("gain", "scene=%s path=%s rep=%d all=%.6g camera=%.6g diffuse=%.6g "
+                      "shadow=%.6g", name, bench_path_name((bench_path)p), r,
+                      100.0 * (tb_ - ta) / tb_, 100.0 * (b->cam_sec - a->cam_sec) / b->cam_sec,
+                      b->diff_sec > 0 ? 100.0 * (b->diff_sec - a->diff_sec) / b->diff_sec : 0.0,
+                      b->shadow_sec > 0 ? 100.0 * (b->shadow_sec - a->shadow_sec) / b->shadow_sec
+                                        : 0.0);
+        }
+    }
+    for (int ti = 0; ti < NTREES; ti++) {
+        const trace_bvh *tb = &tbs[ti];
         for (int p = 0; p < npaths; p++) {
             const char *pname = bench_path_name((bench_path)p);
             bench_trace_res res;
-            for (int r = 0; r < reps; r++) {
-                bench_trace_timed(&tb, &rs, (bench_path)p, BENCH_MIN_SAMPLE, &res);
-                bench_rec("trace",
-                          "scene=%s tris=%u tree=%s path=%s rep=%d primary=%zu "
-                          "shadow=%zu prim_sec=%.9g shadow_sec=%.9g hits=%zu occluded=%zu "
-                          "loops=%d",
-                          name, m.ntris, tree_names[ti], pname, r, rs.nprimary, rs.n - rs.nprimary,
-                          res.prim_sec, res.shadow_sec, res.hits, res.occluded, res.loops);
-            }
-            bench_trace_set(&tb, &rs, (bench_path)p, 0, tri, tt, &res);
+            bench_trace_set(tb, &rs, (bench_path)p, 0, tri, tt, &res);
             char who[64];
             snprintf(who, sizeof who, "%s/%s", pname, tree_names[ti]);
             check(name, who, &s, &rs, tri, tt);
-            bench_trace_set(&tb, &rs, (bench_path)p, 1, NULL, NULL, &res);
+            bench_trace_set(tb, &rs, (bench_path)p, 1, NULL, NULL, &res);
+            uint64_t all = res.prim.rays + res.shadow.rays;
             bench_rec("trace_work",
                       "scene=%s tree=%s path=%s prim_nodes=%.6g prim_tris=%.6g "
-                      "shadow_nodes=%.6g shadow_tris=%.6g sah=%.9g leaves=%u kind=%s",
-                      name, tree_names[ti], pname,
-                      res.prim.rays ? (double)res.prim.nodes / (double)res.prim.rays : 0,
-                      res.prim.rays ? (double)res.prim.tris / (double)res.prim.rays : 0,
-                      res.shadow.rays ? (double)res.shadow.nodes / (double)res.shadow.rays : 0,
-                      res.shadow.rays ? (double)res.shadow.tris / (double)res.shadow.rays : 0,
+                      "cam_nodes=%.6g cam_tris=%.6g diff_nodes=%.6g diff_tris=%.6g "
+                      "shadow_nodes=%.6g shadow_tris=%.6g all_nodes=%.6g all_tris=%.6g "
+                      "sah=%.9g leaves=%u kind=%s",
+                      name, tree_names[ti], pname, per_ray(res.prim.nodes, res.prim.rays),
+                      per_ray(res.prim.tris, res.prim.rays), per_ray(res.cam.nodes, res.cam.rays),
+                      per_ray(res.cam.tris, res.cam.rays), per_ray(res.diff.nodes, res.diff.rays),
+                      per_ray(res.diff.tris, res.diff.rays),
+                      per_ray(res.shadow.nodes, res.shadow.rays),
+                      per_ray(res.shadow.tris, res.shadow.rays),
+                      per_ray(res.prim.nodes + res.shadow.nodes, all),
+                      per_ray(res.prim.tris + res.shadow.tris, all),
                       bvh_cost(&trees[ti], BVH_COST_DEFAULT), bvh_leaves(&trees[ti]),
                       p == 2 ? trace_wide4_kind()
                       : p    ? trace_wide_kind()
                              : "bvh2");
         }
-        trace_bvh_free(&tb);
     }
     if (strcmp(embree_hits, "-")) {
         size_t n = 0;
@@ -189,8 +243,11 @@ static int cmd_run(const char *path, const char *rays_path, int reps, double wor
     }
     status = 0;
 out:
-    bvh_free(&trees[0]);
-    bvh_free(&trees[1]);
+    for (int ti = 0; ti < NTREES; ti++) {
+        trace_bvh_free(&tbs[ti]);
+        bvh_free(&trees[ti]);
+    }
+    opt_result_free(&orr);
     free(s.ray);
     free(s.tri);
     free(s.t);
@@ -241,11 +298,6 @@ typedef struct wide_var {
     double sah, best_prim, best_shadow, best_bin_prim, best_bin_shadow;
     bench_trace_res work, bin_work;
 } wide_var;
-
-static double per_ray(uint64_t x, uint64_t rays)
-{
-    return rays ? (double)x / (double)rays : 0.0;
-}
 
 /* bench_trace wide FILE RAYS REPS ITERS [fit]: for the binned and the
  * optimized tree, the DP and the greedy collapse: wide cost, bytes per
@@ -403,11 +455,11 @@ int main(int argc, char **argv)
                         strtoull(argv[5], NULL, 10), argc == 7 && !strcmp(argv[6], "fit"));
     if (argc == 6 && !strcmp(argv[1], "rays"))
         return cmd_rays(argv[2], atoi(argv[3]), atoi(argv[4]), argv[5]);
-    if (argc == 7 && !strcmp(argv[1], "run"))
+    if (argc == 8 && !strcmp(argv[1], "run"))
         return cmd_run(argv[2], argv[3], atoi(argv[4]) > 0 ? atoi(argv[4]) : 5,
-                       strtod(argv[5], NULL), argv[6]);
+                       strtod(argv[5], NULL), strtod(argv[6], NULL), argv[7]);
     fprintf(stderr, "usage: bench_trace rays FILE W H OUT.rays\n"
-                    "       bench_trace run FILE RAYS REPS WORK EMBREE_HITS|-\n"
+                    "       bench_trace run FILE RAYS REPS WORK BUDGET EMBREE_HITS|-\n"
                     "       bench_trace wide FILE RAYS REPS ITERS [fit]\n");
     return 2;
 }

@@ -102,8 +102,8 @@ int bench_rays_write(const char *path, const bench_rays *rs)
     FILE *f = fopen(path, "wb");
     if (!f)
         return -1;
-    uint64_t h[2] = {rs->n, rs->nprimary};
-    int ok = fwrite("BRAYS001", 1, 8, f) == 8 && fwrite(h, sizeof h, 1, f) == 1 &&
+    uint64_t h[5] = {rs->n, rs->nprimary, rs->ndiffuse, rs->nviews, rs->ninside};
+    int ok = fwrite("BRAYS002", 1, 8, f) == 8 && fwrite(h, sizeof h, 1, f) == 1 &&
              fwrite(rs->r, 7 * sizeof(float), rs->n, f) == rs->n;
     return (fclose(f) == 0 && ok) ? 0 : -1;
 }
@@ -115,12 +115,17 @@ int bench_rays_read(const char *path, bench_rays *rs)
     if (!f)
         return -1;
     char magic[8];
-    uint64_t h[2];
-    int ok = fread(magic, 1, 8, f) == 8 && !memcmp(magic, "BRAYS001", 8) &&
-             fread(h, sizeof h, 1, f) == 1 && h[1] <= h[0] && h[0] < ((uint64_t)1 << 32);
+    uint64_t h[5];
+    int ok = fread(magic, 1, 8, f) == 8 && !memcmp(magic, "BRAYS002", 8) &&
+             fread(h, sizeof h, 1, f) == 1 && h[1] <= h[0] && h[2] <= h[1] &&
+             h[0] < ((uint64_t)1 << 32) && h[4] <= h[3] && h[3] <= 64;
     if (ok) {
         rs->n = (size_t)h[0];
         rs->nprimary = (size_t)h[1];
+        rs->ndiffuse = (size_t)h[2];
+        rs->nviews = (uint32_t)h[3];
+        rs->ninside = (uint32_t)h[4];
+        rs->interior = rs->ninside > 0;
         rs->r = malloc((rs->n ? rs->n : 1) * 7 * sizeof(float));
         ok = rs->r && fread(rs->r, 7 * sizeof(float), rs->n, f) == rs->n;
     }

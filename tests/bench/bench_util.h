@@ -57,16 +57,18 @@ void bench_rec(const char *type, const char *fmt, ...)
     ;
 
 /* A set of rays in the mesh frame (float, as every tracer sees the mesh):
- * ox oy oz dx dy dz tmax per ray. The first nprimary rays are camera rays
- * (closest hit), the rest shadow rays (any hit). */
+ * ox oy oz dx dy dz tmax per ray. The first nprimary rays are closest-hit
+ * rays: the camera rays, then (the last ndiffuse of them) the diffuse bounce
+ * rays; the rest are shadow rays (any hit). */
 typedef struct bench_rays {
     float *r; /* 7 floats per ray */
-    size_t n, nprimary;
-    int interior; /* made from the inside view (bench_rays.h); not stored in the file */
+    size_t n, nprimary, ndiffuse;
+    uint32_t nviews, ninside; /* views the rays come from, and how many are inside views */
+    int interior;             /* view 0 is an inside view */
 } bench_rays;
 
-/* File: "BRAYS001", u64 n, u64 nprimary, then n * 7 float32 (host order;
- * the file never leaves the machine that wrote it). */
+/* File: "BRAYS002", u64 n, nprimary, ndiffuse, nviews, ninside, then n * 7
+ * float32 (host order; the file never leaves the machine that wrote it). */
 int bench_rays_write(const char *path, const bench_rays *rs);
 int bench_rays_read(const char *path, bench_rays *rs);
 void bench_rays_free(bench_rays *rs);

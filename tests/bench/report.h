@@ -44,4 +44,7 @@ void rep_table3(FILE *f, const db *d); /* builders vs Embree */
 void rep_table4(FILE *f, const db *d); /* tracing vs Embree */
 void rep_table5(FILE *f, const db *d); /* loading vs tinyobjloader */
 
+/* report_gain.c */
+void rep_gain(FILE *f, const db *d); /* render gain on the default rays */
+
 #endif

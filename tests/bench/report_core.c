@@ -93,11 +93,11 @@ void rep_table4(FILE *f, const db *d)
         return;
     const rec *w = db_first(d, "trace_work", "path", "fast", NULL);
     fprintf(f,
-            "One thread, the same rays for every tracer (the bench camera of "
-            "`tests/bench/bench_rays.h`: %s primary rays, one shadow ray per primary hit; "
-            "scenes the outside view sees only as an enclosure, the game maps inside their sky boxes, "
-            "are seen from inside: eye at the centre looking along the longest axis, fov 90, "
-            "light above the eye), "
+            "One thread, the same rays for every tracer: the renderer's default rays "
+            "(`tests/bench/bench_rays.h`: the four default views of `core/render_views.h` at %s, "
+            "inside views for enclosures such as the game maps in their sky boxes, outside views "
+            "around closed objects; per camera hit one diffuse bounce ray and one shadow ray). "
+            "*closest* = camera and bounce rays (closest hit), *shadow* = shadow rays (any hit). "
             "Mrays/s = rays / median of %s timing samples (each the mean of passes over >= 50 "
             "ms of CPU time of the tracing thread; Embree timed the same way). Ours: *robust* = "
             "binary BVH (`trace_closest` / "
@@ -106,14 +106,16 @@ void rep_table4(FILE *f, const db *d)
             "has it, else 4-wide SSE2 (`trace_closest4` / "
             "`trace_occluded4`, implementation `%s`). Trees: *leaf1* = binned SAH with one "
             "triangle per leaf, *c4* = the same collapsed to leaves of up to 4 triangles where "
-            "SAH says so. Embree: `rtcIntersect1` / `rtcOccluded1` on its own BVH (commit "
+            "SAH says so, *optimized* = leaf1 optimized by insertion with the default parameters "
+            "for %s s. Embree: `rtcIntersect1` / `rtcOccluded1` on its own BVH (commit "
             "quality MEDIUM, default scene flags, i.e. not `RTC_SCENE_FLAG_ROBUST`).\n\n",
-            db_meta(d, "rays", "?"), db_meta(d, "reps", "?"), w ? rec_get(w, "kind") : "?");
+            db_meta(d, "rays", "?"), db_meta(d, "reps", "?"), w ? rec_get(w, "kind") : "?",
+            db_meta(d, "gain_budget", "?"));
     fprintf(f, "| scene | triangles | kind | Embree | robust leaf1 | fast leaf1 | robust c4 | fast "
-               "c4 | best fast / Embree | robust leaf1 / Embree |\n"
-               "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|\n");
+               "c4 | fast optimized | best fast / Embree | robust leaf1 / Embree | optimized fast / Embree |\n"
+               "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     char b[10][64];
-    static const char *kinds[2][3] = {{"primary", "prim_sec", "primary"},
+    static const char *kinds[2][3] = {{"closest", "prim_sec", "primary"},
                                       {"shadow", "shadow_sec", "shadow"}};
     for (size_t i = 0; i < ns; i++) {
         const rec *r0 = db_first(d, "trace", "scene", sc[i], NULL);
@@ -127,22 +129,23 @@ void rep_table4(FILE *f, const db *d)
             double fl = mrays(d, "trace", sc[i], "binned_leaf1", "fast", cnt, sec);
             double rc = mrays(d, "trace", sc[i], "binned_collapse4", "robust", cnt, sec);
             double fc = mrays(d, "trace", sc[i], "binned_collapse4", "fast", cnt, sec);
+            double fo = mrays(d, "trace", sc[i], "optimized", "fast", cnt, sec);
             double best = fl > fc || isnan(fc) ? fl : fc;
-            fprintf(f, "| %s | %.0f | %s%s | %s | %s | %s | %s | %s | %s | %s |\n", sc[i],
-                    rec_num(r0, "tris"), kinds[k][0], inside ? " (inside view)" : "",
+            fprintf(f, "| %s | %.0f | %s%s | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", sc[i],
+                    rec_num(r0, "tris"), kinds[k][0], inside ? " (inside views)" : "",
                     fmt_num(b[0], 64, e, 2),
                     fmt_num(b[1], 64, rl, 2), fmt_num(b[2], 64, fl, 2), fmt_num(b[3], 64, rc, 2),
-                    fmt_num(b[4], 64, fc, 2), fmt_ratio(b[5], 64, best, e),
-                    fmt_ratio(b[6], 64, rl, e));
+                    fmt_num(b[4], 64, fc, 2), fmt_num(b[7], 64, fo, 2), fmt_ratio(b[5], 64, best, e),
+                    fmt_ratio(b[6], 64, rl, e), fmt_ratio(b[8], 64, fo, e));
         }
     }
     fprintf(f, "\nWork per ray (robust path: inner nodes whose child boxes were tested, triangles "
                "tested; fast path: wide nodes visited).\n\n"
-               "| scene | tree | SAH cost | primary nodes (robust) | primary tris | shadow nodes "
-               "| shadow tris | primary nodes (fast) |\n|---|---|---:|---:|---:|---:|---:|---:|\n");
-    static const char *trees[2] = {"binned_leaf1", "binned_collapse4"};
+               "| scene | tree | SAH cost | closest nodes (robust) | closest tris | shadow nodes "
+               "| shadow tris | closest nodes (fast) |\n|---|---|---:|---:|---:|---:|---:|---:|\n");
+    static const char *trees[3] = {"binned_leaf1", "binned_collapse4", "optimized"};
     for (size_t i = 0; i < ns; i++)
-        for (int t = 0; t < 2; t++) {
+        for (int t = 0; t < 3; t++) {
             const rec *r =
                 db_first(d, "trace_work", "scene", sc[i], "tree", trees[t], "path", "robust", NULL);
             const rec *q =

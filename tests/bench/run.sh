@@ -46,9 +46,11 @@ elapsed() { echo $(( $(date +%s) - T0 )); }
 # Table 6 (exactly SCALE_BATCHES batches on each generated size).
 if [ "$QUICK" = 1 ]; then
     REPS=5; OPT_REPS=3; LOAD_REPS=5; RAYS_W=256; RAYS_H=192; OPT_CAP=1.5; BUDGET=3; REF_WORK=3e7
+    GAIN_BUDGET=5
     SCALE_BATCHES=100; SCALE_KINDS="sphere soup"; SCALE_SIZES="10k 30k 100k"
 else
     REPS=5; OPT_REPS=5; LOAD_REPS=5; RAYS_W=640; RAYS_H=480; OPT_CAP=60; BUDGET=10; REF_WORK=2e8
+    GAIN_BUDGET=5
     SCALE_BATCHES=100; SCALE_KINDS="sphere grid soup"; SCALE_SIZES="10k 30k 100k 300k 1m"
 fi
 
@@ -93,7 +95,7 @@ REAL_ALL=""
 if [ "$QUICK" = 1 ]; then
     LOAD_SET="$(real armadillo) $(g sphere_1m)"
     BUILD_SET="$(real armadillo) $(real oa_thor) $(g sphere_100k)"
-    TRACE_SET="$(real armadillo) $(real oa_thor) $(g sphere_100k)"
+    TRACE_SET="$(real armadillo) $(real oa_thor) $(real cyberparcour01) $(g sphere_100k)"
     OPT_FULL_SET="$(real armadillo)"              # every optimizer run
     OPT_INS_SET="$(g soup_10k)"
 else
@@ -126,6 +128,7 @@ meta load_reps "$LOAD_REPS"
 meta rays "${RAYS_W}x${RAYS_H}"
 meta opt_cap "$OPT_CAP"
 meta budget "$BUDGET"
+meta gain_budget "$GAIN_BUDGET"
 meta scenes "$(for s in $LOAD_SET $BUILD_SET $TRACE_SET $OPT_FULL_SET $OPT_INS_SET $SCALE_SET; do basename "$s" .obj; done | awk '!seen[$0]++' | tr '\n' ' ')(generated ones: bvhopt gen KIND --tris N --seed 1)"
 meta generated "$(for s in $GEN_ALL $SCALE_SET; do basename "$s" .obj; done | awk '!seen[$0]++' | tr '\n' ' ')"
 [ -n "$REAL_ALL" ] || meta scenes_note "../shared/scenes not present: generated scenes only"
@@ -151,12 +154,12 @@ tris_of() { # triangle count of an OBJ (f lines), cached by path and size
 pred() { # section file -> predicted seconds (integer, at least 1)
     awk -v sec="$1" -v n="$(tris_of "$2")" -v bytes="$(wc -c < "$2")" -v reps="$REPS" \
         -v oreps="$OPT_REPS" -v lreps="$LOAD_REPS" -v px=$((RAYS_W * RAYS_H)) -v cap="$OPT_CAP" \
-        -v budget="$BUDGET" -v batches="$SCALE_BATCHES" 'BEGIN {
+        -v budget="$BUDGET" -v batches="$SCALE_BATCHES" -v gain="$GAIN_BUDGET" 'BEGIN {
         T = 3e-4 * n; if (cap > 0 && T > cap) T = cap       # one converged insertion run
         render = 2 * reps * 4 * (0.05 + 2.5e-6 * px) + 2 * px * 1e-5
         if (sec == "load") p = lreps * (bytes / 200e6 + bytes / 30e6 + 0.02)
         else if (sec == "build") p = reps * 8e-6 * n + 0.3
-        else if (sec == "trace") p = 6e-5 * px + 1e-6 * n * reps
+        else if (sec == "trace") p = 3.6e-4 * px + 1e-6 * n * reps + gain
         else if (sec == "opt") p = (2 * oreps + 6.5) * T + budget + render
         else if (sec == "ins") p = oreps * T + render
         else p = reps * (batches * 1e-7 * n + 3e-6 * n)    # scale
@@ -237,13 +240,13 @@ done
 
 for f in $TRACE_SET; do
     s=$(basename "$f" .obj)
-    progress trace "$f" "tracing $s (ours robust/fast vs Embree, brute-force check)"
+    progress trace "$f" "tracing $s (ours robust/fast on binned, collapsed and ${GAIN_BUDGET}s-optimized trees vs Embree, brute-force check)"
     if "$BIN/bench_trace" rays "$f" $RAYS_W $RAYS_H "$OUT/rays/$s.rays" \
         >> "$RAW" 2>>"$OUT/errors.txt"; then
         eh=-
         "$BIN/bench_embree" trace "$f" "$OUT/rays/$s.rays" $REPS "$OUT/rays/$s.embree" \
             >> "$RAW" 2>>"$OUT/errors.txt" && eh="$OUT/rays/$s.embree"
-        run "$BIN/bench_trace" run "$f" "$OUT/rays/$s.rays" $REPS $REF_WORK "$eh"
+        run "$BIN/bench_trace" run "$f" "$OUT/rays/$s.rays" $REPS $REF_WORK $GAIN_BUDGET "$eh"
     else
         echo "bench: no rays for $s" >&2
     fi

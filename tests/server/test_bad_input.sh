@@ -84,6 +84,12 @@ req POST /v1/jobs $J -d "{\"mesh_id\": \"$M\", \"leaf_size\": 4}"
 expect bad_combination 422 error.schema.json invalid_value leaf_size
 req POST /v1/jobs $J -d "{\"mesh_id\": \"$M\", \"render\": {\"width\": 512, \"height\": 64}}"
 expect bad_image_over_cap 422 error.schema.json out_of_range render.width
+req POST /v1/jobs $J -d "{\"mesh_id\": \"$M\", \"render\": {\"views\": 0}}"
+expect bad_render_views_zero 422 error.schema.json out_of_range render.views
+req POST /v1/jobs $J -d "{\"mesh_id\": \"$M\", \"render\": {\"views\": 65}}"
+expect bad_render_views_over 422 error.schema.json out_of_range render.views
+req POST /v1/jobs $J -d "{\"mesh_id\": \"$M\", \"render\": {\"bounces\": 5}}"
+expect bad_render_bounces 422 error.schema.json out_of_range render.bounces
 req POST /v1/jobs $J -d "{\"mesh_id\": \"$M\", \"render\": {\"eye\": [1, 2]}}"
 expect bad_vec3 422 error.schema.json invalid_type render.eye
 req POST /v1/jobs $J -d '[1, 2, 3]'

@@ -108,7 +108,8 @@ fi
 
 req GET "/v1/jobs/$J1/render"
 expect flow_render 200 render.schema.json
-[ "$(jget 'd["render"]["width"]')" = 48 ] && [ "$(jget 'd["render"]["before"]["primary_rays"]')" = 1536 ] &&
+[ "$(jget 'd["render"]["width"]')" = 48 ] &&
+    [ "$(jget 'd["render"]["before"]["primary_rays"]')" = "$(jget '1536 * len(d["render"]["before"]["views"])')" ] &&
     pass flow_render_stats || fail flow_render_stats "$(head -c 300 "$T/body")"
 for img in image heatmap; do
     req GET "/v1/jobs/$J1/$img.png"

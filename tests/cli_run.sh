@@ -1,7 +1,7 @@
 #!/bin/sh
 # CLI tests for `bvhopt gen`, `bvhopt run` and `bvhopt trace`: exit codes,
 # JSON keys, bad input messages, written files. Prints PASS/FAIL lines.
-echo "CASES 43" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
+echo "CASES 47" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 BUILD=${BUILD:-build}
 B="$BUILD/bvhopt"
 T=$(mktemp -d)

@@ -9,6 +9,7 @@
 #include "camera.h"
 #include "gen.h"
 #include "job.h"
+#include "params.h"
 #include "render.h"
 #include "render_views.h"
 
@@ -278,10 +279,10 @@ static void t_nothing_visible(void)
     CHECK(r.tree.nnodes > 0);
     job_result_free(&r);
     p.rp.views = 0;
-    CHECK(job_params_check(&p, err, sizeof err) == BVH_EINVAL && strstr(err, "render.views"));
+    CHECK(job_params_check(&p, err, sizeof err) == PARAM_VIEWS && strstr(err, "render.views"));
     p.rp.views = 1;
     p.rp.bounces = 5;
-    CHECK(job_params_check(&p, err, sizeof err) == BVH_EINVAL && strstr(err, "render.bounces"));
+    CHECK(job_params_check(&p, err, sizeof err) == PARAM_BOUNCES && strstr(err, "render.bounces"));
     mesh_free(&m);
 }
 

@@ -8,7 +8,7 @@
 # read when the client waits for 100-continue, else read and dropped), mesh
 # over the triangle cap 413, invalid mesh 422 with the loader's
 # message, queue full 429 + Retry-After, bearer token 401.
-echo "CASES 71" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
+echo "CASES 74" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 . "$(dirname "$0")/lib.sh"
 need_tools server_bad_input
 

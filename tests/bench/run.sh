@@ -18,6 +18,8 @@
 # limits are wall time.
 #
 # BENCH_PLAN=1 prints the steps' predicted durations and exits.
+# BENCH_SECTIONS="trace opt" runs only those sections (of: load build trace
+# opt ins scale; default all); the report says which ran.
 # BENCH_OUT=DIR writes everything (report, figures, raw records, generated
 # scenes) to DIR instead of tests/bench/out.
 #
@@ -106,6 +108,15 @@ else
     OPT_INS_SET="$(g sphere_10k grid_10k soup_10k sphere_100k grid_100k soup_100k)"
 fi
 
+SECTIONS=${BENCH_SECTIONS:-load build trace opt ins scale}
+want() { case " $SECTIONS " in *" $1 "*) return 0 ;; esac; return 1; }
+want load || LOAD_SET=""
+want build || BUILD_SET=""
+want trace || TRACE_SET=""
+want opt || OPT_FULL_SET=""
+want ins || OPT_INS_SET=""
+want scale || SCALE_SET=""
+
 # ---- what this run is ----
 meta date "$(date -u '+%Y-%m-%d %H:%M:%S UTC')"
 meta commit "$(git rev-parse HEAD 2>/dev/null || echo unknown)$( [ -n "$(git status --porcelain 2>/dev/null | head -1)" ] && echo ' (working tree has uncommitted changes)')"
@@ -117,6 +128,7 @@ meta cflags "${CFLAGS_USED:-?}"
 meta cxx "${CXX_USED:-?}"
 meta embree "$(dpkg-query -W -f='${Package} ${Version}' libembree-dev 2>/dev/null), device threads=1, build quality MEDIUM"
 meta tinyobj "$(dpkg-query -W -f='${Package} ${Version}' libtinyobjloader-dev 2>/dev/null)"
+[ -n "${BENCH_SECTIONS:-}" ] && meta sections "only $SECTIONS (BENCH_SECTIONS)"
 meta mode "$( [ "$QUICK" = 1 ] && echo "QUICK=1 (subset of scenes, optimizer runs capped at $OPT_CAP s, $OPT_REPS runs of insertion per scene instead of 5)" || echo "full (optimizer runs capped at $OPT_CAP s)")"
 meta quick "$QUICK"
 meta threads "1 everywhere (builders, optimizer, tracers, Embree)"

@@ -91,8 +91,10 @@ typedef struct trace_node2 {
 
 /* 4-wide node collapsed from the binary tree, boxes as structure of arrays.
  * A leaf slot has (ref & ~TRACE_LEAF) = its first triangle pack and cnt its
- * triangles (packs: ceil(cnt / 4)). Unused slots have an empty box (lo = +inf,
- * hi = -inf) and are never hit. */
+ * triangles (packs: ceil(cnt / 4), consecutive). Unused slots have an empty
+ * box (lo = +inf, hi = -inf) and are never hit. The wide node arrays are in
+ * depth-first order: each node's largest-box inner child right after it (the
+ * greedy collapse, TRACE_LAYOUT_GREEDY: each node's children side by side). */
 typedef struct trace_node4 {
     float lo[3][4], hi[3][4];
     uint32_t ref[4];

@@ -1,5 +1,5 @@
 /* trace_wide.c - the fast path: 4-wide traversal of the layout collapsed from
- * the binary tree (trace_layout.c), four slab tests at once.
+ * the binary tree (trace_collapse.c), four slab tests at once.
  *
  * SIMD through SSE2 intrinsics when the compiler targets SSE2 (every x86-64);
  * otherwise a portable scalar emulation of the same four-lane operations.

@@ -2,8 +2,8 @@
  * fast path's dispatch (trace_closest4 / trace_occluded4).
  *
  * The 8-wide tree is collapsed from the binary one like the 4-wide tree
- * (trace_layout.c), with leaves of up to TRACE_WIDE8_LEAF triangles in packs
- * of eight. Its functions are compiled for AVX2 with
+ * (trace_collapse.c), with leaves of one or more packs of eight triangles.
+ * Its functions are compiled for AVX2 with
  * __attribute__((target("avx2"))) and only called when
  * __builtin_cpu_supports("avx2") says so (the layout is built only then);
  * the rest of the library keeps the SSE2 baseline, so the build runs on any

@@ -25,7 +25,12 @@ seeded random moment. Then:
     `interrupted` with every attempt used), jobs queued at the crash run to
     `done`; once idle, no file lacks its row and tmp/ is empty.
 
-Rounds accumulate: round k re-checks the results of all earlier rounds."""
+Rounds accumulate: round k re-checks the results of all earlier rounds.
+
+With BVHOPT_TEST_DB set (test_pg_faults.sh) the daemons run on that
+PostgreSQL database (--db, one-second leases) and the store is checked in
+the database (faultlib.checkstore_pg: every blob complete, none orphaned);
+the crash points are those the PostgreSQL back end passes."""
 import json
 import os
 import random
@@ -39,6 +44,11 @@ import faultlib as F  # noqa: E402
 
 POINTS = ["upload_chunk", "mesh_renamed", "mesh_committed", "job_committed", "job_claimed",
           "history_tx", "result_written", "result_renamed", "finish_tx", "job_finished"]
+DB = os.environ.get("BVHOPT_TEST_DB")
+if DB:  # no result files: outputs are written inside the finishing transaction
+    POINTS = [p for p in POINTS if p not in ("result_written", "result_renamed")]
+DB_ARGS = ["--db", DB, "--lease-seconds", "1"] if DB else []
+checkstore = F.checkstore_pg if DB else F.checkstore
 
 
 class World:
@@ -163,7 +173,7 @@ def one_round(exe, work, w, k, seed):
     name = "r%02d" % k
     data = os.path.join(work, "data")
     dmn = F.Daemon(exe, data, os.path.join(work, "daemon.log"),
-                   ["--workers", "2", "--max-time-limit", "3", "--conn-timeout", "5"])
+                   ["--workers", "2", "--max-time-limit", "3", "--conn-timeout", "5"] + DB_ARGS)
     if k % 2 == 0:  # even rounds walk a seeded shuffle of the crash points
         order = POINTS[:]
         random.Random(seed).shuffle(order)
@@ -201,14 +211,14 @@ def one_round(exe, work, w, k, seed):
         t.join(30)
 
     # 1. the directory exactly as the crash left it
-    probs, snap = F.checkstore(data, os.path.join(work, "scratch"), clean=False)
+    probs, snap = checkstore(data, os.path.join(work, "scratch"), clean=False)
     F.check("faults_%s_after_crash_consistent" % name, not probs,
             "%s: %s" % (how, "; ".join(probs)))
     was_running = [j for j, s in snap["jobs"].items() if s == "running"]
     was_queued = [j for j, s in snap["jobs"].items() if s == "queued"]
 
     # 2. restart, recovery
-    dmn2 = F.Daemon(exe, data, dmn.log, ["--workers", "2", "--max-time-limit", "3"])
+    dmn2 = F.Daemon(exe, data, dmn.log, ["--workers", "2", "--max-time-limit", "3"] + DB_ARGS)
     if not F.check("faults_%s_restart" % name, dmn2.start(), "%s: no restart" % how):
         return False
     port = dmn2.port
@@ -253,7 +263,7 @@ def one_round(exe, work, w, k, seed):
     ok &= F.check("faults_%s_done_results_identical" % name, not notdone and not diff,
                   "%s: no longer done %s; differ %s" % (how, notdone[:3], diff[:3]))
     # 3. idle again: the clean-up left nothing half-present
-    probs, _ = F.checkstore(data, os.path.join(work, "scratch"), clean=True)
+    probs, _ = checkstore(data, os.path.join(work, "scratch"), clean=True)
     ok &= F.check("faults_%s_after_restart_clean" % name, not probs,
                   "%s: %s" % (how, "; ".join(probs)))
     rc = dmn2.stop()

@@ -309,6 +309,64 @@ def checkstore(data, scratch, clean):
     return probs, snap
 
 
+def pg_rows(sql):
+    """The rows of a query on the PostgreSQL test database (pglib.sh's
+    PGBIN, PGSOCK, PGPORT, PGDB in the environment) as dicts."""
+    cmd = [os.path.join(os.environ["PGBIN"], "psql"), "-h", os.environ["PGSOCK"],
+           "-p", os.environ["PGPORT"], "-U", "bvhopt", "-d", os.environ.get("PGDB", "bvhopt"),
+           "-XAtq", "-c", "SELECT coalesce(json_agg(t), '[]') FROM (%s) t" % sql]
+    return json.loads(subprocess.run(cmd, capture_output=True, text=True, check=True).stdout)
+
+
+def checkstore_pg(data, scratch, clean):
+    """checkstore for the PostgreSQL back end: every mesh row's blob holds
+    exactly its bytes (size and SHA-256 of the chunks in order); every `done`
+    job has its result and BVH blob, no other job has blobs; every blob is
+    complete; no blob is orphaned (a crash inside a transaction leaves
+    nothing behind, so this holds even straight after a crash). clean=True
+    also demands that the daemon's tmp/ is empty."""
+    del scratch
+    probs = []
+    meshes = pg_rows(
+        "SELECT m.id, m.sha256, m.bytes, b.bytes AS blob_bytes, encode(sha256(coalesce("
+        "(SELECT string_agg(c.data, ''::bytea ORDER BY c.n) FROM blob_chunks c "
+        "WHERE c.blob_id = b.id), ''::bytea)), 'hex') AS content FROM meshes m "
+        "JOIN blobs b ON b.id = m.blob_id")
+    for m in meshes:
+        if m["blob_bytes"] != m["bytes"]:
+            probs.append("mesh %s: blob has %d bytes, row says %d" %
+                         (m["id"], m["blob_bytes"], m["bytes"]))
+        elif m["content"] != m["sha256"]:
+            probs.append("mesh %s: blob content differs from its sha256" % m["id"])
+    jobs = pg_rows("SELECT id, status, result IS NOT NULL AS has_result, bvh_blob, image_blob, "
+                   "heatmap_blob FROM jobs")
+    for j in jobs:
+        blobs = [j[k] for k in ("bvh_blob", "image_blob", "heatmap_blob") if j[k]]
+        if j["status"] == "done":
+            if not j["has_result"] or not j["bvh_blob"]:
+                probs.append("job %s: done without result or BVH blob" % j["id"])
+        elif blobs:
+            probs.append("job %s: %s but has blobs %s" % (j["id"], j["status"], blobs))
+    bad = pg_rows("SELECT b.id, b.bytes, coalesce(sum(length(c.data)), 0) AS chunks, "
+                  "count(c.n) AS n, coalesce(max(c.n), -1) AS last FROM blobs b "
+                  "LEFT JOIN blob_chunks c ON c.blob_id = b.id GROUP BY b.id "
+                  "HAVING b.bytes <> coalesce(sum(length(c.data)), 0) "
+                  "OR count(c.n) <> coalesce(max(c.n), -1) + 1")
+    probs += ["blob %d: %d bytes recorded, chunks hold %d (%d chunks, last %d)" %
+              (b["id"], b["bytes"], b["chunks"], b["n"], b["last"]) for b in bad]
+    orphans = pg_rows("SELECT b.id FROM blobs b WHERE NOT EXISTS (SELECT 1 FROM meshes m "
+                      "WHERE m.blob_id = b.id) AND NOT EXISTS (SELECT 1 FROM jobs j "
+                      "WHERE b.id IN (j.bvh_blob, j.image_blob, j.heatmap_blob))")
+    if orphans:
+        probs.append("blobs nothing refers to: %s" % [o["id"] for o in orphans][:5])
+    tdir = os.path.join(data, "tmp")
+    if clean and os.path.isdir(tdir) and os.listdir(tdir):
+        probs.append("tmp/ not empty: %s" % os.listdir(tdir)[:5])
+    snap = {"jobs": {j["id"]: j["status"] for j in jobs},
+            "meshes": {m["id"]: m["sha256"] for m in meshes}}
+    return probs, snap
+
+
 def wait_jobs_final(port, ids, timeout):
     """Polls until every job is final; returns {id: status} (None when the
     request failed)."""

@@ -295,6 +295,12 @@ if command -v wrk >/dev/null 2>&1 && [ -x "$BUILD/bvhoptd" ]; then
     BUILD="$BUILD" OUT="$OUT" QUICK="$QUICK" sh tests/bench/bench_service.sh >/dev/null &&
         echo "bench: service section written to $OUT/service.md" >&2 ||
         echo "bench: the service section failed" >&2
+    if [ -x "$BUILD/bvhoptd" ] && ls -d /usr/lib/postgresql/*/bin >/dev/null 2>&1; then
+        echo "bench: several daemons on one PostgreSQL (about two minutes)" >&2
+        BUILD="$BUILD" OUT="$OUT" QUICK="$QUICK" sh tests/bench/bench_cluster.sh >/dev/null &&
+            echo "bench: written to $OUT/service_cluster.md" >&2 ||
+            echo "bench: the PostgreSQL service section failed" >&2
+    fi
     echo "bench: done in $(fmt_s "$(elapsed)") (load average now: $(cut -d' ' -f1-3 /proc/loadavg))" >&2
 else
     echo "bench: wrk or $BUILD/bvhoptd missing: service section skipped" >&2

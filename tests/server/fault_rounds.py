@@ -47,7 +47,6 @@ POINTS = ["upload_chunk", "mesh_renamed", "mesh_committed", "job_committed", "jo
 DB = os.environ.get("BVHOPT_TEST_DB")
 if DB:  # no result files: outputs are written inside the finishing transaction
     POINTS = [p for p in POINTS if p not in ("result_written", "result_renamed")]
-DB_ARGS = ["--db", DB, "--lease-seconds", "1"] if DB else []
 checkstore = F.checkstore_pg if DB else F.checkstore
 
 
@@ -173,7 +172,7 @@ def one_round(exe, work, w, k, seed):
     name = "r%02d" % k
     data = os.path.join(work, "data")
     dmn = F.Daemon(exe, data, os.path.join(work, "daemon.log"),
-                   ["--workers", "2", "--max-time-limit", "3", "--conn-timeout", "5"] + DB_ARGS)
+                   ["--workers", "2", "--max-time-limit", "3", "--conn-timeout", "5"])
     if k % 2 == 0:  # even rounds walk a seeded shuffle of the crash points
         order = POINTS[:]
         random.Random(seed).shuffle(order)
@@ -218,7 +217,7 @@ def one_round(exe, work, w, k, seed):
     was_queued = [j for j, s in snap["jobs"].items() if s == "queued"]
 
     # 2. restart, recovery
-    dmn2 = F.Daemon(exe, data, dmn.log, ["--workers", "2", "--max-time-limit", "3"] + DB_ARGS)
+    dmn2 = F.Daemon(exe, data, dmn.log, ["--workers", "2", "--max-time-limit", "3"])
     if not F.check("faults_%s_restart" % name, dmn2.start(), "%s: no restart" % how):
         return False
     port = dmn2.port

@@ -66,9 +66,12 @@ class Daemon:
         if crash_at:
             env["BVHOPTD_CRASH_AT"] = crash_at
         logf = open(self.log, "ab")
+        # lib.sh's switch to PostgreSQL: a database of its own per data directory
+        db = pg_uri_for(self.data) if os.environ.get("BVHOPT_TEST_DB") else None
+        extra = ["--db", db, "--lease-seconds", "1"] if db and "--db" not in self.args else []
         self.proc = subprocess.Popen(
             [self.exe, "--listen", "127.0.0.1:0", "--data", self.data, "--port-file", pf]
-            + self.args, stdout=logf, stderr=logf, env=env, preexec_fn=_die_with_parent)
+            + extra + self.args, stdout=logf, stderr=logf, env=env, preexec_fn=_die_with_parent)
         logf.close()
         t0 = time.time()
         while time.time() - t0 < timeout:
@@ -309,11 +312,25 @@ def checkstore(data, scratch, clean):
     return probs, snap
 
 
-def pg_rows(sql):
-    """The rows of a query on the PostgreSQL test database (pglib.sh's
-    PGBIN, PGSOCK, PGPORT, PGDB in the environment) as dicts."""
+def pg_db_for(data):
+    """The PostgreSQL test database of a data directory (with BVHOPT_TEST_DB
+    set, every Daemon gets its own, as it gets its own SQLite file): created
+    on first use in the cluster of pglib.sh (PGBIN, PGSOCK, PGPORT)."""
+    name = "d_" + hashlib.sha256(os.path.abspath(data).encode()).hexdigest()[:16]
+    subprocess.run([os.path.join(os.environ["PGBIN"], "createdb"), "-h", os.environ["PGSOCK"],
+                    "-p", os.environ["PGPORT"], "-U", "bvhopt", name], capture_output=True)
+    return name
+
+
+def pg_uri_for(data):
+    return "postgresql://bvhopt@/%s?host=%s&port=%s" % (pg_db_for(data), os.environ["PGSOCK"],
+                                                        os.environ["PGPORT"])
+
+
+def pg_rows(sql, db):
+    """The rows of a query on test database db as dicts."""
     cmd = [os.path.join(os.environ["PGBIN"], "psql"), "-h", os.environ["PGSOCK"],
-           "-p", os.environ["PGPORT"], "-U", "bvhopt", "-d", os.environ.get("PGDB", "bvhopt"),
+           "-p", os.environ["PGPORT"], "-U", "bvhopt", "-d", db,
            "-XAtq", "-c", "SELECT coalesce(json_agg(t), '[]') FROM (%s) t" % sql]
     return json.loads(subprocess.run(cmd, capture_output=True, text=True, check=True).stdout)
 
@@ -327,11 +344,12 @@ def checkstore_pg(data, scratch, clean):
     also demands that the daemon's tmp/ is empty."""
     del scratch
     probs = []
+    db = pg_db_for(data)
     meshes = pg_rows(
         "SELECT m.id, m.sha256, m.bytes, b.bytes AS blob_bytes, encode(sha256(coalesce("
         "(SELECT string_agg(c.data, ''::bytea ORDER BY c.n) FROM blob_chunks c "
         "WHERE c.blob_id = b.id), ''::bytea)), 'hex') AS content FROM meshes m "
-        "JOIN blobs b ON b.id = m.blob_id")
+        "JOIN blobs b ON b.id = m.blob_id", db)
     for m in meshes:
         if m["blob_bytes"] != m["bytes"]:
             probs.append("mesh %s: blob has %d bytes, row says %d" %
@@ -339,7 +357,7 @@ def checkstore_pg(data, scratch, clean):
         elif m["content"] != m["sha256"]:
             probs.append("mesh %s: blob content differs from its sha256" % m["id"])
     jobs = pg_rows("SELECT id, status, result IS NOT NULL AS has_result, bvh_blob, image_blob, "
-                   "heatmap_blob FROM jobs")
+                   "heatmap_blob FROM jobs", db)
     for j in jobs:
         blobs = [j[k] for k in ("bvh_blob", "image_blob", "heatmap_blob") if j[k]]
         if j["status"] == "done":
@@ -351,12 +369,12 @@ def checkstore_pg(data, scratch, clean):
                   "count(c.n) AS n, coalesce(max(c.n), -1) AS last FROM blobs b "
                   "LEFT JOIN blob_chunks c ON c.blob_id = b.id GROUP BY b.id "
                   "HAVING b.bytes <> coalesce(sum(length(c.data)), 0) "
-                  "OR count(c.n) <> coalesce(max(c.n), -1) + 1")
+                  "OR count(c.n) <> coalesce(max(c.n), -1) + 1", db)
     probs += ["blob %d: %d bytes recorded, chunks hold %d (%d chunks, last %d)" %
               (b["id"], b["bytes"], b["chunks"], b["n"], b["last"]) for b in bad]
     orphans = pg_rows("SELECT b.id FROM blobs b WHERE NOT EXISTS (SELECT 1 FROM meshes m "
                       "WHERE m.blob_id = b.id) AND NOT EXISTS (SELECT 1 FROM jobs j "
-                      "WHERE b.id IN (j.bvh_blob, j.image_blob, j.heatmap_blob))")
+                      "WHERE b.id IN (j.bvh_blob, j.image_blob, j.heatmap_blob))", db)
     if orphans:
         probs.append("blobs nothing refers to: %s" % [o["id"] for o in orphans][:5])
     tdir = os.path.join(data, "tmp")

@@ -47,7 +47,8 @@ srv_start() {
     name=$1
     shift
     rm -f "$T/$name.port"
-    if [ -n "${BVHOPT_TEST_DB:-}" ]; then set -- --db "$BVHOPT_TEST_DB" "$@"; fi
+    # PostgreSQL: short leases, so a killed daemon's jobs move on quickly
+    if [ -n "${BVHOPT_TEST_DB:-}" ]; then set -- --db "$BVHOPT_TEST_DB" --lease-seconds 2 "$@"; fi
     "$BVHOPTD" --listen 127.0.0.1:0 --data "$T/$name" --port-file "$T/$name.port" "$@" \
         2>>"$T/$name.log" &
     SRV_PID=$!

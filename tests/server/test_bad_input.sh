@@ -10,6 +10,7 @@
 # message, queue full 429 + Retry-After, bearer token 401.
 echo "CASES 74" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 . "$(dirname "$0")/lib.sh"
+[ -n "${BVHOPT_TEST_DB:-}" ] && . "$(dirname "$0")/pglib.sh"
 need_tools server_bad_input
 
 mesh_obj "$T/a.obj" 500
@@ -150,10 +151,13 @@ expect bad_multipart_format 415 error.schema.json unsupported_format
 alive bad_mesh
 
 # nothing half-written: one mesh row, one mesh file, an empty tmp/, no jobs
+stored_meshes() { # mesh files (SQLite) or blobs (PostgreSQL: no job has results here)
+    if [ -n "${BVHOPT_TEST_DB:-}" ]; then psql_q "SELECT count(*) FROM blobs"; else ls "$T/bad/meshes" | wc -l; fi
+}
 req GET /v1/meshes
-[ "$(jget 'len(d["meshes"])')" = 1 ] && [ "$(ls "$T/bad/meshes" | wc -l)" -eq 1 ] &&
+[ "$(jget 'len(d["meshes"])')" = 1 ] && [ "$(stored_meshes)" -eq 1 ] &&
     [ "$(ls "$T/bad/tmp" | wc -l)" -eq 0 ] && pass bad_nothing_half_written ||
-    fail bad_nothing_half_written "meshes: $(ls "$T/bad/meshes") tmp: $(ls "$T/bad/tmp")"
+    fail bad_nothing_half_written "meshes: $(stored_meshes) tmp: $(ls "$T/bad/tmp")"
 req GET /v1/jobs
 [ "$(jget 'len(d["jobs"])')" = 0 ] && pass bad_no_jobs_created || fail bad_no_jobs_created "$(jget 'len(d["jobs"])')"
 

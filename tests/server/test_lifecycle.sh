@@ -8,7 +8,19 @@
 # rule of schema/README.md with the default --max-attempts 2).
 echo "CASES 33" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 . "$(dirname "$0")/lib.sh"
+[ -n "${BVHOPT_TEST_DB:-}" ] && . "$(dirname "$0")/pglib.sh"
 need_tools server_lifecycle
+# wait_for ID EXPR [SECONDS]: polls the job until the Python expression on it (d) holds
+wait_for() {
+    i=0
+    while [ $i -lt $((${3:-30} * 20)) ]; do
+        req GET "/v1/jobs/$1"
+        [ "$(jget "$2")" = true ] && return 0
+        i=$((i + 1))
+        sleep 0.05
+    done
+    return 1
+}
 
 mesh_obj "$T/long.obj" 20000
 mesh_obj "$T/short.obj" 800
@@ -60,7 +72,11 @@ expect life_cancel_twice 409 error.schema.json job_finished
 mesh_obj "$T/gone.obj" 300
 req POST /v1/meshes --data-binary "@$T/gone.obj"
 MG=$(jget 'd["id"]')
-rm -f "$T/life/meshes/$MG".*
+if [ -n "${BVHOPT_TEST_DB:-}" ]; then # the bytes vanish from the database instead
+    psql_q "DELETE FROM blob_chunks WHERE blob_id = (SELECT blob_id FROM meshes WHERE id = '$MG')"
+else
+    rm -f "$T/life/meshes/$MG".*
+fi
 req POST /v1/jobs $J -d "{\"mesh_id\":\"$MG\"}"
 JF=$(jget 'd["id"]')
 wait_job "$JF" 30
@@ -138,14 +154,25 @@ JK2=$(jget 'd["id"]')
 wait_status "$JK" running 30
 sleep 0.5
 srv_kill9
-"$PY" - "$T/life/bvhopt.db" > "$T/integrity" 2>&1 <<'PYEOF'
+if [ -n "${BVHOPT_TEST_DB:-}" ]; then
+    skip life_kill9_integrity "a SQLite file check (test_pg_faults.sh checks the PostgreSQL store)"
+else
+    "$PY" - "$T/life/bvhopt.db" > "$T/integrity" 2>&1 <<'PYEOF'
 import sqlite3, sys
 c = sqlite3.connect(sys.argv[1])
 print(c.execute("PRAGMA integrity_check").fetchone()[0])
 PYEOF
-[ "$(cat "$T/integrity")" = ok ] && pass life_kill9_integrity || fail life_kill9_integrity "$(cat "$T/integrity")"
+    [ "$(cat "$T/integrity")" = ok ] && pass life_kill9_integrity || fail life_kill9_integrity "$(cat "$T/integrity")"
+fi
 srv_start life --workers 1 || { fail life_restart_after_kill "daemon did not restart"; exit 1; }
-grep -q 'recovered: 1 job' "$T/life.log" && pass life_recovery_logged || fail life_recovery_logged "$(tail -3 "$T/life.log")"
+# SQLite: at start (the dead daemon's leases); PostgreSQL: once the lease ran out
+i=0
+until grep -qE 'recovered: 1 job|leases expired: 1 job' "$T/life.log" || [ $i -gt 200 ]; do
+    i=$((i + 1))
+    sleep 0.05
+done
+grep -qE 'recovered: 1 job|leases expired: 1 job' "$T/life.log" && pass life_recovery_logged ||
+    fail life_recovery_logged "$(tail -3 "$T/life.log")"
 req GET "/v1/jobs/$JQ1/bvh?format=binary"
 cmp -s "$T/body" "$T/before.bvh" && pass life_kill9_result_intact || fail life_kill9_result_intact "BVH differs"
 req GET "/v1/jobs/$JQ1"
@@ -155,12 +182,12 @@ req GET "/v1/jobs/$JK"
 st=$(jstatus)
 [ "$st" = queued ] || [ "$st" = running ] && [ "$(jget 'd["max_attempts"]')" = 2 ] &&
     pass life_kill9_requeued || fail life_kill9_requeued "$st $(head -c 300 "$T/body")"
-wait_status "$JK" running 30
-[ "$(jget 'd["attempts"]')" = 2 ] && pass life_kill9_second_attempt || fail life_kill9_second_attempt "$(jget 'd["attempts"]')"
+wait_for "$JK" 'd["status"] == "running" and d["attempts"] == 2' 30 && pass life_kill9_second_attempt ||
+    fail life_kill9_second_attempt "$(jget 'd["attempts"]')"
 sleep 0.3
 srv_kill9
 srv_start life --workers 1 || { fail life_restart_after_kill2 "daemon did not restart"; exit 1; }
-req GET "/v1/jobs/$JK"
+wait_for "$JK" 'd["status"] != "running"' 30
 [ "$(jstatus)" = interrupted ] && [ "$(jget 'd["attempts"]')" = 2 ] && pass life_kill9_attempts_used_up ||
     fail life_kill9_attempts_used_up "$(head -c 300 "$T/body")"
 wait_job "$JK2" 60
@@ -171,6 +198,13 @@ grep -q '^bvhoptd_jobs{state="interrupted"} 2$' "$T/body" && grep -q '^bvhoptd_j
     pass life_metrics_states || fail life_metrics_states "$(grep '^bvhoptd_jobs' "$T/body" | tr '\n' ' ')"
 srv_stop
 [ "$SRV_RC" = 0 ] && pass life_final_exit0 || fail life_final_exit0 "exit status $SRV_RC"
+if [ -n "${BVHOPT_TEST_DB:-}" ]; then
+    skip life_db_clean "SQLite file checks (test_pg.sh checks the PostgreSQL schema version)"
+    skip life_newer_schema_refused "see test_pg.sh pg_newer_schema_refused"
+    schema_check life_schemas
+    [ "$FAILS" -eq 0 ]
+    exit
+fi
 "$PY" - "$T/life/bvhopt.db" > "$T/integrity" 2>&1 <<'PYEOF'
 import sqlite3, sys
 c = sqlite3.connect(sys.argv[1])

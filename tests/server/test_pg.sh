@@ -1,25 +1,33 @@
 #!/bin/sh
 # test_pg.sh - bvhoptd on PostgreSQL (--db), on a throwaway cluster
 # (pglib.sh: the Debian server, initdb in a temp dir, Unix socket only):
-#  1. the whole API suite of test_flow.sh with its schema checks, on its own
-#     database (names prefixed pg_);
+#  1. the server test scripts on PostgreSQL, each on its own database (names
+#     prefixed pg_): the API suite of test_flow.sh with its schema checks,
+#     test_bad_input.sh, test_lifecycle.sh (cancel, SIGTERM and kill -9
+#     restarts: the lease rule), test_security.sh; the kill -9 rounds and
+#     crash points are test_pg_faults.sh (the disk-full and read-only checks
+#     of fault_storage.py concern the SQLite data directory only);
 #  2. start-up faults: a malformed URI, an unreachable server, a wrong
 #     password (never printed), a database with a newer schema version: each
 #     refused with a clear message and exit status 2;
 #  3. (test_pg_cluster.sh) several daemons on one database.
-echo "CASES 57" # test_flow.sh's 50 + 7 below (tests/run.sh)
+echo "CASES 183" # test_flow.sh 50, test_bad_input.sh 71, test_lifecycle.sh 33, test_security.sh 22, 7 below
 . "$(dirname "$0")/lib.sh"
 . "$(dirname "$0")/pglib.sh"
 need_tools server_pg
 pg_start server_pg || exit 0
 
-# --- 1. the API suite
-as_pg "$PGBIN/createdb" -h "$PGSOCK" -p "$PGPORT" -U bvhopt flow
-export PGSOCK PGPORT
-PGDB=flow BVHOPT_TEST_DB="postgresql://bvhopt@/flow?host=$PGSOCK&port=$PGPORT" TEST_PREFIX=pg_ \
-    sh "$(dirname "$0")/test_flow.sh" > "$T/flow.out" 2>&1
-grep -v '^CASES ' "$T/flow.out"
-grep -q '^FAIL' "$T/flow.out" && FAILS=$((FAILS + 1))
+# --- 1. the API suite, bad input, lifecycle and security scripts, each on a
+# database of its own (the Python ones: one per daemon, faultlib.pg_db_for)
+export PGBIN PGSOCK PGPORT
+for t in flow bad_input lifecycle security; do
+    as_pg "$PGBIN/createdb" -h "$PGSOCK" -p "$PGPORT" -U bvhopt "$t"
+    PGDB=$t BVHOPT_TEST_DB="postgresql://bvhopt@/$t?host=$PGSOCK&port=$PGPORT" TEST_PREFIX=pg_ \
+        sh "$(dirname "$0")/test_$t.sh" > "$T/$t.out" 2>&1
+    rc=$?
+    grep -v '^CASES ' "$T/$t.out"
+    { [ $rc -ne 0 ] || grep -q '^FAIL' "$T/$t.out"; } && FAILS=$((FAILS + 1))
+done
 
 # --- 2. start-up faults: exit status 2, a message naming the cause, no password
 start_fails() { # NAME URI EXPECTED-TEXT

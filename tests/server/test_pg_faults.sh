@@ -14,6 +14,6 @@ pg_start server_pg_faults || exit 0
 export PGBIN PGSOCK PGPORT
 ROUNDS=${FAULT_ROUNDS:-3}
 SEED=${FAULT_SEED:-1}
-BVHOPT_TEST_DB=$PGURI PGDB=bvhopt "$PY" "$ROOT/tests/server/fault_rounds.py" "$BVHOPTD" "$T/rounds" \
+BVHOPT_TEST_DB=$PGURI "$PY" "$ROOT/tests/server/fault_rounds.py" "$BVHOPTD" "$T/rounds" \
     "$ROUNDS" "$SEED" || { fail pg_faults_kill9 "fault_rounds.py exited with status $?"; tail -15 "$T/rounds/daemon.log" >&2; }
 [ "$FAILS" -eq 0 ]

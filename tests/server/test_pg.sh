@@ -11,7 +11,12 @@
 #     password (never printed), a database with a newer schema version: each
 #     refused with a clear message and exit status 2;
 #  3. (test_pg_cluster.sh) several daemons on one database.
-echo "CASES 183" # test_flow.sh 50, test_bad_input.sh 71, test_lifecycle.sh 33, test_security.sh 22, 7 below
+# the scripts' own declared cases (tests/run.sh) and the 7 below
+n=7
+for t in flow bad_input lifecycle security; do
+    n=$((n + $(sed -n 's/^echo "CASES \([0-9]*\)".*/\1/p' "$(dirname "$0")/test_$t.sh")))
+done
+echo "CASES $n"
 . "$(dirname "$0")/lib.sh"
 . "$(dirname "$0")/pglib.sh"
 need_tools server_pg

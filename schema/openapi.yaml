@@ -13,8 +13,12 @@ info:
       "field"?}}` (error.schema.json) with the status listed per operation.
     - Ids are opaque random strings (`m_` + 20 base32 characters for meshes, `j_` for jobs);
       a malformed id is simply not found (404).
-    - With `--token T` (or BVHOPT_TOKEN) every route but /healthz needs
+    - With `--token T` (or BVHOPT_TOKEN) every route but /healthz and the dashboard's static
+      files (`/`, `/ui/{name}`: operations with `security: [{}]`) needs
       `Authorization: Bearer T` (401 otherwise; compared in constant time).
+    - Every answer carries `Content-Security-Policy` (only the daemon's own scripts, styles,
+      images and connections; no inline script, no eval, no framing),
+      `X-Content-Type-Options: nosniff` and `Referrer-Policy: no-referrer`.
     - Unknown query parameters are rejected (400 unknown_parameter), and so is a parameter
       given twice (400 duplicate_parameter).
     - JSON bodies are strict: besides the checks of each field, NUL (`\u0000`), raw control
@@ -441,3 +445,96 @@ paths:
             image/png: {schema: {type: string, format: binary}}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/Error"}
+  /v1/jobs/{id}/events:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+      - name: Last-Event-ID
+        in: header
+        description: resume after this event id (an iteration); decimal digits only
+        schema: {type: string, pattern: "^[0-9]{1,19}$"}
+    get:
+      summary: live progress and cost history as Server-Sent Events
+      description: |
+        `text/event-stream` (chunked, `curl -N` works), read from the store, so any daemon
+        sharing it serves any job's stream. Events (each `data` is one line of JSON):
+        - `progress`: `{"status", "progress": {"iteration", "cost", "seconds"} | null}` when
+          the stored status or progress changes (the first one at once);
+        - `history` with `id: N` (the last iteration in it): `{"rows": [{"iteration", "cost",
+          "seconds", "moved"}, ...]}`, the rows as the worker writes them (every 0.25 s or
+          512 rows), at most 256 per event. Iteration 0 (the built tree) is stored with the
+          final state, so it arrives last, in a history event carrying the previous id;
+        - `done`: the job object of GET /v1/jobs/{id} in its final state; the stream ends;
+        - `timeout`: `{"idle_timeout_s"}`: no event for `--events-idle-timeout` seconds
+          (default 300); the stream ends, reconnect with Last-Event-ID;
+        - `error`: `{"error": {...}}` if the job disappears; the stream ends.
+        Comment lines (`: keep-alive`) keep quiet streams open. A reconnect with
+        `Last-Event-ID: N` gets the rows after iteration N, then the current progress. At
+        most `--max-event-streams` streams (default 256) are open at once. Streams never
+        block an HTTP thread or touch a worker: a stream with nothing to send is parked and
+        looks at the store again every 0.25 s; a slow reader is simply asked for less
+        (libmicrohttpd writes only what the socket takes).
+      responses:
+        "200":
+          description: the event stream
+          content:
+            text/event-stream: {schema: {type: string}}
+        "400":
+          description: malformed Last-Event-ID (invalid_header, field Last-Event-ID)
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "503":
+          description: too many open streams (too_many_streams, with Retry-After) or shutting down
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+  /v1/schema/{name}:
+    parameters:
+      - name: name
+        in: path
+        required: true
+        description: a file of schema/, e.g. job_request.schema.json
+        schema: {type: string}
+    get:
+      summary: the JSON Schemas of this API, compiled into the daemon
+      description: |
+        The same files as schema/*.schema.json. The dashboard builds its job form from
+        job_request.schema.json, so the form's fields, defaults and ranges are the ones the
+        server validates.
+      responses:
+        "200":
+          description: the schema
+          content:
+            application/schema+json: {schema: {type: object}}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /:
+    get:
+      summary: the dashboard (HTML; public, holds no job data)
+      description: |
+        Jobs, Submit, Job (live) and Compare views under hash routes (`#/jobs`, `#/submit`,
+        `#/jobs/{id}`, `#/compare?ids=a,b`). Its files are compiled into the daemon. With
+        --token the page asks for the token once, keeps it in sessionStorage and sends it
+        as `Authorization: Bearer` on every call, including the event stream (read with
+        fetch(), since EventSource cannot send headers).
+      security: [{}]
+      responses:
+        "200":
+          description: text/html
+          content:
+            text/html: {schema: {type: string}}
+  /ui/{name}:
+    parameters:
+      - name: name
+        in: path
+        required: true
+        schema: {type: string}
+    get:
+      summary: the dashboard's scripts, style sheet and icon (public, compiled in)
+      security: [{}]
+      responses:
+        "200":
+          description: text/javascript, text/css or image/svg+xml
+          content:
+            text/javascript: {schema: {type: string}}
+        "404": {$ref: "#/components/responses/NotFound"}

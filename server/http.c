@@ -22,8 +22,10 @@
 #include <unistd.h>
 
 #include "connguard.h"
+#include "events.h"
 #include "meshfmt.h"
 #include "metrics.h"
+#include "ui_assets.h"
 #include "util.h"
 
 #define PP_BUFFER 65536
@@ -59,6 +61,12 @@ struct MHD_Response *http_json_response(cJSON *body)
 static const char OOM_BODY[] =
     "{\"error\":{\"code\":\"internal\",\"message\":\"out of memory\"}}\n";
 
+/* Every answer: the page may only load its own files (no inline script, no
+ * eval, no other host), is never framed, and no type is sniffed. */
+static const char CSP[] = "default-src 'none'; script-src 'self'; style-src 'self'; "
+                          "img-src 'self' blob:; connect-src 'self'; base-uri 'none'; "
+                          "form-action 'none'; frame-ancestors 'none'";
+
 void http_send(req_t *r, unsigned status, struct MHD_Response *resp)
 {
     if (!resp) {
@@ -69,6 +77,9 @@ void http_send(req_t *r, unsigned status, struct MHD_Response *resp)
             return;
         MHD_add_response_header(resp, "Content-Type", "application/json");
     }
+    MHD_add_response_header(resp, "Content-Security-Policy", CSP);
+    MHD_add_response_header(resp, "X-Content-Type-Options", "nosniff");
+    MHD_add_response_header(resp, "Referrer-Policy", "no-referrer");
     if (MHD_queue_response(r->conn, status, resp) == MHD_YES) {
         r->status = status;
         connguard_answered(r->s->guard, r->conn);
@@ -515,7 +526,7 @@ static void begin(req_t *r, const char *url, const char *method)
 {
     snprintf(r->method, sizeof r->method, "%s", method);
     snprintf(r->path, sizeof r->path, "%s", url);
-    if (strcmp(url, "/healthz") && !auth_ok(r)) {
+    if (strcmp(url, "/healthz") && !ui_public_path(url) && !auth_ok(r)) {
         set_error(r, 401, "unauthorized", NULL,
                   "missing or wrong bearer token (Authorization: Bearer T)");
         return;
@@ -657,11 +668,18 @@ static void mhd_log(void *cls, const char *fmt, va_list ap)
 
 int http_start(srv_t *s, int listen_fd)
 {
-    unsigned base = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_ITC | MHD_USE_ERROR_LOG;
+    unsigned base = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_ITC | MHD_USE_ERROR_LOG |
+                    MHD_ALLOW_SUSPEND_RESUME; /* parked event streams (events.h) */
     unsigned flavours[2] = {MHD_USE_EPOLL, MHD_USE_POLL};
     s->guard = connguard_start(s->lim.conn_timeout_s, s->lim.max_connections);
     if (!s->guard)
         return -1;
+    s->events = events_start(s->cfg.max_event_streams, 0.25);
+    if (!s->events) {
+        connguard_stop(s->guard);
+        s->guard = NULL;
+        return -1;
+    }
     for (int k = 0; k < 2 && !s->mhd; k++) {
         s->mhd = MHD_start_daemon(
             base | flavours[k], 0, NULL, NULL, ahc, s, MHD_OPTION_EXTERNAL_LOGGER, mhd_log, s,
@@ -675,6 +693,9 @@ int http_start(srv_t *s, int listen_fd)
             MHD_OPTION_UNESCAPE_CALLBACK, unescape, NULL, MHD_OPTION_END);
     }
     if (!s->mhd) {
+        events_stop(s->events);
+        events_free(s->events);
+        s->events = NULL;
         connguard_stop(s->guard);
         s->guard = NULL;
         return -1;
@@ -693,9 +714,12 @@ void http_quiesce(srv_t *s)
 
 void http_stop(srv_t *s)
 {
+    events_stop(s->events); /* no connection may stay suspended past here */
     if (s->mhd)
         MHD_stop_daemon(s->mhd);
     s->mhd = NULL;
+    events_free(s->events);
+    s->events = NULL;
     connguard_stop(s->guard);
     s->guard = NULL;
 }

@@ -65,6 +65,10 @@ static void usage(FILE *f)
             "  --max-connections N    open HTTP connections (default 512)\n"
             "  --conn-timeout S       HTTP timeout (default 30): idle connections, and the\n"
             "                         time a client may take to send a request's headers\n"
+            "  --max-event-streams N  open event streams (/v1/jobs/{id}/events) before 503\n"
+            "                         (default 256)\n"
+            "  --events-idle-timeout S  end an event stream after S seconds without an\n"
+            "                         event (default 300; the client resumes with Last-Event-ID)\n"
             "Tests only: BVHOPTD_CRASH_AT=POINT[:N] kills the daemon at a crash point\n"
             "(server/faultpt.h).\n");
 }
@@ -159,6 +163,8 @@ static int parse_args(srv_t *s, int argc, char **argv)
     L->max_queue = 1000;
     L->max_connections = 512;
     L->conn_timeout_s = 30;
+    s->cfg.max_event_streams = 256;
+    s->cfg.events_idle_s = 300;
 
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -255,6 +261,14 @@ static int parse_args(srv_t *s, int argc, char **argv)
             if (parse_u64(a, v, 1, 3600, &u))
                 return -1;
             L->conn_timeout_s = (uint32_t)u;
+        } else if (!strcmp(a, "--max-event-streams")) {
+            if (parse_u64(a, v, 1, 100000, &u))
+                return -1;
+            s->cfg.max_event_streams = (uint32_t)u;
+        } else if (!strcmp(a, "--events-idle-timeout")) {
+            if (parse_u64(a, v, 1, 86400, &u))
+                return -1;
+            s->cfg.events_idle_s = (uint32_t)u;
         } else {
             fprintf(stderr, "bvhoptd: unknown option '%s' (see --help)\n", a);
             return -1;

@@ -23,6 +23,10 @@ const route_t srv_routes[] = {
     {"GET", "/v1/jobs/{id}/render", "", BODY_NONE, h_job_render},
     {"GET", "/v1/jobs/{id}/image.png", "", BODY_NONE, h_job_image},
     {"GET", "/v1/jobs/{id}/heatmap.png", "", BODY_NONE, h_job_heatmap},
+    {"GET", "/v1/jobs/{id}/events", "", BODY_NONE, h_job_events},
+    {"GET", "/v1/schema/{id}", "", BODY_NONE, h_schema},
+    {"GET", "/", "", BODY_NONE, h_ui_index},
+    {"GET", "/ui/{id}", "", BODY_NONE, h_ui_asset},
 };
 const int srv_nroutes = (int)(sizeof srv_routes / sizeof srv_routes[0]);
 

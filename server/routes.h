@@ -30,6 +30,15 @@ void h_job_render(req_t *r);
 void h_job_image(req_t *r);
 void h_job_heatmap(req_t *r);
 
+/* routes_events.c: Server-Sent Events of a job */
+void h_job_events(req_t *r);
+
+/* routes_ui.c: the dashboard's files and the JSON Schemas */
+void h_ui_index(req_t *r);
+void h_ui_asset(req_t *r);
+void h_schema(req_t *r);
+
+
 /* 0 when the store can be reached from this thread; -1 after answering 503
  * database_unavailable (with Retry-After). */
 int route_store(req_t *r);

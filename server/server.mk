@@ -2,7 +2,9 @@
 # Needs libmicrohttpd, cJSON, SQLite, libpq (the PostgreSQL back end) and nettle
 # (SHA-256; libpng is already a project dep); the server tests use curl,
 # python3-jsonschema, the sqlite3 CLI (PRAGMA integrity_check after kill -9), a
-# throwaway PostgreSQL 15 cluster (Debian postgresql) and nginx.
+# throwaway PostgreSQL 15 cluster (Debian postgresql), nginx, and for the
+# dashboard's browser test (tests/server/test_ui.sh) headless Chromium through
+# chromium-driver and python3-selenium.
 
 SERVER_PCS    := libmicrohttpd libcjson sqlite3 nettle libpq
 SERVER_SRC    := $(wildcard server/*.c)
@@ -11,7 +13,8 @@ SERVER_CFLAGS  = $(shell pkg-config --cflags $(SERVER_PCS) 2>/dev/null)
 SERVER_LIBS    = $(shell pkg-config --libs $(SERVER_PCS) 2>/dev/null || echo -lmicrohttpd -lcjson -lsqlite3 -lnettle -lpq)
 
 DEBS += libmicrohttpd-dev libcjson-dev libsqlite3-dev nettle-dev curl python3 python3-jsonschema \
-        python3-yaml sqlite3 libpq-dev postgresql nginx
+        python3-yaml sqlite3 libpq-dev postgresql nginx chromium \
+        chromium-driver python3-selenium
 PCS  += $(SERVER_PCS)
 
 all: $(BUILD)/bvhoptd
@@ -33,6 +36,21 @@ $(SCHEMA_INC):
 	sed -e 's/\\/\\\\/g' -e 's/"/\\"/g' -e 's/^/"/' -e 's/$$/\\n"/' $< > $@
 
 $(BUILD)/server/schema_sql.o: $(SCHEMA_INC)
+
+# The dashboard (server/ui/) and the JSON Schemas are compiled in as byte
+# arrays (server/ui_embed.sh: sh, od and sed), served by routes_ui.c.
+UI_FILES     := $(sort $(wildcard server/ui/*.html server/ui/*.js server/ui/*.css server/ui/*.svg))
+SCHEMA_FILES := $(sort $(wildcard schema/*.schema.json))
+
+$(BUILD)/server/ui_assets.inc: $(UI_FILES) server/ui_embed.sh
+	@mkdir -p $(@D)
+	sh server/ui_embed.sh $@ ui_files $(UI_FILES)
+
+$(BUILD)/server/ui_schema.inc: $(SCHEMA_FILES) server/ui_embed.sh
+	@mkdir -p $(@D)
+	sh server/ui_embed.sh $@ ui_schemas $(SCHEMA_FILES)
+
+$(BUILD)/server/routes_ui.o: $(BUILD)/server/ui_assets.inc $(BUILD)/server/ui_schema.inc
 
 $(BUILD)/bvhoptd: $(SERVER_OBJ) $(LIB)
 	$(CC) $(LDFLAGS) -o $@ $(SERVER_OBJ) $(LIB) $(SERVER_LIBS) $(PNG_LIBS) $(LDLIBS)

@@ -40,12 +40,15 @@ typedef struct srv_config {
     char db_uri[1024];            /* --db postgresql://...; empty = SQLite under data_dir */
     double lease_s;               /* --lease-seconds: a claimed job's lease */
     int max_attempts;             /* --max-attempts: runs of a job before `interrupted` */
+    uint32_t max_event_streams;   /* --max-event-streams: open /events streams before 503 */
+    uint32_t events_idle_s;       /* --events-idle-timeout: a stream without events ends */
 } srv_config;
 
 struct running_set; /* worker.c */
 struct MHD_Daemon;
 struct connguard; /* connguard.c */
 struct store_ops; /* store.h */
+struct events_hub; /* events.c */
 
 typedef struct srv {
     srv_config cfg;
@@ -61,6 +64,7 @@ typedef struct srv {
     struct connguard *guard; /* header deadline, body rate, idle eviction */
     const struct store_ops *st; /* the storage back end (store.h) */
     char owner[96];        /* this daemon's name in leases: host:pid:port */
+    struct events_hub *events; /* open event streams (GET /v1/jobs/{id}/events) */
 
     /* Job queue signalling (the queue itself is the jobs table). */
     pthread_mutex_t qmu;

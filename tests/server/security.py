@@ -34,14 +34,17 @@ import faultlib as F  # noqa: E402
 TOKEN = "s3cret-T0ken"
 
 
-def routes(openapi):
+def routes(openapi, public=False):
+    """(METHOD, path) of every operation; public=True: only those declared
+    without auth (`security: [{}]`), else only those that need the token."""
     import yaml
     d = yaml.safe_load(open(openapi))
     out = []
     for path, ops in d["paths"].items():
         for m in ops:
             if m in ("get", "post", "delete", "put", "patch"):
-                out.append((m.upper(), path))
+                if (ops[m].get("security") == [{}]) == public:
+                    out.append((m.upper(), path))
     return out
 
 
@@ -97,6 +100,9 @@ def auth_tests(exe, work, openapi):
             "%d of %d: %s" % (len(bad), n, bad[:4]))
     r = F.request(port, "GET", "/healthz")
     F.check("security_healthz_open", r.status == 200, r.status)
+    pub = [(m, p) for m, p in routes(openapi, public=True) if p != "/healthz"]
+    st = [F.request(port, m, p.replace("{name}", "app.js")).status for m, p in pub]
+    F.check("security_dashboard_files_public", pub and st == [200] * len(pub), list(zip(pub, st)))
     # nothing was created or deleted by the refused requests
     meshes = F.request(port, "GET", "/v1/meshes", headers=ok_h).json()["meshes"]
     jobs = F.request(port, "GET", "/v1/jobs", headers=ok_h).json()["jobs"]

@@ -33,6 +33,8 @@ bad=$(grep -nE 'sqlite3_(mprintf|vmprintf|snprintf|str_appendf)' "$S"/*.c; grep 
 args=$(grep -ho 'db_prep([a-z]*, [^)]*)' "$S"/*.c | sed 's/.*, //; s/)$//' | sort -u | grep -vE '^(SQL_[A-Z_]+|sql)$')
 [ -z "$bad$args" ] && pass security_sql_constant || fail security_sql_constant "$bad $args"
 # every use of the URL's {id} is the validity check, the lookup it guards, or an error message
-bad=$(grep -n 'r->id' "$S"/routes*.c | grep -v "util_id_valid('[mj]', r->id) ?" | grep -v "with id '%.64s'\", r->id")
+# (routes_ui.c: a file name compared with the compiled-in names, ui_*_find)
+bad=$(grep -n 'r->id' "$S"/routes*.c | grep -v "util_id_valid('[mj]', r->id) ?" | grep -v "with id '%.64s'\", r->id" |
+      grep -v "ui_[a-z]*_find(r->id)" | grep -v "with name '%.64s'\", what, r->id")
 [ -z "$bad" ] && pass security_url_ids_validated_first || fail security_url_ids_validated_first "$bad"
 [ "$FAILS" -eq 0 ]

@@ -14,7 +14,7 @@ info:
     - Ids are opaque random strings (`m_` + 20 base32 characters for meshes, `j_` for jobs);
       a malformed id is simply not found (404).
     - With `--token T` (or BVHOPT_TOKEN) every route but /healthz and the dashboard's static
-      files (`/`, `/ui/{name}`: operations with `security: [{}]`) needs
+      files (`/`, `/ui/{id}`: operations with `security: [{}]`) needs
       `Authorization: Bearer T` (401 otherwise; compared in constant time).
     - Every answer carries `Content-Security-Policy` (only the daemon's own scripts, styles,
       images and connections; no inline script, no eval, no framing),
@@ -489,12 +489,12 @@ paths:
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
-  /v1/schema/{name}:
+  /v1/schema/{id}:
     parameters:
-      - name: name
+      - name: id
         in: path
         required: true
-        description: a file of schema/, e.g. job_request.schema.json
+        description: a file name of schema/, e.g. job_request.schema.json
         schema: {type: string}
     get:
       summary: the JSON Schemas of this API, compiled into the daemon
@@ -523,11 +523,12 @@ paths:
           description: text/html
           content:
             text/html: {schema: {type: string}}
-  /ui/{name}:
+  /ui/{id}:
     parameters:
-      - name: name
+      - name: id
         in: path
         required: true
+        description: a file name, e.g. app.js
         schema: {type: string}
     get:
       summary: the dashboard's scripts, style sheet and icon (public, compiled in)

@@ -101,7 +101,7 @@ def auth_tests(exe, work, openapi):
     r = F.request(port, "GET", "/healthz")
     F.check("security_healthz_open", r.status == 200, r.status)
     pub = [(m, p) for m, p in routes(openapi, public=True) if p != "/healthz"]
-    st = [F.request(port, m, p.replace("{name}", "app.js")).status for m, p in pub]
+    st = [F.request(port, m, p.replace("{id}", "app.js")).status for m, p in pub]
     F.check("security_dashboard_files_public", pub and st == [200] * len(pub), list(zip(pub, st)))
     # nothing was created or deleted by the refused requests
     meshes = F.request(port, "GET", "/v1/meshes", headers=ok_h).json()["meshes"]

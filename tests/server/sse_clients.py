@@ -10,6 +10,7 @@
 """
 import http.client
 import json
+import subprocess
 import sys
 import threading
 import time
@@ -115,18 +116,36 @@ def main():
         except Exception as e:
             results[k] = (0, {}, str(e))
 
+    def probe():
+        """Status latencies (s) from another process - curl, one connection,
+        100 requests a second - so this process's stream threads are not in them."""
+        urls = [base + "/v1/jobs/" + jobs[k % len(jobs)] for k in range(200)]
+        out = subprocess.run(["curl", "-s", "--rate", "100/s", "-w", "%{http_code} %{time_total}\\n"] +
+                             sum([["-o", "/dev/null", u] for u in urls], []),
+                             capture_output=True, text=True, timeout=60).stdout
+        return sorted(float(x.split()[1]) for x in out.split("\n") if x.startswith("200 "))
+
+    def pct(lat, q):
+        return 1e3 * lat[min(len(lat) - 1, int(q * len(lat)))] if lat else float("nan")
+
+    quiet = probe()
     threads = [threading.Thread(target=one, args=(k,)) for k in range(n)]
     for t in threads:
         t.start()
-    lat = []
-    while any(t.is_alive() for t in threads):
-        for j in jobs:
-            t0 = time.perf_counter()
-            get_json(base, "/v1/jobs/" + j)
-            lat.append(time.perf_counter() - t0)
-        time.sleep(0.01)
+    time.sleep(1.0)  # the streams have caught up with the rows written so far
+    busy = probe()
+    running = sum(get_json(base, "/v1/jobs/" + j)[1]["status"] == "running" for j in jobs)
+    for j in jobs:  # the jobs end: every stream must then get its done event
+        u = urllib.parse.urlsplit(base)
+        c = http.client.HTTPConnection(u.hostname, u.port, timeout=30)
+        c.request("DELETE", "/v1/jobs/" + j)
+        c.getresponse().read()
+        c.close()
     for t in threads:
         t.join()
+    print("INFO GET /v1/jobs/{id} (curl, 100/s, %d jobs running): without streams p50 %.2f ms, "
+          "p99 %.2f ms; with %d streams open p50 %.2f ms, p99 %.2f ms"
+          % (running, pct(quiet, 0.5), pct(quiet, 0.99), n, pct(busy, 0.5), pct(busy, 0.99)))
     fails = []
     for k, (st, hdr, events) in enumerate(results):
         if st != 200:
@@ -135,10 +154,6 @@ def main():
         bad = check_events(base, jobs[k % len(jobs)], events)
         if bad:
             fails.append("stream %d: %s" % (k, "; ".join(bad)))
-    lat.sort()
-    p = lambda q: 1e3 * lat[min(len(lat) - 1, int(q * len(lat)))]
-    print("INFO %d streams over %d running jobs: GET /v1/jobs/{id} p50 %.2f ms, p99 %.2f ms over %d requests"
-          % (n, len(jobs), p(0.5), p(0.99), len(lat)))
     if fails:
         print("FAIL events: %d concurrent streams: %s" % (n, "; ".join(fails[:3])))
         sys.exit(1)

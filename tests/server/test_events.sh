@@ -65,8 +65,8 @@ else
 fi
 
 # 100 concurrent streams on the two running jobs, while the workers run.
-if out=$("$PY" "$ROOT/tests/server/sse_clients.py" many "$U" 100 "$L1" "$L2" 2>&1 &
-         sleep 3; curl -s -X DELETE "$U/v1/jobs/$L1" >/dev/null; curl -s -X DELETE "$U/v1/jobs/$L2" >/dev/null; wait $!); then
+# (sse_clients.py cancels both jobs once it has measured; every stream must end with done)
+if out=$("$PY" "$ROOT/tests/server/sse_clients.py" many "$U" 100 "$L1" "$L2" 2>&1); then
     echo "$out"
 else
     echo "$out" | grep -v '^PASS'

@@ -443,8 +443,7 @@ def flow_main(d, dl):
     wait(lambda: d.find_elements(By.CSS_SELECTOR, "#downloads button"), 15)
     from selenium.webdriver.common.keys import Keys
     reached = set()
-    body = d.find_element(By.TAG_NAME, "body")
-    body.send_keys(Keys.TAB)
+    d.execute_script("document.querySelector('.skip').focus()")
     for _ in range(60):
         el = d.switch_to.active_element
         reached.add(el.get_attribute("id") or el.text)

@@ -5,6 +5,7 @@
 # job (404), the idle timeout, the cap on open streams (503), a clean
 # shutdown with streams open, and 100 concurrent streams while both workers
 # run (the p99 of GET /v1/jobs/{id} meanwhile is printed, not asserted).
+echo "CASES 16" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 . "$(dirname "$0")/lib.sh"
 need_tools events
 

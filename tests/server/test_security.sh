@@ -9,7 +9,7 @@
 # its start-up line. Plus static checks of the server sources: the token is
 # compared in constant time, SQL text is never built at run time, ids from
 # the URL are validated before use.
-echo "CASES 22" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
+echo "CASES 23" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 . "$(dirname "$0")/lib.sh"
 need_tools server_security
 "$PY" -c 'import yaml' 2>/dev/null || { skip server_security "python3-yaml not installed"; exit 0; }

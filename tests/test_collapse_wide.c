@@ -279,10 +279,7 @@ static int mk_random_tree(const mesh_t *m, uint64_t seed, bvh_t *t, char *err, s
 /* ---- the checks on one tree ---- */
 
 /* Coherent rays: a 16 x 16 pinhole grid looking at the mesh centre from
- * outside, and the same from the centre outwards. (Not on the slivers: there
- * the binary walk itself, whatever the wide trees, meets a grid ray the
- * reference places 0.1 % farther, beyond check_ray's tolerance; a known
- * problem of the triangle test on 1:1000 slivers, not of the collapse.) */
+ * outside, and the same from the centre outwards. */
 static int check_grid_rays(const mesh_t *m, const trace_bvh *tb, cmp_stats *cs)
 {
     double sc = mesh_scale(m);
@@ -306,8 +303,7 @@ static int check_grid_rays(const mesh_t *m, const trace_bvh *tb, cmp_stats *cs)
 
 /* Both collapses of tree t: wide cost DP <= greedy for each built width,
  * both well-formed, and every walk correct on both. */
-static void check_tree(const char *what, const mesh_t *m, const bvh_t *t, uint32_t nrays,
-                       int grid)
+static void check_tree(const char *what, const mesh_t *m, const bvh_t *t, uint32_t nrays)
 {
     char err[256] = "";
     trace_bvh dp, gr;
@@ -335,16 +331,14 @@ static void check_tree(const char *what, const mesh_t *m, const bvh_t *t, uint32
         memset(&cs, 0, sizeof cs);
         CHECKF(check_rand_rays(m, tb, 77 + (uint64_t)g, nrays, &cs) == 0, "%s %s: %s", what,
                g ? "greedy" : "DP", cs.msg);
-        CHECKF(!grid || check_grid_rays(m, tb, &cs) == 0, "%s %s: %s", what,
-               g ? "greedy" : "DP", cs.msg);
+        CHECKF(check_grid_rays(m, tb, &cs) == 0, "%s %s: %s", what, g ? "greedy" : "DP", cs.msg);
     }
     trace_bvh_free(&dp);
     trace_bvh_free(&gr);
 }
 
 /* The binned tree of m, and the same optimized (a few batches). */
-static void check_built_and_optimized(const char *what, const mesh_t *m, uint32_t nrays,
-                                      int grid)
+static void check_built_and_optimized(const char *what, const mesh_t *m, uint32_t nrays)
 {
     char err[256] = "", name[96];
     bvh_build_opts o;
@@ -353,7 +347,7 @@ static void check_built_and_optimized(const char *what, const mesh_t *m, uint32_
     bvh_t t;
     CHECKF(bvh_build(m, &o, &t, err, sizeof err) == 0, "%s", err);
     snprintf(name, sizeof name, "%s binned", what);
-    check_tree(name, m, &t, nrays, grid);
+    check_tree(name, m, &t, nrays);
     opt_params op;
     opt_params_default(&op);
     op.max_iterations = 30;
@@ -364,12 +358,12 @@ static void check_built_and_optimized(const char *what, const mesh_t *m, uint32_
         CHECKF(opt_run(&t, m, &op, &r, err, sizeof err) == 0, "%s", err);
         opt_result_free(&r);
         snprintf(name, sizeof name, "%s optimized", what);
-        check_tree(name, m, &t, nrays, grid);
+        check_tree(name, m, &t, nrays);
     }
     if (!test_failed()) {
         CHECKF(bvh_collapse(&t, m, BVH_COST_DEFAULT, 4, err, sizeof err) == 0, "%s", err);
         snprintf(name, sizeof name, "%s collapsed", what);
-        check_tree(name, m, &t, nrays, grid);
+        check_tree(name, m, &t, nrays);
     }
     bvh_free(&t);
 }
@@ -382,7 +376,7 @@ static void gen_case(const char *kind, uint32_t tris, uint32_t nrays)
     CHECKF(gen_scene(kind, tris, 5, &g, err, sizeof err) == 0, "%s: %s", kind, err);
     CHECKF(gen_to_mesh(&g, &m, err, sizeof err) == 0, "%s: %s", kind, err);
     gen_free(&g);
-    check_built_and_optimized(kind, &m, nrays, strcmp(kind, "slivers") != 0);
+    check_built_and_optimized(kind, &m, nrays);
     mesh_free(&m);
 }
 
@@ -404,7 +398,7 @@ static void t_random_trees(void)
         CHECKF(mk_random_tree(&m, seed, &t, err, sizeof err) == 0, "%s", err);
         char name[64];
         snprintf(name, sizeof name, "random tree %llu", (unsigned long long)seed);
-        check_tree(name, &m, &t, 150, 1);
+        check_tree(name, &m, &t, 150);
         bvh_free(&t);
     }
     mesh_free(&m);
@@ -420,13 +414,13 @@ static void t_deep_chains(void)
     for (int left = 0; left < 2 && !test_failed(); left++) {
         bvh_t t;
         CHECKF(test_chain_tree(&t, &m, left, err, sizeof err) == 0, "%s", err);
-        check_tree(left ? "chain (leaf left)" : "chain (leaf right)", &m, &t, 150, 1);
+        check_tree(left ? "chain (leaf left)" : "chain (leaf right)", &m, &t, 150);
         bvh_free(&t);
     }
     mesh_free(&m);
     bvh_t t;
     CHECKF(mk_spine(400, 1, 9, &m, &t, err, sizeof err) == 0, "%s", err);
-    check_tree("spine 400", &m, &t, 150, 1);
+    check_tree("spine 400", &m, &t, 150);
     bvh_free(&t);
     mesh_free(&m);
 }
@@ -445,7 +439,7 @@ static void t_scenes(void)
         char err[256] = "";
         CHECKF(mesh_load_file(path, MESH_FMT_AUTO, NULL, &m, err, sizeof err) == 0, "%s: %s", path,
                err);
-        check_built_and_optimized(names[i], &m, 150, 1);
+        check_built_and_optimized(names[i], &m, 150);
         mesh_free(&m);
         done++;
     }

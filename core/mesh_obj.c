@@ -9,30 +9,12 @@
  * mesh_text and mesh_stream). Positive indices may refer to vertices defined
  * later; the largest one is checked at the end and reported with its line.
  *
- * Memory. Issue #2 bounds the peak at file size + 1.5 x the final mesh
- * (12 bytes a vertex, 12 a triangle), i.e. the parser may hold the file plus
- * 18 bytes a vertex and 18 a triangle. It holds 24 a vertex (doubles, turned
- * into floats in place by mesh_acc_finish) and 12 a triangle, while a file
- * is read in blocks (mesh_stream), so the file itself is never resident.
- * What else the arrays may cost is decided here rather than by mesh_acc's
- * growth:
- * - They are reserved once for the most the input can hold (a vertex line
- *   has at least 8 bytes, a triangle at least 2), so they never move; pages
- *   never written cost nothing.
- * - Fresh 4 KiB pages are expensive to fault in one at a time (most of the
- *   time of a small load on a VM), so the next window of each array (1/8 of
- *   what it holds, 16 KiB to 256 KiB) is faulted in one madvise call
- *   (MADV_POPULATE_WRITE); the window is all the memory this adds.
- * - 2 MiB pages are far cheaper still, but the last one of an array may be
- *   mostly unused. An array switches to them (for its part past the next
- *   2 MiB boundary) only once the budget covers that page whatever the rest
- *   of the input holds: with r bytes left, at most r/8 more vertices, each
- *   6 bytes over its share of the budget, and triangles only add to it. So
- *   obj_huge_ok asks file + 6 nt >= block + OBJ_RESERVE + 6 nv + 0.75 r +
- *   2 MiB per array on large pages (block: the read buffer). A file of
- *   20 MB qualifies from its first byte, smaller ones once enough of the
- *   input has been parsed, or never (then the mesh is small, and so is the
- *   cost of its 4 KiB pages). */
+ * Memory: the load stays within file size + 1.5 x the final mesh. Doubles
+ * (24 bytes a vertex) and indices are reserved once for the most the input
+ * can hold, the next window of each array is faulted in with one madvise
+ * call, and an array moves to 2 MiB pages only once the budget covers the
+ * page whatever the rest of the input holds (obj_huge_ok). Reasoning and
+ * measurements: core/README.md. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>

@@ -17,19 +17,7 @@
  * are exact full recounts, and every history entry is >= the best.
  *
  * Threads: every method runs on one thread whatever `threads` says, so
- * results do not depend on the thread count. Two parallel schemes were built
- * and measured on 2 cores (one thread, C_T = C_I = 1) and not kept:
- * - Meister & Bittner's batch: plan every search of a batch in parallel on the
- *   batch-start tree, apply in selection order with conflict checks, re-search
- *   on conflict. Equal cost per batch, but the planning costs 25-37 % more CPU
- *   and only the searches (48 % of a batch; treelet sweeps 34 %) run in
- *   parallel: oa_thor 2.34 ms per batch sequential, 2.79 two-phase on 2 threads.
- * - Disjoint subtrees optimized independently (each thread its own subtrees,
- *   whose internal cost does not depend on the rest): most of the gain on a big
- *   scene comes from moving triangles across subtrees, which this forbids.
- *   city_composite, 20 s: global 60.87 -> 53.60; 30 % global then 70 % on 12
- *   subtrees of <= n/8 triangles 54.06 -> 53.89 (from the SAH tree at once:
- *   55.41), so doubling the local part's speed would still lose. */
+ * results do not depend on the thread count (why: core/README.md). */
 #include "optimize.h"
 
 #include <math.h>
@@ -41,36 +29,7 @@
 #include "err.h"
 #include "optimize_internal.h"
 
-/* Measured defaults (one thread, C_T = C_I = 1, leaf size 1, 10 s CPU on
- * armadillo, oa_thor, cyberparcour01): pure comb selection stalls (armadillo
- * 27.58 after 1500 batches, random picks 26.95); a random share of 0.1 / 0.5 /
- * 0.9 per batch gave 26.89 / 26.80 / 26.80 on armadillo and 28.62 / 28.59 /
- * 28.59 on oa_thor, so half the batch is random and all of it once 5 batches
- * brought no new best. Treelet sweeps every 50 batches: armadillo 27.03 ->
- * 26.76 in 10 s; on the small scenes every 10-100 batches and 5-9 leaves were
- * all within noise, on city_composite (30 s CPU) every 50 / 20 / 10 batches
- * gave 53.64 / 53.50-53.59 / 53.48-53.63, hence 20.
- * Keeping cost-raising steps beats undoing them (armadillo 26.96 vs 27.28,
- * oa_thor 28.63 vs 28.70 after 1500 batches).
- * Measured and not kept (5 s CPU, seeds 1-3 of the default run give oa_thor
- * 28.57-28.60 and armadillo 26.83-26.90, so differences below ~0.03 are
- * noise): reinserting a selected node's child as one subtree (Meister &
- * Bittner 2018) for half the picks, 28.58-28.59 / 26.85-26.89, and on
- * city_composite at 20 s CPU 53.64 vs 53.54; only whole-subtree moves 28.80;
- * the best of four moves per pick (children, node whole, either child whole)
- * 28.69 / 27.19; accepting cost-raising steps with a Metropolis probability
- * at temperature 0.03-3 times the average node share, 28.64-28.67 /
- * 26.96-27.14 (the more steps accepted the better: all is best); exact
- * 12-leaf treelets on the nodes above 0.5 % of the root area every 20 or 100
- * batches, 28.57-28.59 / 26.88-27.00. A one-off exact 14-leaf pass over every
- * node above 0.1 % of the root area of a converged tree gains 0.1 % (oa_thor
- * 28.598 -> 28.574 in 4 s), and the lowest cost passed inside batches is
- * 0.02 % below the best batch end: the trees are close to optimal for these
- * neighbourhoods. Larger ones do not change that (oa_thor converged at 28.585,
- * each subproblem re-optimized from scratch from binned and sweep SAH, the
- * better kept): every subtree of 1k-2k triangles 0.05 % in total, of 4k-8k
- * 0.02 %, of 16-32 0.007 %; the top of the tree above a cut of 80-4300
- * subtrees, rebuilt over their boxes and optimized, 0.02 % at best. */
+/* Defaults of the insertion optimizer, each measured: core/README.md. */
 #define DEF_RANDOM_MIX 0.5
 #define DEF_STALL_MIX 1.0
 #define DEF_STALL_BATCHES 5

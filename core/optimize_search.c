@@ -16,10 +16,7 @@
  * same answer as the paper's queue keyed on the induced cost (bound c + SA(I))
  * up to ties, with fewer queue entries, and children are prefetched when
  * their parent is queued: on large trees the search is bound by cache misses
- * on nodes. Measured (one thread, C_T = C_I = 1, 400 batches of the default
- * run on ons_reborn from binned SAH, user time of the whole run with loading
- * and building): paper's queue 4.8 s, this bound 4.1-4.3 s, with prefetch
- * 3.1-3.5 s.
+ * on nodes (measured: core/README.md).
  *
  * The queue has no fixed capacity (many identical boxes make it wide); if it
  * cannot grow, the search keeps the best place found so far, which is still a
@@ -28,8 +25,7 @@
  * Ties. Among places of equal cost the queue keeps the first one found, which
  * for a run of identical boxes is the top of the run (a node whose area equals
  * SA(I) is costed but never queued). Putting I there stacks every reinsertion
- * on top of the same run: with the old rule hard_duplicate_10k went from depth
- * 18 to 366 in 300 batches. So when the place found is an inner node N and
+ * on top of the same run (core/README.md: hard_duplicate_10k). So when the place found is an inner node N and
  * the box of (child u I) equals N's box for BOTH children, the search walks
  * down, taking a child by a coin flip from the run's random state, while that
  * holds, and returns the node where it stops. Such a step is an exact tie: I

@@ -48,7 +48,7 @@
       NOSET, NULL, "--converge", "W,EPS",                                                       \
       "stop when the best cost gains less than EPS (relative) over W iterations; EPS 0 = off")  \
     P(EPSILON, "termination.converge.epsilon", PT_NUM, opt.epsilon, 0, 1, 1e-4, PF_HI_OPEN,    \
-      NOSET, NULL, "--converge", NULL, "relative gain under which the run has converged")                                                    \
+      NOSET, NULL, "--converge", NULL, "relative gain under which the run has converged")      \
     O(COST_MODEL, "cost_model", NOSET)                                                           \
     P(CT, "cost_model.ct", PT_NUM, build.cost.ct, 1e-6, 1e6, 1, 0, NOSET, NULL, "--ct", "X",    \
       "SAH cost constant C_T (inner node)")                                                     \
@@ -63,7 +63,7 @@
       SET(render), NULL, "--render", "WxH",                                                     \
       "render before and after optimization at this size and report render statistics")         \
     P(HEIGHT, "render.height", PT_UINT, rp.height, 1, RENDER_MAX_SIDE, 480, 0, SET(render),     \
-      NULL, "--render", NULL, "render height in pixels")                                                             \
+      NULL, "--render", NULL, "render height in pixels")                                        \
     P(SHADOWS, "render.shadows", PT_BOOL, rp.shadows, 0, 1, 1, 0, NOSET, NULL, "--shadows",     \
       "on|off", "shadow rays towards the light")                                                \
     P(TRACER, "render.tracer", PT_ENUM, rp.tracer, 0, RENDER_TRACER_BINARY,                     \

@@ -27,7 +27,7 @@ expect() {
 runner 'echo "CASES 2"; echo "PASS a"; echo "PASS b"'
 expect good_script_passes 0 "2 passed, 0 failed"
 
-# the broken script: exits 1 and prints no FAIL line
+# a broken script: exits 1 and prints no FAIL line
 runner 'echo "CASES 1"; echo "PASS a"; exit 1'
 expect exit1_without_fail_line_fails 1 "FAIL .*t.sh: exited with status 1"
 

@@ -1,5 +1,5 @@
 #!/bin/sh
-# test_bad_input.sh - every bad input of the issue gets its status and a JSON
+# test_bad_input.sh - every kind of bad input gets its status and a JSON
 # error naming the field, the daemon answers the next request, and nothing
 # half-written stays in storage: unknown route 404, wrong method 405 + Allow,
 # malformed JSON 400 + position, unknown field / wrong type / out of range /

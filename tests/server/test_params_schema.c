@@ -45,8 +45,10 @@ static const cJSON *node_at(const cJSON *root, const char *path)
     char buf[128];
     snprintf(buf, sizeof buf, "%s", path);
     const cJSON *n = root;
-    for (char *tok = strtok(buf, "."); tok && n; tok = strtok(NULL, "."))
-        n = cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(n, "properties"), tok);
+    for (char *tok = strtok(buf, "."); tok && n; tok = strtok(NULL, ".")) {
+        const cJSON *props = cJSON_GetObjectItemCaseSensitive(n, "properties");
+        n = cJSON_GetObjectItemCaseSensitive(props, tok);
+    }
     return n;
 }
 
@@ -174,8 +176,8 @@ static int row_ok(const cJSON *root, const param_def *d, char *why, size_t len)
     case PT_VEC3: {
         const cJSON *one = cJSON_GetObjectItemCaseSensitive(n, "oneOf");
         const cJSON *ref = cJSON_GetObjectItemCaseSensitive(cJSON_GetArrayItem(one, 0), "$ref");
-        const cJSON *vec = cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(root, "$defs"),
-                                               "vec3");
+        const cJSON *defs = cJSON_GetObjectItemCaseSensitive(root, "$defs");
+        const cJSON *vec = cJSON_GetObjectItemCaseSensitive(defs, "vec3");
         const cJSON *items = cJSON_GetObjectItemCaseSensitive(vec, "items");
         if (!cJSON_IsString(ref) || strcmp(ref->valuestring, "#/$defs/vec3") ||
             !num_is(vec, "minItems", 3) || !num_is(vec, "maxItems", 3) ||

@@ -1,5 +1,7 @@
 # bvhopt - see README.md. `make` builds, `make test` runs the suite,
-# `make asan` runs it under ASan+UBSan, `make run` runs the demo job.
+# `make asan` runs it under ASan+UBSan, `make fuzz` the fuzz harnesses, `make bench`
+# the evaluation report; `make run` starts the daemon on 127.0.0.1:8080 with its
+# data in ./var (server/server.mk; without server/ it runs a demo job).
 
 CC      ?= cc
 OPT     ?= -O2 -g
@@ -34,8 +36,18 @@ PNG_LIBS   = $(shell pkg-config --libs libpng 2>/dev/null || echo -lpng)
 
 LIB := $(BUILD)/libbvhcore.a
 
+# core's public headers (all but *_internal.h), copied to $(BUILD)/include: the
+# only core headers client/ and server/ are compiled against, so neither can
+# include an internal one (tests/test_layering.sh checks).
+CORE_PUBLIC_H := $(filter-out %_internal.h,$(wildcard core/*.h))
+PUBLIC_INC    := $(CORE_PUBLIC_H:core/%=$(BUILD)/include/%)
+
 .PHONY: all test asan run deps check-deps clean
 all: check-deps $(LIB) $(BUILD)/bvhopt
+
+$(PUBLIC_INC): $(BUILD)/include/%.h: core/%.h
+	@mkdir -p $(@D)
+	cp $< $@
 
 # The daemon's rules (server/server.mk) and the benchmark's (tests/bench/bench.mk)
 # add their targets, Debian packages (DEBS) and pkg-config names (PCS).
@@ -52,9 +64,9 @@ $(BUILD)/core/%.o: core/%.c
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -MMD -MP -c $< -o $@
 
-$(BUILD)/client/%.o: client/%.c
+$(BUILD)/client/%.o: client/%.c | $(PUBLIC_INC)
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(PNG_CFLAGS) $(CLIENT_CFLAGS) -Icore -MMD -MP -c $< -o $@
+	$(CC) $(CFLAGS) $(PNG_CFLAGS) $(CLIENT_CFLAGS) -I$(BUILD)/include -MMD -MP -c $< -o $@
 
 $(BUILD)/bvhopt: $(CLIENT_OBJ) $(LIB)
 	$(CC) $(LDFLAGS) -o $@ $(CLIENT_OBJ) $(LIB) $(CLIENT_LIBS) $(PNG_LIBS) $(LDLIBS)

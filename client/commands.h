@@ -20,9 +20,9 @@ int cmd_status(int argc, char **argv);   /* cmd_status.c */
 int cmd_list(int argc, char **argv);     /* cmd_status.c */
 int cmd_cancel(int argc, char **argv);   /* cmd_status.c */
 int cmd_history(int argc, char **argv);  /* cmd_history.c */
-int cmd_bvh(int argc, char **argv);      /* remote_results.c */
-int cmd_render(int argc, char **argv);   /* remote_results.c */
-int cmd_image(int argc, char **argv);    /* remote_results.c */
+int cmd_bvh(int argc, char **argv);      /* cmd_bvh.c */
+int cmd_render(int argc, char **argv);   /* cmd_render.c */
+int cmd_image(int argc, char **argv);    /* cmd_image.c */
 int cmd_batch(int argc, char **argv);    /* cmd_batch.c */
 
 #endif

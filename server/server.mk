@@ -19,9 +19,10 @@ PCS  += $(SERVER_PCS)
 
 all: $(BUILD)/bvhoptd
 
-$(BUILD)/server/%.o: server/%.c
+$(BUILD)/server/%.o: server/%.c | $(PUBLIC_INC)
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(SERVER_CFLAGS) $(PNG_CFLAGS) -Icore -I$(BUILD)/server -MMD -MP -c $< -o $@
+	$(CC) $(CFLAGS) $(SERVER_CFLAGS) $(PNG_CFLAGS) -I$(BUILD)/include -I$(BUILD)/server -MMD -MP \
+	  -c $< -o $@
 
 # The SQL migrations under schema/ are the single source of both schemas:
 # each is compiled in as a C string.

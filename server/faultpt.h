@@ -11,12 +11,13 @@
  *
  *   upload_chunk     a mesh upload's body chunk was written to tmp/
  *   mesh_renamed     the upload was renamed into meshes/, no row yet
+ *                    (PostgreSQL: its bytes and row are written, not committed)
  *   mesh_committed   the mesh row is committed, the answer not yet sent
  *   job_committed    a submitted job's row is committed, no answer yet
  *   job_claimed      a worker moved a job to running
  *   history_tx       a history batch is inserted, its transaction not committed
- *   result_written   a result file is written to tmp/, not yet renamed
- *   result_renamed   a result file is renamed into results/
+ *   result_written   a result file is written to tmp/, not yet renamed (SQLite)
+ *   result_renamed   a result file is renamed into results/ (SQLite)
  *   finish_tx        the final state is updated, its transaction not committed
  *   job_finished     the final state is committed (the job is `done`)
  */

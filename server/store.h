@@ -131,6 +131,10 @@ typedef int (*hist_each_fn)(void *ctx, const opt_progress *row);
 
 typedef struct store_ops {
     const char *name; /* "sqlite" or "postgresql" (the /metrics label) */
+    /* How long an idle worker waits before it looks at the queue again (a
+     * submission to this daemon wakes it at once; other daemons' are seen by
+     * polling). */
+    double poll_s;
 
     /* Start-up, from main before other threads: connect, create / migrate
      * the schema (refusing a newer version, naming both). 0; -2 with a

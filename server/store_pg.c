@@ -24,6 +24,7 @@
 
 static const char SQL_MESH_BY_ID[] = "SELECT " MESH_COLS " FROM meshes WHERE id = $1";
 static const char SQL_MESH_BY_SHA[] = "SELECT " MESH_COLS " FROM meshes WHERE sha256 = $1";
+static const char SQL_MESH_SHARE[] = "SELECT " MESH_COLS " FROM meshes WHERE id = $1 FOR SHARE";
 static const char SQL_MESH_SEQ[] = "SELECT seq FROM meshes WHERE id = $1";
 static const char SQL_MESH_LIST[] =
     "SELECT " MESH_COLS " FROM meshes WHERE seq > $1 ORDER BY seq LIMIT $2";
@@ -408,17 +409,22 @@ static int p_job_submit(srv_t *s, upload_t *u, mesh_info *mi, const job_new *n,
     if (u) {
         if (mesh_commit(c, u, mi, existed, e))
             goto out;
-    } else {
-        pg_rollback(c);
-        int found = p_mesh_get(s, n->mesh_id, mi);
-        if (found != 1) {
-            if (found < 0)
-                return db_fail(e);
-            return store_seterr(e, 404, "mesh_not_found", "mesh_id", "no mesh with id '%s'",
-                                n->mesh_id);
+    } else { /* FOR SHARE: a concurrent DELETE of the mesh waits for this commit */
+        const char *v[1] = {n->mesh_id};
+        PGresult *r = pg_exec(c, SQL_MESH_SHARE, 1, v, NULL, NULL, 0);
+        if (!r) {
+            db_fail(e);
+            goto out;
         }
-        if (pg_begin(c))
-            return db_fail(e);
+        int found = PQntuples(r) > 0;
+        if (found)
+            row_to_mesh(r, 0, mi);
+        PQclear(r);
+        if (!found) {
+            store_seterr(e, 404, "mesh_not_found", "mesh_id", "no mesh with id '%s'",
+                         n->mesh_id);
+            goto out;
+        }
     }
     PGresult *r = pg_exec(c, SQL_QUEUED, 0, NULL, NULL, NULL, 0);
     if (!r) {
@@ -551,6 +557,7 @@ static int p_blob_open(srv_t *s, const char *id, int kind, store_blob **out)
 
 const store_ops store_pg_ops = {
     .name = "postgresql",
+    .poll_s = 0.25,
     .open = p_open,
     .recover = p_recover,
     .close = p_close,

@@ -373,6 +373,7 @@ static int sq_finish(srv_t *s, const claimed_job *j, const job_final *f, const j
 
 const store_ops store_sqlite_ops = {
     .name = "sqlite",
+    .poll_s = 2.0,
     .open = sq_open,
     .recover = sq_recover,
     .close = sq_close,

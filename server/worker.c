@@ -27,10 +27,6 @@
 #include "store.h"
 #include "util.h"
 
-/* How long an idle worker waits before it looks at the queue again (a
- * submission to this daemon wakes it at once). */
-#define WORKER_POLL_S 0.25
-
 typedef struct worker_arg {
     srv_t *s;
     uint32_t k;
@@ -337,8 +333,9 @@ static void *worker_main(void *arg)
         if (!s->stopping && s->qgen == seen) {
             struct timespec ts;
             clock_gettime(CLOCK_REALTIME, &ts);
-            /* other daemons' submissions are seen by polling: WORKER_POLL_S */
-            long long ns = (long long)ts.tv_nsec + (long long)(WORKER_POLL_S * 1e9);
+            /* other daemons' submissions are seen by polling (store_ops.poll_s) */
+            double wait_s = got < 0 ? 1.0 : s->st->poll_s;
+            long long ns = (long long)ts.tv_nsec + (long long)(wait_s * 1e9);
             ts.tv_sec += (time_t)(ns / 1000000000LL);
             ts.tv_nsec = (long)(ns % 1000000000LL);
             pthread_cond_timedwait(&s->qcond, &s->qmu, &ts);

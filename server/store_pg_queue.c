@@ -12,16 +12,21 @@
 #include "store_pg.h"
 #include "util.h"
 
+/* One statement, one round trip, its own transaction: the oldest queued job
+ * no other claim holds (SKIP LOCKED), its lease, its run row, and a re-run's
+ * old history gone. */
 static const char SQL_CLAIM[] =
     "WITH next AS (SELECT seq FROM jobs WHERE status = 'queued' ORDER BY seq LIMIT 1 "
-    "FOR UPDATE SKIP LOCKED) "
-    "UPDATE jobs j SET status = 'running', started = " PG_NOW_MS ", attempts = j.attempts + 1, "
-    "lease_owner = $1, lease_expires = " PG_NOW_MS " + $2::bigint, iteration = NULL, "
-    "cost = NULL, seconds = NULL FROM next WHERE j.seq = next.seq "
-    "RETURNING j.seq, j.id, j.mesh_id, j.params, j.cancel_requested, j.attempts";
-static const char SQL_CLEAR_HISTORY[] = "DELETE FROM history WHERE job_seq = $1";
-static const char SQL_RUN_BEGIN[] =
-    "INSERT INTO job_runs (job_seq, attempt, owner, started) VALUES ($1, $2, $3, " PG_NOW_MS ")";
+    "FOR UPDATE SKIP LOCKED), "
+    "claimed AS (UPDATE jobs j SET status = 'running', started = " PG_NOW_MS ", "
+    "attempts = j.attempts + 1, lease_owner = $1, lease_expires = " PG_NOW_MS " + $2::bigint, "
+    "iteration = NULL, cost = NULL, seconds = NULL FROM next WHERE j.seq = next.seq "
+    "RETURNING j.seq, j.id, j.mesh_id, j.params, j.cancel_requested, j.attempts), "
+    "run AS (INSERT INTO job_runs (job_seq, attempt, owner, started) "
+    "SELECT seq, attempts, $1, " PG_NOW_MS " FROM claimed), "
+    "old AS (DELETE FROM history h USING claimed WHERE h.job_seq = claimed.seq "
+    "AND claimed.attempts > 1) "
+    "SELECT * FROM claimed";
 static const char SQL_UNCLAIM[] =
     "UPDATE jobs SET status = 'queued', started = NULL, attempts = attempts - 1, "
     "lease_owner = NULL, lease_expires = NULL WHERE seq = $1 AND attempts = $2 "
@@ -79,16 +84,15 @@ int pgq_claim(srv_t *s, claimed_job *j)
 {
     memset(j, 0, sizeof *j);
     pg_conn *c = pg_get(s);
-    if (!c || pg_begin(c))
+    if (!c)
         return -1;
-    char ms[24], a[24], b[24];
+    char ms[24];
     const char *vals[2] = {s->owner, pg_i64(ms, lease_ms(s))};
     PGresult *r = pg_exec(c, SQL_CLAIM, 2, vals, NULL, NULL, 0);
     if (!r)
-        goto fail;
+        return -1;
     if (PQntuples(r) == 0) {
         PQclear(r);
-        pg_rollback(c);
         return 0;
     }
     j->seq = strtoll(PQgetvalue(r, 0, 0), NULL, 10);
@@ -98,19 +102,13 @@ int pgq_claim(srv_t *s, claimed_job *j)
     j->cancel_requested = atoi(PQgetvalue(r, 0, 4));
     j->attempt = atoi(PQgetvalue(r, 0, 5));
     PQclear(r);
-    if (!j->params)
-        goto fail;
-    const char *v2[3] = {pg_i64(a, j->seq), pg_i64(b, j->attempt), s->owner};
-    if ((j->attempt > 1 && pg_cmd(c, SQL_CLEAR_HISTORY, 1, v2) < 0) ||
-        pg_cmd(c, SQL_RUN_BEGIN, 3, v2) < 0 || pg_commit(c))
-        goto fail;
+    if (!j->params) { /* claimed but cannot run it: put it back */
+        pg_fail(SF_OTHER, "out of memory");
+        pgq_unclaim(s, j);
+        return -1;
+    }
     faultpt("job_claimed");
     return 1;
-fail:
-    pg_rollback(c);
-    free(j->params);
-    j->params = NULL;
-    return -1;
 }
 
 int pgq_unclaim(srv_t *s, const claimed_job *j)

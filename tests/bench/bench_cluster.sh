@@ -22,7 +22,11 @@
 #  4. storage of the same job (the 20k sphere, 400 iterations, a 256x192
 #     render with image and heat map) in SQLite + files (data directory after
 #     a clean stop) and in PostgreSQL (pg_total_relation_size of every table,
-#     less the empty schema): bytes and the overhead in %.
+#     less the empty schema): bytes and the overhead in %;
+#  5. a large BVH streamed (../shared/scenes/city_composite.obj, 931k
+#     triangles, when present; optimizer none): GET /bvh?format=binary and the
+#     JSON form from SQLite and from PostgreSQL: seconds (curl) and the
+#     daemon's RSS growth while it streams (sampled every 10 ms).
 BUILD=${BUILD:-build}
 OUT=${OUT:-tests/bench/out}
 QUICK=${QUICK:-0}
@@ -197,6 +201,45 @@ SQJ=$((SQ1 - SQ0))
 OVER=$("$PY" -c "print('%+.1f' % (100.0 * ($PGJ - $SQJ) / $SQJ))")
 log "storage: sqlite $SQJ B, postgresql $PGJ B ($OVER %)"
 
+# --- 5. a large BVH streamed
+CITY=${BVHOPT_SCENES:-$ROOT/../shared/scenes}/city_composite.obj
+BIG=""
+if [ -f "$CITY" ]; then
+    log "large BVH: $CITY"
+    rss_of() { sed -n 's/^VmRSS:[[:space:]]*\([0-9]*\).*/\1/p' "/proc/$1/status"; }
+    stream() { # URL-suffix -> "seconds bytes rss_growth_MB"
+        base=$(rss_of "$SRV_PID")
+        ( peak=$base; while kill -0 "$SRV_PID" 2>/dev/null && [ ! -f "$T/stream.done" ]; do
+              r=$(rss_of "$SRV_PID"); [ "${r:-0}" -gt "$peak" ] && peak=$r; sleep 0.01; done
+          echo "$peak" > "$T/stream.peak" ) &
+        sp=$!
+        out=$(curl -s -o /dev/null -w '%{time_total} %{size_download}' "$U/v1/jobs/$BJ/bvh$1")
+        touch "$T/stream.done"
+        wait $sp
+        rm -f "$T/stream.done"
+        echo "$out $(( ($(cat "$T/stream.peak") - base) / 1024 ))"
+    }
+    big_run() { # daemon options...: "bin_s bin_bytes bin_MB json_s json_bytes json_MB"
+        srv_start big "$@" --workers 1 --quiet --max-triangles 2000000 || exit 1
+        req POST /v1/meshes --data-binary "@$CITY"
+        m=$(jget 'd["id"]')
+        req POST /v1/jobs -H 'Content-Type: application/json' -d "{\"mesh_id\":\"$m\",\"optimizer\":{\"method\":\"none\"}}"
+        BJ=$(jget 'd["id"]')
+        wait_job "$BJ" 600
+        stream "?format=binary" > /dev/null # warm the caches once
+        echo "$(stream "?format=binary") $(stream "")"
+        srv_stop
+        rm -rf "$T/big"
+    }
+    SQB=$(big_run)
+    newdb big
+    PGB=$(big_run --db "$(uri big)")
+    f() { echo "$1" | cut -d' ' -f"$2"; }
+    BIG="| $(basename "$CITY") BVH (931k triangles) from SQLite: binary $(f "$SQB" 2) B in $(f "$SQB" 1) s, JSON $(f "$SQB" 5) B in $(f "$SQB" 4) s | RSS growth while streaming: $(f "$SQB" 3) / $(f "$SQB" 6) MB |
+| the same from PostgreSQL: binary in **$(f "$PGB" 1) s**, JSON in **$(f "$PGB" 4) s** | RSS growth: $(f "$PGB" 3) / $(f "$PGB" 6) MB |"
+    log "large BVH: sqlite $SQB / postgresql $PGB"
+fi
+
 cat > "$REPORT" <<EOF
 ## Several daemons on one PostgreSQL (bench_cluster.sh)
 
@@ -215,5 +258,6 @@ on this machine (Unix socket, fsync off), the daemons on loopback. Command:
 | GET /v1/jobs/{id} through daemon A of its own running job | p50 $GA50, **p99 $GA99**, $RA req/s |
 | storage of one job (mesh 20k triangles, BVH, history, 2 PNGs): SQLite + files | $SQJ bytes |
 | the same in PostgreSQL (all tables and indexes; blobs hold $BLOBS bytes) | $PGJ bytes (**$OVER %**) |
+$BIG
 EOF
 cat "$REPORT"

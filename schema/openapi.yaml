@@ -26,8 +26,12 @@ info:
     - Lists are oldest first and paginated with `limit` and the cursor `after` (the `next`
       member of the previous page).
     - Server caps are daemon flags (`bvhoptd --help`) and are reported in every job (`limits`).
-    - Jobs that were running when the daemon stopped or died are marked `interrupted`
-      (never re-queued); queued jobs stay queued across restarts.
+    - Jobs that were running when the daemon stopped (SIGTERM) are marked `interrupted`;
+      a job whose daemon died (its lease expired) is re-queued while `attempts <
+      max_attempts`, else `interrupted` (schema/README.md, "Leases and attempts"); queued
+      jobs stay queued across restarts.
+    - Storage: SQLite + files under `--data` (the default) or PostgreSQL (`--db`), shared
+      by any number of daemons; every daemon answers every route for every job.
     - Requests over the body caps are refused with 413 before the body is read when the
       client sends `Expect: 100-continue` or announces a Content-Length over 16 MiB; smaller
       bodies are read and dropped, then answered (closing a connection while a body still
@@ -35,7 +39,9 @@ info:
       read and dropped until its end (or the connection is closed 16 MiB past the cap).
     - Storage failures are 5xx: 507 insufficient_storage when the disk holding the data
       directory is full, 500 storage (read-only, I/O error) otherwise; 503 database_busy
-      with Retry-After when the database stays locked.
+      with Retry-After when the database stays locked, 503 database_unavailable with
+      Retry-After while the PostgreSQL server cannot be reached (the daemon reconnects
+      with backoff).
     - Connections (`--conn-timeout S`, default 30): a request's headers must arrive within S
       seconds of the connection's start or of its previous request; a body must keep
       arriving at 1 KiB/s or more per S-second window; idle connections close after S
@@ -286,7 +292,7 @@ paths:
             application/json:
               schema: {$ref: "./error.schema.json"}
         "503":
-          description: shutting down or database busy (Retry-After)
+          description: shutting down, database busy or unreachable (Retry-After)
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}

@@ -193,13 +193,35 @@ pg_conn *pg_get(srv_t *s)
 
 PGconn *pg_handle(pg_conn *c) { return c->db; }
 
+static int ok_status(const PGresult *r)
+{
+    ExecStatusType st = r ? PQresultStatus(r) : PGRES_FATAL_ERROR;
+    return st == PGRES_COMMAND_OK || st == PGRES_TUPLES_OK;
+}
+
 PGresult *pg_exec(pg_conn *c, const char *sql, int n, const char *const *vals, const int *lens,
                   const int *fmts, int binary)
 {
+    int idle = PQtransactionStatus(c->db) == PQTRANS_IDLE;
     PGresult *r = PQexecParams(c->db, sql, n, NULL, vals, lens, fmts, binary);
-    ExecStatusType st = r ? PQresultStatus(r) : PGRES_FATAL_ERROR;
-    if (st == PGRES_COMMAND_OK || st == PGRES_TUPLES_OK)
+    if (ok_status(r))
         return r;
+    /* A connection found dead (the server restarted since its last use) is
+     * reopened at once and a plain read outside a transaction is sent again:
+     * it cannot have changed anything. A write is not repeated (it may have
+     * been done before the connection died): it fails, and its caller
+     * retries or answers 503. */
+    if (idle && PQstatus(c->db) != CONNECTION_OK && !strncmp(sql, "SELECT ", 7)) {
+        PQreset(c->db);
+        if (PQstatus(c->db) == CONNECTION_OK) {
+            PQsetNoticeProcessor(c->db, notice_quiet, NULL);
+            util_log("db: reconnected after a broken connection");
+            PQclear(r);
+            r = PQexecParams(c->db, sql, n, NULL, vals, lens, fmts, binary);
+            if (ok_status(r))
+                return r;
+        }
+    }
     int kind = classify(c->db, r);
     char msg[300];
     pg_scrub(r ? PQresultErrorMessage(r) : PQerrorMessage(c->db), msg, sizeof msg);

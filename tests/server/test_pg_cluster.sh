@@ -183,14 +183,15 @@ done
 bad=""
 for id in $R; do
     req GET "/v1/jobs/$id/history"
-    [ "$(jget 'len(d["history"]) == '$((ITERS * 2 + 1))' and [h["iteration"] for h in d["history"]] == list(range('$((ITERS * 2 + 1))'))')" = true ] || bad="$bad $id"
+    [ "$(jget 'len(d["history"]) == '$((ITERS * 2 + 1))' and [h["iteration"] for h in d["history"]] == list(range('$((ITERS * 2 + 1))'))')" = true ] ||
+        bad="$bad $id(missing: $(jget 'sorted(set(range('$((ITERS * 2 + 1))')) - set(h["iteration"] for h in d["history"]))' | cut -c1-80))"
 done
 [ -z "$bad" ] && pass pgc_restart_histories_complete || fail pgc_restart_histories_complete "$bad"
 for n in $SURVIVORS; do
     eval "U=\$U_$n"
     req GET /healthz
 done
-grep -q "db: connected again" "$T/a.log" "$T/b.log" "$T/c.log" && pass pgc_reconnected_logged ||
+grep -qE "db: (connected again|reconnected)" "$T/a.log" "$T/b.log" "$T/c.log" && pass pgc_reconnected_logged ||
     fail pgc_reconnected_logged "no reconnect line"
 alive=1
 for n in $SURVIVORS; do eval "kill -0 \$PID_$n" 2>/dev/null || alive=0; done

@@ -205,6 +205,8 @@ static void write_render_stats(json_out *j, const char *key, const render_stats 
     json_key(j, "diffuse_nodes_per_ray"), json_num(j, s->diffuse_nodes_per_ray);
     json_key(j, "diffuse_tris_per_ray"), json_num(j, s->diffuse_tris_per_ray);
     json_key(j, "sah_cost"), json_num(j, s->sah_cost);
+    json_key(j, "wide_cost"), json_num(j, s->wide_cost);
+    json_key(j, "wide_width"), json_uint(j, s->wide_width);
     json_key(j, "tracer"), json_str(j, s->tracer ? s->tracer : "");
     json_key(j, "shadow_tracer"), json_str(j, s->shadow_tracer ? s->shadow_tracer : "");
     write_walks(j, s->walk, 0);
@@ -393,6 +395,8 @@ void job_write_json(json_out *j, const mesh_t *m, const job_params *p, const job
             json_num(j, pct_change(r->before.nodes_per_ray, r->after.nodes_per_ray));
         json_key(j, "tris_per_ray_change_pct"),
             json_num(j, pct_change(r->before.tris_per_ray, r->after.tris_per_ray));
+        json_key(j, "wide_cost_change_pct"),
+            json_num(j, pct_change(r->before.wide_cost, r->after.wide_cost));
         write_gains(j, &r->before, &r->after);
         json_obj_end(j);
     } else if (r->render_error[0]) {

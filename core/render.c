@@ -578,6 +578,8 @@ int render_run(const mesh_t *m, const bvh_t *t, const render_params *p, render_s
     if ((rc = trace_bvh_build_layout(&tb, t, m, layouts, err, errlen)))
         goto out;
     st->trace_bytes = trace_bvh_bytes(&tb);
+    st->wide_width = !fast ? 0 : tb.n8 ? 8 : tb.n4 ? 4 : 0;
+    st->wide_cost = st->wide_width ? trace_bvh_wide_cost(&tb, (int)st->wide_width) : NAN;
     uint32_t nv = 0;
     if ((rc = render_pick_views(m, &tb, p, views, &nv, err, errlen)))
         goto out;

@@ -126,6 +126,9 @@ typedef struct render_stats {
     double shadow_nodes_per_ray, shadow_tris_per_ray;
     double diffuse_nodes_per_ray, diffuse_tris_per_ray;
     double sah_cost;                    /* bvh_cost with C_T = C_I = 1 */
+    double wide_cost;                   /* the fast walk's wide tree under its cost model
+                                           (trace_bvh_wide_cost); NAN without the fast walk */
+    uint32_t wide_width;                /* its width (8 or 4; 0 without) */
     uint32_t threads, repeats;
     size_t trace_bytes;                 /* traversal layout the render built (trace_bvh_bytes) */
     const char *tracer;                 /* the walk primary rays got (trace_walk_kind):

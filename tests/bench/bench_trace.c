@@ -162,16 +162,32 @@ static int cmd_run(const char *path, const char *rays_path, int reps, double wor
         fprintf(stderr, "bench_trace: %s: %s\n", path, err);
         goto out;
     }
-    bench_rec("gain_tree", "scene=%s tris=%u budget=%.3g iterations=%llu opt_sec=%.6g "
-              "sah_binned=%.9g sah_opt=%.9g stop=%s", name, m.ntris, budget,
-              (unsigned long long)orr.iterations, orr.seconds, bvh_cost(&trees[0], BVH_COST_DEFAULT),
-              bvh_cost(&trees[2], BVH_COST_DEFAULT), orr.stop_reason ? orr.stop_reason : "none");
     static const char *tree_names[NTREES] = {"binned_leaf1", "binned_collapse4", "optimized"};
     for (int ti = 0; ti < NTREES; ti++)
         if (trace_bvh_build(&tbs[ti], &trees[ti], &m, err, sizeof err)) {
             fprintf(stderr, "bench_trace: %s: %s\n", path, err);
             goto out;
         }
+    /* the wide trees' own cost: the default (DP) collapse, and the greedy one */
+    int width = tbs[0].n8 ? 8 : 4;
+    double greedy[NTREES];
+    for (int ti = 0; ti < NTREES; ti += 2) {
+        trace_bvh g;
+        if (trace_bvh_build_layout(&g, &trees[ti], &m, TRACE_LAYOUT_ALL | TRACE_LAYOUT_GREEDY, err,
+                                   sizeof err)) {
+            fprintf(stderr, "bench_trace: %s: %s\n", path, err);
+            goto out;
+        }
+        greedy[ti] = trace_bvh_wide_cost(&g, width);
+        trace_bvh_free(&g);
+    }
+    bench_rec("gain_tree", "scene=%s tris=%u budget=%.3g iterations=%llu opt_sec=%.6g "
+              "sah_binned=%.9g sah_opt=%.9g stop=%s width=%d wide_binned=%.9g wide_opt=%.9g "
+              "greedy_binned=%.9g greedy_opt=%.9g", name, m.ntris, budget,
+              (unsigned long long)orr.iterations, orr.seconds, bvh_cost(&trees[0], BVH_COST_DEFAULT),
+              bvh_cost(&trees[2], BVH_COST_DEFAULT), orr.stop_reason ? orr.stop_reason : "none",
+              width, trace_bvh_wide_cost(&tbs[0], width), trace_bvh_wide_cost(&tbs[2], width),
+              greedy[0], greedy[2]);
     int npaths = tbs[0].n8 ? 3 : 2; /* fast4: the 4-wide path when the fast one is 8-wide */
     /* Timing samples: every tree and path in turn within each repetition, so
      * the gain binned -> optimized compares samples taken side by side. */

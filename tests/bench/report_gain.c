@@ -65,7 +65,9 @@ void rep_gain(FILE *f, const db *d)
             "each camera hit one diffuse bounce ray (cosine-weighted, seeded) and one shadow "
             "ray to the view's light. Trees: binned SAH with one triangle per leaf, and the "
             "same tree optimized by insertion with the default parameters for %s s (wall "
-            "time; C_T = C_I = 1). *gain* = time binned -> optimized in %% (+ = faster), "
+            "time; C_T = C_I = 1). *wide cost*: the fast walk's tree under its cost model "
+            "(`core/trace.h`, TRACE_WIDE8_COST_*), collapsed by the dynamic program (the "
+            "default) and, in brackets, greedily. *gain* = time binned -> optimized in %% (+ = faster), "
             "median [min, max] over %s repetitions, each repetition timing both trees side by "
             "side (CPU time of the tracing thread). Work per ray: *robust* = inner nodes "
             "whose child boxes were tested, *fast* = wide nodes visited (`%s`); tris = "
@@ -74,10 +76,11 @@ void rep_gain(FILE *f, const db *d)
             "`rtcIntersect1` / `rtcOccluded1` on the same rays (its own BVH, quality MEDIUM).\n\n",
             db_meta(d, "rays", "?"), db_meta(d, "gain_budget", "?"), db_meta(d, "reps", "?"),
             w ? rec_get(w, "kind") : "?");
-    fprintf(f, "| scene | triangles | views (inside) | rays | SAH binned -> optimized | "
+    fprintf(f, "| scene | triangles | views (inside) | rays | SAH binned -> optimized | wide "
+               "cost binned -> optimized (greedy collapse) | "
                "robust gain %% | robust nodes/ray | fast gain %% | fast nodes/ray | fast "
                "tris/ray | target | Embree Mrays/s | optimized fast / Embree |\n"
-               "|---|---:|---|---:|---|---:|---:|---:|---:|---:|---|---:|---:|\n");
+               "|---|---:|---|---:|---|---|---:|---:|---:|---:|---:|---|---:|---:|\n");
     char b[12][96];
     for (size_t i = 0; i < ns; i++) {
         const rec *gt = db_first(d, "gain_tree", "scene", sc[i], NULL);
@@ -94,10 +97,15 @@ void rep_gain(FILE *f, const db *d)
         int met = gf.med >= 0.8 * gr.med - 2.0 && (!(rn <= -10.0) || gf.med > 0);
         double s0 = gt ? rec_num(gt, "sah_binned") : NAN, s1 = gt ? rec_num(gt, "sah_opt") : NAN;
         snprintf(b[0], 96, "%.2f -> %.2f (%+.1f %%)", s0, s1, 100.0 * (s1 - s0) / s0);
+        double w0 = gt ? rec_num(gt, "wide_binned") : NAN, w1 = gt ? rec_num(gt, "wide_opt") : NAN;
+        char wc[96];
+        snprintf(wc, sizeof wc, "%.2f -> %.2f (%+.1f %%) (%.2f -> %.2f)", w0, w1,
+                 100.0 * (w1 - w0) / w0, gt ? rec_num(gt, "greedy_binned") : NAN,
+                 gt ? rec_num(gt, "greedy_opt") : NAN);
         snprintf(b[1], 96, "%.0f (%.0f)", rv ? rec_num(rv, "views") : NAN,
                  rv ? rec_num(rv, "inside") : NAN);
-        fprintf(f, "| %s | %.0f | %s | %.0f | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", sc[i],
-                tr ? rec_num(tr, "tris") : NAN, b[1], nrays, b[0], fmt_gain(b[2], 96, gr),
+        fprintf(f, "| %s | %.0f | %s | %.0f | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n",
+                sc[i], tr ? rec_num(tr, "tris") : NAN, b[1], nrays, b[0], wc, fmt_gain(b[2], 96, gr),
                 fmt_pct(b[3], 96, rn), fmt_gain(b[4], 96, gf), fmt_pct(b[5], 96, fnod),
                 fmt_pct(b[6], 96, ftri), gr.n && gf.n ? (met ? "met" : "**missed**") : "-",
                 fmt_num(b[7], 96, nrays / e / 1e6, 2), fmt_ratio(b[8], 96, e, of));

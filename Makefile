@@ -19,8 +19,12 @@ ifeq ($(NATIVE),1)
 CFLAGS  += -march=native
 endif
 
-# Debian packages the project needs, and the pkg-config names that prove them.
+# Debian packages the project needs to build and run (DEBS, with the
+# pkg-config names that prove them), and those only the tests need
+# (TEST_DEBS: servers, tools, the browser): `make run` installs the first,
+# `make test` / `make asan` both (check-deps below).
 DEBS    := pkg-config libpng-dev zlib1g-dev
+TEST_DEBS :=
 PCS     := libpng
 
 CORE_SRC   := $(wildcard core/*.c)
@@ -106,9 +110,10 @@ deps:
 	  echo "deps: run: sudo apt-get install -y$$missing"; exit 1; \
 	fi
 
+NEED_DEBS = $(DEBS) $(if $(filter test asan,$(MAKECMDGOALS)),$(TEST_DEBS))
 check-deps:
-	@{ pkg-config --exists $(PCS) && dpkg -s $(DEBS) >/dev/null; } 2>/dev/null || \
-	  $(MAKE) --no-print-directory deps
+	@{ pkg-config --exists $(PCS) && dpkg -s $(NEED_DEBS) >/dev/null; } 2>/dev/null || \
+	  $(MAKE) --no-print-directory deps DEBS="$(NEED_DEBS)"
 
 clean:
 	rm -rf build build-asan tests/bench/out

@@ -12,8 +12,8 @@ SERVER_OBJ    := $(SERVER_SRC:%.c=$(BUILD)/%.o)
 SERVER_CFLAGS  = $(shell pkg-config --cflags $(SERVER_PCS) 2>/dev/null)
 SERVER_LIBS    = $(shell pkg-config --libs $(SERVER_PCS) 2>/dev/null || echo -lmicrohttpd -lcjson -lsqlite3 -lnettle -lpq)
 
-DEBS += libmicrohttpd-dev libcjson-dev libsqlite3-dev nettle-dev curl python3 python3-jsonschema \
-        python3-yaml sqlite3 libpq-dev postgresql nginx chromium \
+DEBS += libmicrohttpd-dev libcjson-dev libsqlite3-dev nettle-dev libpq-dev
+TEST_DEBS += curl python3 python3-jsonschema python3-yaml sqlite3 postgresql nginx chromium \
         chromium-driver python3-selenium
 PCS  += $(SERVER_PCS)
 

@@ -20,7 +20,7 @@ TINYOBJ_LIBS   = $(shell pkg-config --libs tinyobjloader 2>/dev/null || echo -lt
 QUICK ?= 0
 
 .PHONY: bench bench-bins
-bench: DEBS += $(BENCH_DEBS)
+bench: DEBS += $(BENCH_DEBS) $(TEST_DEBS)
 bench:
 	@$(MAKE) --no-print-directory deps DEBS="$(DEBS)"
 	@$(MAKE) --no-print-directory bench-bins

@@ -264,19 +264,35 @@ static int make_wide_packs(trace_bvh *tb, wide_ctx *wc, const wide_kind *wk, uin
     return BVH_OK;
 }
 
+/* The terms of the wide cost model (trace_bvh_wide_cost) of a tree being
+ * made: SA of the inner nodes, SA x packs and SA x triangles of the leaves. */
+static void cost_terms(double *acc, const wide_ent *e, int leaf, int lanes)
+{
+    double a = box_area(e->box);
+    if (!leaf) {
+        acc[0] += a;
+    } else if (e->num) {
+        acc[1] += a * (double)(e->num / (uint32_t)lanes + (e->num % (uint32_t)lanes != 0));
+        acc[2] += a * (double)e->num;
+    }
+}
+
 /* Collapses the binary tree into a wk->width-wide one: each wide node opens
  * its binary subtree, replacing the entry of largest area that is not a wide
- * leaf by its two children until there are `width` entries. */
+ * leaf by its two children until there are `width` entries. With acc, only
+ * adds the tree's cost terms (cost_terms) to acc[0..2] and writes nothing. */
 static int build_wide(trace_bvh *tb, const wide_ctx *wc, const wide_kind *wk, uint32_t *root_ref,
-                      uint32_t *root_cnt, uint32_t *count, uint32_t *depth, char *err,
-                      size_t errlen)
+                      uint32_t *root_cnt, uint32_t *count, uint32_t *depth, double *acc,
+                      char *err, size_t errlen)
 {
     const int width = wk->width;
     wide_ent root = wide_root(tb, wc->sub);
     *depth = 1;
     *count = 0;
+    if (acc)
+        cost_terms(acc, &root, wide_is_leaf(&root, wk), wk->lanes);
     if (wide_is_leaf(&root, wk)) {
-        *root_ref = leaf_ref(tb, wk, &root);
+        *root_ref = acc ? 0 : leaf_ref(tb, wk, &root);
         *root_cnt = root.num;
         return BVH_OK;
     }
@@ -320,6 +336,14 @@ static int build_wide(trace_bvh *tb, const wide_ctx *wc, const wide_kind *wk, ui
                 return bvh_seterr(err, errlen, BVH_ENOMEM, "out of memory building the wide layout");
             }
             st = ns;
+        }
+        if (acc) {
+            for (int k = 0; k < ne; k++)
+                cost_terms(acc, &e[k], wide_is_leaf(&e[k], wk), wk->lanes);
+            for (int k = ne; k-- > 0;)
+                if (!wide_is_leaf(&e[k], wk))
+                    st[sp++] = (wide_item){e[k].ref, (*count)++, it.depth + 1};
+            continue;
         }
         for (int k = 0; k < width; k++)
             wide_set(tb, width, it.widx, k, NULL, TRACE_LEAF, 0);
@@ -386,10 +410,10 @@ static int build_one_greedy(trace_bvh *tb, wide_ctx *wc, const wide_kind *wk, ch
         tb->n4 = nodes;
     if (w8)
         rc = build_wide(tb, wc, wk, &tb->root8_ref, &tb->root8_cnt, &tb->n8count, &tb->depth8,
-                        err, errlen);
+                        NULL, err, errlen);
     else
         rc = build_wide(tb, wc, wk, &tb->root4_ref, &tb->root4_cnt, &tb->n4count, &tb->depth4,
-                        err, errlen);
+                        NULL, err, errlen);
     if (rc)
         return rc;
     int ok;
@@ -671,6 +695,8 @@ static int build_one_dp(trace_bvh *tb, const wide_ctx *wc, int width,
     dp_tab d = {0};
     wide_model_of(width, model, &d.wm);
     int w8 = width == 8, rc = dp_solve(tb, wc, &d);
+    free(d.cost); /* the choices (pick) are all the emission needs */
+    d.cost = NULL;
     uint32_t rref, rcnt, count, depth;
     if (!rc) {
         if (w8)
@@ -700,6 +726,20 @@ static int build_one_dp(trace_bvh *tb, const wide_ctx *wc, int width,
     return rc ? bvh_seterr(err, errlen, rc, "out of memory building the wide layout") : BVH_OK;
 }
 
+/* The cost (trace_bvh_wide_cost) the greedy collapse would give, without
+ * making it; +inf when out of memory. */
+static double greedy_dry_cost(trace_bvh *tb, const wide_ctx *wc, const wide_kind *wk)
+{
+    wide_model wm;
+    wide_model_of(wk->width, NULL, &wm);
+    double acc[3] = {0, 0, 0}, ra = box_area(tb->root_box);
+    uint32_t ref, cnt, count, depth;
+    if (build_wide(tb, wc, wk, &ref, &cnt, &count, &depth, acc, NULL, 0))
+        return HUGE_VAL;
+    double sum = wm.node * acc[0] + wm.pack * acc[1] + wm.tri * acc[2];
+    return sum > 0.0 ? sum / ra : 0.0;
+}
+
 int trace_collapse_wide(trace_bvh *tb, const unsigned char *swapped, int width, int greedy,
                         const trace_wide_model *model, char *err, size_t errlen)
 {
@@ -720,14 +760,17 @@ int trace_collapse_wide(trace_bvh *tb, const unsigned char *swapped, int width, 
         /* The greedy tree as well, kept when the model says it is cheaper:
          * its leaf merging (merge_leaves) joins leaves of different binary
          * subtrees, which the dynamic program cannot (deep chains over
-         * nearly nested boxes, e.g. piles of identical triangles). Not with
-         * a caller's model: that is for measuring the DP itself. */
+         * nearly nested boxes, e.g. piles of identical triangles). Built
+         * only when a dry run of it costs less (rare), so it does not add to
+         * the peak memory. Not with a caller's model: that is for measuring
+         * the DP itself. */
         trace_bvh g = *tb;
         if (width == 8)
             g.n8 = NULL, g.p8 = NULL, g.n8count = g.p8count = 0;
         else
             g.n4 = NULL, g.p4 = NULL, g.n4count = g.p4count = 0;
-        if (!rc && !model && build_one_greedy(&g, &wc, wk, err, errlen) == BVH_OK &&
+        if (!rc && !model && greedy_dry_cost(tb, &wc, wk) < trace_bvh_wide_cost(tb, width) &&
+            build_one_greedy(&g, &wc, wk, err, errlen) == BVH_OK &&
             trace_bvh_wide_cost(&g, width) < trace_bvh_wide_cost(tb, width)) {
             trace_bvh t = *tb;
             *tb = g;

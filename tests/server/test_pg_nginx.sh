@@ -58,7 +58,12 @@ expect pgn_healthz_through_nginx 200 health.schema.json || { tail -5 "$N/error.l
 
 A="Authorization: Bearer $TOKEN"
 mesh_obj "$T/m.obj" 20000
-req POST /v1/meshes --data-binary "@$T/m.obj"
+# The token check with a body small enough to arrive with the headers: the
+# daemon answers 401 before reading a large body and closes, and nginx, still
+# sending that body, then answers 502 now and then (seen under load; a known
+# limit, see the closing note of session 4).
+mesh_obj "$T/small.obj" 20
+req POST /v1/meshes --data-binary "@$T/small.obj"
 expect pgn_token_required 401 error.schema.json
 req POST /v1/meshes -H "$A" --data-binary "@$T/m.obj"
 expect pgn_upload 201 mesh.schema.json

@@ -12,6 +12,7 @@
 
 #include "camera.h"
 #include "err.h"
+#include "service_limits.h"
 #include "trace.h"
 
 #define TILE 16
@@ -546,9 +547,9 @@ int render_run(const mesh_t *m, const bvh_t *t, const render_params *p, render_s
         memset(heat, 0, sizeof *heat);
     if (!m || !t || !p)
         return bvh_seterr(err, errlen, BVH_EINVAL, "render: missing argument");
-    if (p->width < 1 || p->height < 1 || p->width > 16384 || p->height > 16384)
-        return bvh_seterr(err, errlen, BVH_EINVAL, "render: size %ux%u is not in [1, 16384]",
-                          p->width, p->height);
+    if (p->width < 1 || p->height < 1 || p->width > RENDER_MAX_SIDE || p->height > RENDER_MAX_SIDE)
+        return bvh_seterr(err, errlen, BVH_EINVAL, "render: size %ux%u is not in [1, %d]",
+                          p->width, p->height, RENDER_MAX_SIDE);
     uint32_t nthreads = p->threads ? p->threads : 1, repeats = p->repeats ? p->repeats : 1;
     if (nthreads > 256 || repeats > 1000)
         return bvh_seterr(err, errlen, BVH_EINVAL, "render: threads must be <= 256, repeats <= 1000");

@@ -197,7 +197,7 @@ void rep_table5(FILE *f, const db *d)
         "Peak RSS = `ru_maxrss` after the load; *+load* = that peak minus the resident set "
         "just before the load, taken after a one-triangle warm-up load in the same process "
         "(both loaders), which is what the limit is checked against. *limit* = file size + "
-        "1.5 x the stored mesh (issue #2).\n\n",
+        "1.5 x the stored mesh (the loader's memory budget).\n\n",
         db_meta(d, "load_reps", "?"));
     fprintf(f, "| scene | MB | ours MB/s | tinyobj MB/s | ours / tinyobj | ours peak MB (+load) | "
                "tinyobj peak MB (+load) | mesh MB | limit MB | ours +load within limit |\n"

@@ -71,7 +71,7 @@ void rep_gain(FILE *f, const db *d)
             "median [min, max] over %s repetitions, each repetition timing both trees side by "
             "side (CPU time of the tracing thread). Work per ray: *robust* = inner nodes "
             "whose child boxes were tested, *fast* = wide nodes visited (`%s`); tris = "
-            "triangle tests. *target* (issue 13): fast gain >= 0.8 x binary gain - 2 points, "
+            "triangle tests. *target*: fast gain >= 0.8 x binary gain - 2 points, "
             "and positive wherever the binary nodes/ray fall by 10 %% or more. Embree: "
             "`rtcIntersect1` / `rtcOccluded1` on the same rays (its own BVH, quality MEDIUM).\n\n",
             db_meta(d, "rays", "?"), db_meta(d, "gain_budget", "?"), db_meta(d, "reps", "?"),

@@ -263,7 +263,7 @@ void rep_figures(FILE *f, const db *d, const char *outdir)
     }
 }
 
-/* Reference targets of issue #3 (final SAH cost at most, within seconds);
+/* Reference targets of the optimizer (final SAH cost at most, within seconds);
  * shown next to the measured costs, labelled as targets. */
 static const struct {
     const char *scene;
@@ -343,10 +343,10 @@ void rep_table2(FILE *f, const db *d)
     fprintf(f,
             "\nFixed time budgets (insertion from binned SAH, defaults but no convergence stop "
             "and no iteration cap, time limit %s s): best cost reached after 1 s, 3 s and 10 s. "
-            "*target*: the final cost issue #3 asks for (a reference number from the issue, not "
+            "*target*: the reference final cost set for the optimizer (a reference number, not "
             "measured here) and its time.\n\n",
             db_meta(d, "budget", "?"));
-    fprintf(f, "| scene | triangles | initial | 1 s | 3 s | 10 s | iterations | target (issue #3) "
+    fprintf(f, "| scene | triangles | initial | 1 s | 3 s | 10 s | iterations | target "
                "|\n|---|---:|---:|---:|---:|---:|---:|---|\n");
     for (size_t i = 0; i < ns; i++) {
         const rec *o = db_first(d, "opt", "scene", sc[i], "run", "budget", NULL);

@@ -70,7 +70,7 @@ real() { [ -r "$SCENES/$1.obj" ] && echo "$SCENES/$1.obj"; }
 
 GEN_OK=1
 "$BUILD/bvhopt" gen --help >/dev/null 2>&1 || GEN_OK=0
-GEN_ALL=""     # the generated scenes of issue 7: 10k, 100k, 1m of each kind
+GEN_ALL=""     # the generated scenes: 10k, 100k, 1m of each kind
 SCALE_SET=""   # Table 6: every kind of SCALE_KINDS at every size of SCALE_SIZES
 if [ $GEN_OK = 1 ]; then
     for size in 10k 100k 1m; do

@@ -301,6 +301,10 @@ if command -v wrk >/dev/null 2>&1 && [ -x "$BUILD/bvhoptd" ]; then
             echo "bench: written to $OUT/service_cluster.md" >&2 ||
             echo "bench: the PostgreSQL service section failed" >&2
     fi
+    echo "bench: event streams (100 open while 2 workers run, about 20 s)" >&2
+    BUILD="$BUILD" OUT="$OUT" QUICK="$QUICK" sh tests/bench/bench_events.sh >/dev/null &&
+        echo "bench: written to $OUT/service_events.md" >&2 ||
+        echo "bench: the event stream section failed" >&2
     echo "bench: done in $(fmt_s "$(elapsed)") (load average now: $(cut -d' ' -f1-3 /proc/loadavg))" >&2
 else
     echo "bench: wrk or $BUILD/bvhoptd missing: service section skipped" >&2

@@ -104,8 +104,6 @@
     function draw(series) {
       while (svg.lastChild !== title) svg.removeChild(svg.lastChild);
       BV.clear(legend);
-      var all = [];
-      series.forEach(function (sr) { all = all.concat(sr.points.length ? [sr.points[0]] : []); });
       var xlo = Infinity, xhi = -Infinity, ylo = Infinity, yhi = -Infinity, n = 0;
       series.forEach(function (sr) {
         sr.points.forEach(function (p) {

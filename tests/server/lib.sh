@@ -21,7 +21,22 @@ SCHEMA_LIST="$T/schema-list"
 : > "$SCHEMA_LIST"
 NDOC=0
 
+# STOP_PIDS: processes that must stop their own children (an nginx master:
+# SIGKILL would leave its workers running, listening); they get SIGTERM and
+# up to 2 s before everything left gets SIGKILL.
+STOP_PIDS=""
 cleanup() {
+    if [ -n "$STOP_PIDS" ]; then
+        for p in $STOP_PIDS; do kill -TERM "$p" 2>/dev/null; done
+        i=0
+        while [ $i -lt 20 ]; do
+            alive=0
+            for p in $STOP_PIDS; do kill -0 "$p" 2>/dev/null && alive=1; done
+            [ $alive = 0 ] && break
+            sleep 0.1
+            i=$((i + 1))
+        done
+    fi
     for p in $PIDS; do kill -9 "$p" 2>/dev/null; done
     wait 2>/dev/null
     if [ -n "$BVHOPTD_TEST_KEEP" ]; then echo "kept $T" >&2; else rm -rf "$T"; fi

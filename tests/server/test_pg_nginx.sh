@@ -50,6 +50,7 @@ EOF
 chmod 755 "$N"
 "$NGINX" -p "$N" -e "$N/error.log" -c "$N/nginx.conf" 2>>"$N/error.log" &
 PIDS="$PIDS $!"
+STOP_PIDS="$STOP_PIDS $!" # SIGTERM first: its worker must go too
 U="http://127.0.0.1:$PN"
 i=0
 until curl -s -o /dev/null "$U/healthz" || [ $i -gt 100 ]; do i=$((i + 1)); sleep 0.05; done

@@ -384,16 +384,28 @@ int render_views_pick(const mesh_t *m, const trace_bvh *tb, uint32_t n, double f
         free(p.seen);
         return bvh_seterr(err, errlen, BVH_ENOMEM, "render: out of memory picking views");
     }
-    /* 1. from outside: how much of the scene shows, and which side of its
-     * faces (the hull's outer side when the scene is an enclosure) */
+    /* 1. from outside, along the six axes: does the scene show a hull on
+     * most sides, and which side of its faces does that hull show */
     uint64_t fronts = 0, backs = 0;
-    for (uint32_t k = 0; k < RENDER_OUTSIDE_PROBES; k++) {
+    uint32_t hulls = 0;
+    size_t seenbytes = (size_t)m->ntris / 8 + 1;
+    for (uint32_t k = 0; k < 6; k++) {
         render_view v;
-        outside_view(&p, k, RENDER_OUTSIDE_PROBES, fov_deg, w, h, &v);
-        if (!grid_probe(&p, v.eye, v.target, v.up, v.fov_deg, w, h, RENDER_HULL_GRID, &g[0]))
-            fronts += g[0].sides[1], backs += g[0].sides[2];
+        double dir[3] = {0, 0, 0};
+        dir[k / 2] = k % 2 ? -1.0 : 1.0;
+        memset(p.seen, 0, seenbytes);
+        p.nseen = 0;
+        camera_fit_view(m, dir, fov_deg, w, h, v.eye, v.target, v.up);
+        if (grid_probe(&p, v.eye, v.target, v.up, fov_deg, w, h, RENDER_HULL_GRID, &g[0]))
+            continue;
+        uint32_t hits = g[0].sides[1] + g[0].sides[2];
+        if (hits && (double)p.nseen <= RENDER_HULL_SHARE * hits) {
+            hulls++;
+            fronts += g[0].sides[1];
+            backs += g[0].sides[2];
+        }
     }
-    int enclosure = fronts + backs > 0 && (double)p.nseen <= RENDER_HULL_SHARE * (fronts + backs);
+    int enclosure = hulls >= RENDER_HULL_SIDES;
     p.open = fronts >= backs ? 2 : 1; /* an enclosure's open space faces away from outside */
     free(p.seen);
     p.seen = NULL;

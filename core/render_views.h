@@ -2,14 +2,17 @@
  * several views placed automatically in free space that sees geometry, each
  * with a light that lights what its eye sees.
  *
- * The scene is first seen from RENDER_OUTSIDE_PROBES outside views (those
- * below) on a grid RENDER_HULL_GRID rays wide. When the distinct triangles
- * they hit are at most RENDER_HULL_SHARE of their hits (each triangle seen
- * is hit by 20 rays or more), the scene may be an enclosure (a game map
- * inside its sky box, a closed room): the outside sees only its few, large
- * hull triangles, where an object or a city shows its detail. The side of the faces the outside sees most is
- * then the hull's outer side, and the other side (by winding: front or back)
- * is the one that faces the open space inside (maps come with either
+ * The scene is first seen from outside along the six axes, each view on a
+ * grid RENDER_HULL_GRID rays wide. A view *sees a hull* when the distinct
+ * triangles it hits are at most RENDER_HULL_SHARE of its hits (each triangle
+ * seen is hit by 20 rays or more): from outside, an enclosure (a game map
+ * inside its sky box, a closed room) shows only its few, large hull
+ * triangles, where an object or a city shows its detail. When at least
+ * RENDER_HULL_SIDES views see a hull (a map whose sky box lacks a side, such
+ * as a terrain map seen from below, still counts) the scene may be an
+ * enclosure. The side of the faces those views see most is then the hull's
+ * outer side, and the other side (by winding: front or back) is the one that
+ * faces the open space inside (maps come with either
  * winding). It is then probed from inside its box: a jittered grid of
  * RENDER_PROBE_GRID^3 candidate eyes, each casting rays in all directions.
  * A candidate is *enclosed* when at least RENDER_ENCLOSED of its rays hit
@@ -51,7 +54,7 @@
 #define RENDER_PROBE_GRID 8
 #define RENDER_ENCLOSED 0.9
 #define RENDER_INSIDE_FOV 90.0
-#define RENDER_OUTSIDE_PROBES 4
+#define RENDER_HULL_SIDES 4
 #define RENDER_HULL_GRID 64
 #define RENDER_HULL_SHARE 0.05
 

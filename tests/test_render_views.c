@@ -51,13 +51,64 @@ static int inside_box(const mesh_t *m, const double p[3])
     return 1;
 }
 
-/* An enclosure, in either winding: inside views, each seeing geometry with
- * at least 90 % of its primary rays, lit (shadow rays cast and some lit),
- * eyes apart. */
-static void check_enclosure(int flipped)
+/* The room with its flat ceiling replaced by a bumpy one of fine triangles
+ * facing into the room, as a cave's rock or a terrain map whose sky box
+ * lacks a side (ons_reborn is open below its terrain): seen from above, the
+ * scene shows detail, not a hull; from the other five sides a hull. */
+static int cave_mesh(mesh_t *m)
+{
+    enum { N = 40 };
+    gen_mesh g;
+    char err[256];
+    if (gen_scene("room", 20000, 7, &g, err, sizeof err))
+        return -1;
+    double *v = malloc((3 * (size_t)g.nverts + 3 * (N + 1) * (N + 1)) * sizeof *v);
+    uint32_t *ix = malloc((3 * (size_t)g.ntris + 6 * N * N) * sizeof *ix), nt = 0;
+    if (!v || !ix) {
+        free(v);
+        free(ix);
+        gen_free(&g);
+        return -1;
+    }
+    memcpy(v, g.v, 3 * (size_t)g.nverts * sizeof *v);
+    for (uint32_t t = 0; t < g.ntris; t++) {
+        const uint32_t *q = g.idx + 3 * (size_t)t;
+        if (g.v[3 * q[0] + 1] == 100.0 && g.v[3 * q[1] + 1] == 100.0 &&
+            g.v[3 * q[2] + 1] == 100.0)
+            continue; /* the hull's ceiling */
+        memcpy(ix + 3 * nt++, q, 3 * sizeof *q);
+    }
+    uint64_t seed = 99;
+    uint32_t base = g.nverts;
+    for (uint32_t z = 0; z <= N; z++)
+        for (uint32_t x = 0; x <= N; x++) {
+            double *p = v + 3 * (base + z * (N + 1) + x);
+            seed = seed * 6364136223846793005ull + 1442695040888963407ull;
+            p[0] = 100.0 * x / N;
+            p[1] = 100.0 - 3.0 * (double)(seed >> 11) / 9007199254740992.0;
+            p[2] = 100.0 * z / N;
+        }
+    for (uint32_t z = 0; z < N; z++)
+        for (uint32_t x = 0; x < N; x++) {
+            uint32_t a = base + z * (N + 1) + x, b = a + 1, c = a + N + 1, d = c + 1;
+            uint32_t q[6] = {a, b, c, b, d, c}; /* facing -y: into the room */
+            memcpy(ix + 3 * nt, q, sizeof q);
+            nt += 2;
+        }
+    int rc = mesh_from_doubles(v, base + (N + 1) * (N + 1), ix, nt, m, err, sizeof err);
+    free(v);
+    free(ix);
+    gen_free(&g);
+    return rc;
+}
+
+/* An enclosure, in either winding, closed on every side or (cave) showing
+ * detail to one side: inside views, each seeing geometry with at least 90 %
+ * of its primary rays, lit (shadow rays cast and some lit), eyes apart. */
+static void check_enclosure(int flipped, int cave)
 {
     mesh_t m;
-    CHECK(gen_mesh_of("room", 20000, &m) == 0);
+    CHECK((cave ? cave_mesh(&m) : gen_mesh_of("room", 20000, &m)) == 0);
     if (flipped)
         flip_winding(&m);
     bvh_t t;
@@ -67,10 +118,10 @@ static void check_enclosure(int flipped)
     uint32_t nv = 0;
     char err[256];
     CHECKF(render_views_pick(&m, &tb, 4, 45, 64, 48, v, &nv, err, sizeof err) == 0, "%s", err);
-    CHECKF(nv == 4, "flipped %d: %u views", flipped, nv);
+    CHECKF(nv == 4, "flipped %d cave %d: %u views", flipped, cave, nv);
     for (uint32_t i = 0; i < nv; i++) {
-        CHECKF(v[i].inside && v[i].front >= RENDER_ENCLOSED, "flipped %d view %u: inside %d %g",
-               flipped, i, v[i].inside, v[i].front);
+        CHECKF(v[i].inside && v[i].front >= RENDER_ENCLOSED, "flipped %d cave %d view %u: inside %d %g",
+               flipped, cave, i, v[i].inside, v[i].front);
         CHECK(inside_box(&m, v[i].eye) && inside_box(&m, v[i].light));
         CHECK(v[i].fov_deg == RENDER_INSIDE_FOV);
         for (uint32_t j = 0; j < i; j++) {
@@ -107,8 +158,10 @@ static void check_enclosure(int flipped)
 
 static void t_views_enclosure(void)
 {
-    check_enclosure(0);
-    check_enclosure(1);
+    check_enclosure(0, 0);
+    check_enclosure(1, 0);
+    check_enclosure(0, 1);
+    check_enclosure(1, 1);
 }
 
 /* A closed object: outside views around it, view 0 the default view. */

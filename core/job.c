@@ -179,6 +179,8 @@ static void write_walks(json_out *j, const render_walk_stats *w, int brief)
 
 static void write_render_stats(json_out *j, const char *key, const render_stats *s)
 {
+    const render_kind_stats *sel = s->walk[s->selected].kind,
+                            *bin = s->walk[RENDER_TRACER_BINARY].kind;
     json_key(j, key);
     json_obj_begin(j);
     json_key(j, "primary_rays"), json_uint(j, s->primary_rays);
@@ -190,20 +192,20 @@ static void write_render_stats(json_out *j, const char *key, const render_stats 
     json_key(j, "seconds"), json_num(j, s->seconds);
     json_key(j, "pass_seconds"), json_num(j, s->pass_seconds);
     json_key(j, "mrays_per_s"), json_num(j, s->mrays_per_s);
-    json_key(j, "primary_mrays_per_s"), json_num(j, s->primary_mrays_per_s);
-    json_key(j, "shadow_mrays_per_s"), json_num(j, s->shadow_mrays_per_s);
-    json_key(j, "diffuse_mrays_per_s"), json_num(j, s->diffuse_mrays_per_s);
+    json_key(j, "primary_mrays_per_s"), json_num(j, sel[RENDER_PRIMARY].mrays_per_s);
+    json_key(j, "shadow_mrays_per_s"), json_num(j, sel[RENDER_SHADOW].mrays_per_s);
+    json_key(j, "diffuse_mrays_per_s"), json_num(j, sel[RENDER_DIFFUSE].mrays_per_s);
     json_key(j, "nodes_per_ray"), json_num(j, s->nodes_per_ray);
     json_key(j, "tris_per_ray"), json_num(j, s->tris_per_ray);
-    json_key(j, "primary_seconds"), json_num(j, s->primary_seconds);
-    json_key(j, "shadow_seconds"), json_num(j, s->shadow_seconds);
-    json_key(j, "diffuse_seconds"), json_num(j, s->diffuse_seconds);
-    json_key(j, "primary_nodes_per_ray"), json_num(j, s->primary_nodes_per_ray);
-    json_key(j, "primary_tris_per_ray"), json_num(j, s->primary_tris_per_ray);
-    json_key(j, "shadow_nodes_per_ray"), json_num(j, s->shadow_nodes_per_ray);
-    json_key(j, "shadow_tris_per_ray"), json_num(j, s->shadow_tris_per_ray);
-    json_key(j, "diffuse_nodes_per_ray"), json_num(j, s->diffuse_nodes_per_ray);
-    json_key(j, "diffuse_tris_per_ray"), json_num(j, s->diffuse_tris_per_ray);
+    json_key(j, "primary_seconds"), json_num(j, sel[RENDER_PRIMARY].seconds);
+    json_key(j, "shadow_seconds"), json_num(j, sel[RENDER_SHADOW].seconds);
+    json_key(j, "diffuse_seconds"), json_num(j, sel[RENDER_DIFFUSE].seconds);
+    json_key(j, "primary_nodes_per_ray"), json_num(j, bin[RENDER_PRIMARY].nodes_per_ray);
+    json_key(j, "primary_tris_per_ray"), json_num(j, bin[RENDER_PRIMARY].tris_per_ray);
+    json_key(j, "shadow_nodes_per_ray"), json_num(j, bin[RENDER_SHADOW].nodes_per_ray);
+    json_key(j, "shadow_tris_per_ray"), json_num(j, bin[RENDER_SHADOW].tris_per_ray);
+    json_key(j, "diffuse_nodes_per_ray"), json_num(j, bin[RENDER_DIFFUSE].nodes_per_ray);
+    json_key(j, "diffuse_tris_per_ray"), json_num(j, bin[RENDER_DIFFUSE].tris_per_ray);
     json_key(j, "sah_cost"), json_num(j, s->sah_cost);
     json_key(j, "wide_cost"), json_num(j, s->wide_cost);
     json_key(j, "wide_width"), json_uint(j, s->wide_width);

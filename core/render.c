@@ -238,36 +238,32 @@ typedef struct rworker {
 
 /* Traces n rays closest-hit with the pass's walk; returns the hits. With
  * heat_row (binary counting pass, view 0) the nodes of each ray go there. */
+/* The walk of a pass, and whether it counts (a NULL counter when timed). */
+typedef int (*walk_fn)(const trace_bvh *, const trace_ray *, trace_hit *, trace_counters *);
+
+static int pass_is_fast(pass_kind k) { return k == PASS_COUNT_FAST || k == PASS_TIME_FAST; }
+
+static trace_counters *pass_counter(pass_kind k, racc *a)
+{
+    return k == PASS_COUNT_BINARY || k == PASS_COUNT_FAST ? &a->cnt : NULL;
+}
+
 static uint64_t trace_batch(const rctx *c, const trace_ray *rays, trace_hit *hits, int n,
                             racc *a, uint32_t *heat_row, uint32_t x0, uint32_t tw)
 {
     const trace_bvh *tb = c->tb;
+    walk_fn walk = pass_is_fast(c->pass) ? trace_closest4 : trace_closest;
+    trace_counters *cnt = pass_counter(c->pass, a);
     uint64_t hit = 0;
     double t0 = thread_s();
-    switch (c->pass) {
-    case PASS_COUNT_BINARY:
-        for (int i = 0; i < n; i++) {
-            uint64_t before = a->cnt.nodes;
-            hit += (uint64_t)trace_closest(tb, &rays[i], &hits[i], &a->cnt);
-            if (heat_row) {
-                uint64_t d = a->cnt.nodes - before;
-                heat_row[(size_t)((uint32_t)i / tw) * c->views[0].cam.width + x0 + (uint32_t)i % tw] =
-                    d > UINT32_MAX ? UINT32_MAX : (uint32_t)d;
-            }
+    for (int i = 0; i < n; i++) {
+        uint64_t before = cnt ? cnt->nodes : 0;
+        hit += (uint64_t)walk(tb, &rays[i], &hits[i], cnt);
+        if (heat_row) { /* only on the binary counting pass (see tile_run) */
+            uint64_t d = cnt->nodes - before;
+            heat_row[(size_t)((uint32_t)i / tw) * c->views[0].cam.width + x0 + (uint32_t)i % tw] =
+                d > UINT32_MAX ? UINT32_MAX : (uint32_t)d;
         }
-        break;
-    case PASS_COUNT_FAST:
-        for (int i = 0; i < n; i++)
-            hit += (uint64_t)trace_closest4(tb, &rays[i], &hits[i], &a->cnt);
-        break;
-    case PASS_TIME_FAST:
-        for (int i = 0; i < n; i++)
-            hit += (uint64_t)trace_closest4(tb, &rays[i], &hits[i], NULL);
-        break;
-    case PASS_TIME_BINARY:
-        for (int i = 0; i < n; i++)
-            hit += (uint64_t)trace_closest(tb, &rays[i], &hits[i], NULL);
-        break;
     }
     a->sec += thread_s() - t0;
     a->rays += (uint64_t)n;
@@ -278,25 +274,11 @@ static uint64_t trace_batch(const rctx *c, const trace_ray *rays, trace_hit *hit
 static void occl_batch(const rctx *c, const trace_ray *rays, unsigned char *occl, int n, racc *a)
 {
     const trace_bvh *tb = c->tb;
+    walk_fn walk = pass_is_fast(c->pass) ? trace_occluded4 : trace_occluded;
+    trace_counters *cnt = pass_counter(c->pass, a);
     double t0 = thread_s();
-    switch (c->pass) {
-    case PASS_COUNT_BINARY:
-        for (int i = 0; i < n; i++)
-            occl[i] = (unsigned char)trace_occluded(tb, &rays[i], NULL, &a->cnt);
-        break;
-    case PASS_COUNT_FAST:
-        for (int i = 0; i < n; i++)
-            occl[i] = (unsigned char)trace_occluded4(tb, &rays[i], NULL, &a->cnt);
-        break;
-    case PASS_TIME_FAST:
-        for (int i = 0; i < n; i++)
-            occl[i] = (unsigned char)trace_occluded4(tb, &rays[i], NULL, NULL);
-        break;
-    case PASS_TIME_BINARY:
-        for (int i = 0; i < n; i++)
-            occl[i] = (unsigned char)trace_occluded(tb, &rays[i], NULL, NULL);
-        break;
-    }
+    for (int i = 0; i < n; i++)
+        occl[i] = (unsigned char)walk(tb, &rays[i], NULL, cnt);
     a->sec += thread_s() - t0;
     a->rays += (uint64_t)n;
     for (int i = 0; i < n; i++)
@@ -649,12 +631,6 @@ int render_run(const mesh_t *m, const bvh_t *t, const render_params *p, render_s
     st->diffuse_hits = bw->kind[RENDER_DIFFUSE].hits;
     st->nodes_per_ray = bw->nodes_per_ray;
     st->tris_per_ray = bw->tris_per_ray;
-    st->primary_nodes_per_ray = bw->kind[RENDER_PRIMARY].nodes_per_ray;
-    st->primary_tris_per_ray = bw->kind[RENDER_PRIMARY].tris_per_ray;
-    st->shadow_nodes_per_ray = bw->kind[RENDER_SHADOW].nodes_per_ray;
-    st->shadow_tris_per_ray = bw->kind[RENDER_SHADOW].tris_per_ray;
-    st->diffuse_nodes_per_ray = bw->kind[RENDER_DIFFUSE].nodes_per_ray;
-    st->diffuse_tris_per_ray = bw->kind[RENDER_DIFFUSE].tris_per_ray;
     if (heat && (rc = image_heatmap(heat, c->heat, p->width, p->height, err, errlen)))
         goto out;
     if (fast) {
@@ -689,14 +665,9 @@ int render_run(const mesh_t *m, const bvh_t *t, const render_params *p, render_s
                    repeats, per, col);
     }
     const render_walk_stats *sel = &st->walk[p->tracer];
+    st->selected = p->tracer;
     st->seconds = sel->seconds;
     st->mrays_per_s = sel->mrays_per_s;
-    st->primary_seconds = sel->kind[RENDER_PRIMARY].seconds;
-    st->shadow_seconds = sel->kind[RENDER_SHADOW].seconds;
-    st->diffuse_seconds = sel->kind[RENDER_DIFFUSE].seconds;
-    st->primary_mrays_per_s = sel->kind[RENDER_PRIMARY].mrays_per_s;
-    st->shadow_mrays_per_s = sel->kind[RENDER_SHADOW].mrays_per_s;
-    st->diffuse_mrays_per_s = sel->kind[RENDER_DIFFUSE].mrays_per_s;
     st->tracer = sel->tracer;
     st->shadow_tracer = sel->shadow_tracer;
     st->sah_cost = bvh_cost(t, BVH_COST_DEFAULT);

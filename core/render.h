@@ -113,18 +113,15 @@ typedef struct render_view_stats {
 typedef struct render_stats {
     /* Totals over every view, with the meaning these fields always had:
      * ray counts and hits, the selected tracer's time, the binary walk's
-     * work per ray. */
+     * work per ray. Per ray kind, the same come from walk[selected] (time)
+     * and walk[RENDER_TRACER_BINARY] (work). */
     uint64_t primary_rays, shadow_rays, diffuse_rays;
     uint64_t primary_hits, shadow_hits, diffuse_hits; /* shadow_hits: shadow rays occluded */
+    render_tracer selected;             /* the walk the totals' times are of (params' tracer) */
     double seconds;                     /* selected tracer: median walk time of a pass */
     double mrays_per_s;                 /* all rays / seconds / 1e6 */
     double pass_seconds;                /* median wall time of a whole timed pass */
-    double primary_seconds, shadow_seconds, diffuse_seconds;
-    double primary_mrays_per_s, shadow_mrays_per_s, diffuse_mrays_per_s;
     double nodes_per_ray, tris_per_ray; /* binary inner nodes / triangle tests, all rays */
-    double primary_nodes_per_ray, primary_tris_per_ray;
-    double shadow_nodes_per_ray, shadow_tris_per_ray;
-    double diffuse_nodes_per_ray, diffuse_tris_per_ray;
     double sah_cost;                    /* bvh_cost with C_T = C_I = 1 */
     double wide_cost;                   /* the fast walk's wide tree under its cost model
                                            (trace_bvh_wide_cost); NAN without the fast walk */

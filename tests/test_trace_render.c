@@ -39,7 +39,8 @@ static void t_render_stats(void)
     CHECK(a.primary_rays == 67 * 45 * a.nviews);
     CHECK(a.primary_hits > 0 && a.primary_hits < a.primary_rays);
     CHECK(a.shadow_rays == a.primary_hits && a.shadow_hits > 0 && a.shadow_hits < a.shadow_rays);
-    CHECK(a.diffuse_rays == a.primary_hits && a.diffuse_seconds > 0 && a.diffuse_nodes_per_ray > 0);
+    CHECK(a.diffuse_rays == a.primary_hits && a.walk[a.selected].kind[RENDER_DIFFUSE].seconds > 0 &&
+          a.walk[RENDER_TRACER_BINARY].kind[RENDER_DIFFUSE].nodes_per_ray > 0);
     /* both walks timed and counted, with the same rays and hits */
     for (int k = 0; k < RENDER_KINDS; k++) {
         const render_kind_stats *f = &a.walk[RENDER_TRACER_WIDE].kind[k],
@@ -48,8 +49,9 @@ static void t_render_stats(void)
                (unsigned long long)f->rays, (unsigned long long)bk->rays);
         CHECK(f->seconds > 0 && bk->seconds > 0 && f->nodes_per_ray > 0);
     }
-    CHECK(a.seconds > 0 && a.mrays_per_s > 0 && a.primary_mrays_per_s > 0 && a.shadow_mrays_per_s > 0);
-    CHECK(a.nodes_per_ray > 0 && a.tris_per_ray > 0 && a.primary_nodes_per_ray > 0);
+    CHECK(a.seconds > 0 && a.mrays_per_s > 0 && a.walk[a.selected].kind[RENDER_PRIMARY].mrays_per_s > 0 &&
+          a.walk[a.selected].kind[RENDER_SHADOW].mrays_per_s > 0);
+    CHECK(a.nodes_per_ray > 0 && a.tris_per_ray > 0 && a.walk[RENDER_TRACER_BINARY].kind[RENDER_PRIMARY].nodes_per_ray > 0);
     CHECK(fabs(a.sah_cost - bvh_cost(&t, BVH_COST_DEFAULT)) < 1e-12);
     CHECK(a.threads == 1 && a.repeats == 2 && a.tracer != NULL);
     CHECK(ia.width == 67 && ia.height == 45 && ia.px && ha.width == 67 && ha.px);

@@ -23,7 +23,9 @@ static void run_usage(FILE *f)
                "  --bvh-out FILE     write the final BVH\n"
                "  --bvh-format F     json | binary (default json)\n"
                "  --image FILE.png   shaded image of the final render (needs --render)\n"
-               "  --heatmap FILE.png nodes visited per pixel of the final render (needs --render)\n");
+               "  --heatmap FILE.png nodes visited per pixel of the final render (needs --render)\n"
+               "  --heatmap-before FILE.png  the same for the built tree, before optimization;\n"
+               "                     both maps share its scale (the image is the same for both)\n");
     cli_job_usage(f);
     fprintf(f, "Exit status: 0 success, 1 job failed, 2 bad usage or input.\n");
 }
@@ -131,7 +133,8 @@ int cmd_run(int argc, char **argv)
 {
     job_params p;
     job_params_default(&p);
-    const char *path = NULL, *bvh_out = NULL, *bvh_fmt = "json", *image = NULL, *heat = NULL;
+    const char *path = NULL, *bvh_out = NULL, *bvh_fmt = "json", *image = NULL, *heat = NULL,
+               *heat0 = NULL;
     mesh_format fmt = MESH_FMT_AUTO;
     int as_json = 0;
     for (int i = 1; i < argc; i++) {
@@ -170,6 +173,9 @@ int cmd_run(int argc, char **argv)
         } else if (!strcmp(a, "--heatmap")) {
             if (!(heat = cli_value(argc, argv, &i)))
                 return EXIT_USAGE;
+        } else if (!strcmp(a, "--heatmap-before")) {
+            if (!(heat0 = cli_value(argc, argv, &i)))
+                return EXIT_USAGE;
         } else if (a[0] == '-' && a[1]) {
             fprintf(stderr, "bvhopt run: unknown option '%s' (see bvhopt run --help)\n", a);
             return EXIT_USAGE;
@@ -184,12 +190,12 @@ int cmd_run(int argc, char **argv)
         run_usage(stderr);
         return EXIT_USAGE;
     }
-    if ((image || heat) && !p.render) {
-        fprintf(stderr, "bvhopt run: --image and --heatmap need --render WxH\n");
+    if ((image || heat || heat0) && !p.render) {
+        fprintf(stderr, "bvhopt run: --image, --heatmap and --heatmap-before need --render WxH\n");
         return EXIT_USAGE;
     }
     p.want_image = image != NULL; /* run keeps only the images it writes */
-    p.want_heatmap = heat != NULL;
+    p.want_heatmap = heat || heat0;
 
     char err[512];
     if (job_params_check(&p, err, sizeof err)) {
@@ -222,6 +228,10 @@ int cmd_run(int argc, char **argv)
     }
     if (heat && png_write_rgb(heat, &r.heatmap, err, sizeof err)) {
         fprintf(stderr, "bvhopt run: %s: %s\n", heat, err);
+        status = EXIT_JOB_FAILED;
+    }
+    if (heat0 && png_write_rgb(heat0, &r.heatmap_before, err, sizeof err)) {
+        fprintf(stderr, "bvhopt run: %s: %s\n", heat0, err);
         status = EXIT_JOB_FAILED;
     }
     if (as_json) {

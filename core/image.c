@@ -67,8 +67,8 @@ void image_heat_color(double v, uint8_t rgb[3])
     }
 }
 
-int image_heatmap(image_rgb *img, const uint32_t *counts, uint32_t w, uint32_t h, char *err,
-                  size_t errlen)
+int image_heatmap(image_rgb *img, const uint32_t *counts, uint32_t w, uint32_t h, uint32_t top,
+                  char *err, size_t errlen)
 {
     int rc = image_init(img, w, h, err, errlen);
     if (rc)
@@ -77,6 +77,8 @@ int image_heatmap(image_rgb *img, const uint32_t *counts, uint32_t w, uint32_t h
     size_t n = (size_t)w * h;
     for (size_t i = 0; i < n; i++)
         mx = counts[i] > mx ? counts[i] : mx;
+    if (top)
+        mx = top;
     for (size_t i = 0; i < n; i++) {
         uint8_t c[3];
         image_heat_color(mx ? (double)counts[i] / mx : 0.0, c);

@@ -37,9 +37,10 @@ void image_shade(double lambert, int lit, uint8_t rgb[3]);
  * red, white. */
 void image_heat_color(double v, uint8_t rgb[3]);
 
-/* Fills img (allocated here, w x h) from per-pixel counts, scaled so the
- * largest count maps to the top of the ramp. */
-int image_heatmap(image_rgb *img, const uint32_t *counts, uint32_t w, uint32_t h, char *err,
-                  size_t errlen);
+/* Fills img (allocated here, w x h) from per-pixel counts, scaled so that
+ * `top` maps to the top of the ramp (larger counts clamp there); top 0 means
+ * the largest count. */
+int image_heatmap(image_rgb *img, const uint32_t *counts, uint32_t w, uint32_t h, uint32_t top,
+                  char *err, size_t errlen);
 
 #endif

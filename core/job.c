@@ -16,10 +16,12 @@ static double now_s(void)
 }
 
 static int render_tree(const mesh_t *m, const bvh_t *t, const job_params *p, render_stats *st,
-                       image_rgb *img, image_rgb *heat, char *err, size_t errlen)
+                       image_rgb *img, image_rgb *heat, uint32_t heat_top, char *err,
+                       size_t errlen)
 {
     render_params rp = p->rp;
     rp.threads = p->opt.threads; /* the job's one thread count */
+    rp.heat_top = heat_top;
     int rc = render_run(m, t, &rp, st, img, heat, err, errlen);
     if (rc == 0)
         st->sah_cost = bvh_cost(t, p->build.cost); /* under the job's own cost model */
@@ -46,7 +48,8 @@ int job_run(const mesh_t *m, const job_params *p, job_result *r, char *err, size
      * inside out) is reported in the result; the job itself goes on. */
     int render = p->render;
     if (render) {
-        rc = render_tree(m, &r->tree, p, &r->before, NULL, NULL, r->render_error,
+        rc = render_tree(m, &r->tree, p, &r->before, NULL,
+                         p->want_heatmap ? &r->heatmap_before : NULL, 0, r->render_error,
                          sizeof r->render_error);
         if (rc == BVH_ENOMEM || rc == BVH_ECANCEL) {
             bvh_seterr(err, errlen, rc, "%s", r->render_error);
@@ -81,8 +84,8 @@ int job_run(const mesh_t *m, const job_params *p, job_result *r, char *err, size
 
     if (render && !cancelled) {
         rc = render_tree(m, &r->tree, p, &r->after, p->want_image ? &r->image : NULL,
-                         p->want_heatmap ? &r->heatmap : NULL, r->render_error,
-                         sizeof r->render_error);
+                         p->want_heatmap ? &r->heatmap : NULL, r->before.heat_max,
+                         r->render_error, sizeof r->render_error);
         if (rc == BVH_ENOMEM) {
             bvh_seterr(err, errlen, rc, "%s", r->render_error);
             goto fail;
@@ -110,6 +113,7 @@ void job_result_free(job_result *r)
     bvh_free(&r->tree);
     image_free(&r->image);
     image_free(&r->heatmap);
+    image_free(&r->heatmap_before);
     memset(r, 0, sizeof *r);
 }
 

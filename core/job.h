@@ -27,7 +27,8 @@ typedef struct job_params {
     int render;             /* render before and after (default off) */
     render_params rp;
     int want_image;         /* keep a shaded image of the final render */
-    int want_heatmap;       /* keep a nodes-visited heat map of the final render */
+    int want_heatmap;       /* keep nodes-visited heat maps of the first and the final
+                               render, on the first one's scale */
 } job_params;
 
 /* Defaults a user gets without tuning: the table's (binned SAH, leaf 1,
@@ -53,7 +54,9 @@ typedef struct job_result {
     uint32_t final_depth;
     double final_cost;
     bvh_t tree;              /* the final tree */
-    image_rgb image, heatmap;
+    image_rgb image;          /* shaded: the same for every tree (the hits are) */
+    image_rgb heatmap;        /* the final tree's heat map */
+    image_rgb heatmap_before; /* the built tree's, on the same scale (render.h heat_top) */
 } job_result;
 
 /* Runs the job. Progress callbacks and the cancel flag come from p->opt.

@@ -631,8 +631,12 @@ int render_run(const mesh_t *m, const bvh_t *t, const render_params *p, render_s
     st->diffuse_hits = bw->kind[RENDER_DIFFUSE].hits;
     st->nodes_per_ray = bw->nodes_per_ray;
     st->tris_per_ray = bw->tris_per_ray;
-    if (heat && (rc = image_heatmap(heat, c->heat, p->width, p->height, err, errlen)))
-        goto out;
+    if (heat) {
+        for (size_t i = 0; i < (size_t)p->width * p->height; i++)
+            st->heat_max = c->heat[i] > st->heat_max ? c->heat[i] : st->heat_max;
+        if ((rc = image_heatmap(heat, c->heat, p->width, p->height, p->heat_top, err, errlen)))
+            goto out;
+    }
     if (fast) {
         run_pass(c, ws, nthreads, PASS_COUNT_FAST);
         take_counts(st, RENDER_TRACER_WIDE, ws, nthreads);

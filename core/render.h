@@ -71,6 +71,8 @@ typedef struct render_params {
     render_tracer tracer;   /* tracer for the timed passes */
     uint32_t views;         /* automatic views (without has_camera); default 4, in [1, 64] */
     uint32_t bounces;       /* diffuse bounce depth per primary hit; default 1, in [0, 4] */
+    uint32_t heat_top;      /* heat map: the node count at the top of its ramp, so that maps
+                               of two trees share one scale; 0 (default): the map's largest */
 } render_params;
 
 #define RENDER_MAX_BOUNCES 4
@@ -128,6 +130,7 @@ typedef struct render_stats {
     uint32_t wide_width;                /* its width (8 or 4; 0 without) */
     uint32_t threads, repeats;
     size_t trace_bytes;                 /* traversal layout the render built (trace_bvh_bytes) */
+    uint32_t heat_max;                  /* with a heat map: the largest node count in it */
     const char *tracer;                 /* the walk primary rays got (trace_walk_kind):
                                            "bvh8-avx2", "bvh4-sse2", "bvh4-portable",
                                            "bvh2" or "bvh2-stackless" */

@@ -1,7 +1,7 @@
 #!/bin/sh
 # CLI tests for `bvhopt gen`, `bvhopt run` and `bvhopt trace`: exit codes,
 # JSON keys, bad input messages, written files. Prints PASS/FAIL lines.
-echo "CASES 47" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
+echo "CASES 48" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 BUILD=${BUILD:-build}
 B="$BUILD/bvhopt"
 T=$(mktemp -d)
@@ -75,11 +75,12 @@ check run_bad_leaf_size_exit2 [ "$rc" -eq 2 ]
 check run_unknown_option_exit2 [ "$rc" -eq 2 ]
 
 "$B" run "$T/s.obj" --optimizer insertion --max-iters 5 --render 64x48 --image "$T/img.png" \
-    --heatmap "$T/heat.png" --json > "$T/rr.json" 2>/dev/null; rc=$?
+    --heatmap "$T/heat.png" --heatmap-before "$T/heat0.png" --json > "$T/rr.json" 2>/dev/null; rc=$?
 check run_render_exit0 [ "$rc" -eq 0 ]
 check run_render_json sh -c "grep -q '\"improvement_pct\"' '$T/rr.json' && grep -q '\"mrays_per_s\"' '$T/rr.json' && grep -q '\"nodes_per_ray\"' '$T/rr.json'"
 check run_image_png sh -c "head -c 4 '$T/img.png' | grep -q PNG"
 check run_heatmap_png sh -c "head -c 4 '$T/heat.png' | grep -q PNG"
+check run_heatmap_before_png sh -c "head -c 4 '$T/heat0.png' | grep -q PNG"
 "$B" run "$T/s.obj" --max-iters 2 --render 32x24 --tracer binary --json > "$T/rb.json" 2>/dev/null; rc=$?
 check run_tracer_binary sh -c "[ $rc -eq 0 ] && grep -q '\"tracer\": *\"binary\"' '$T/rb.json' && grep -q '\"tracer\": *\"bvh2' '$T/rb.json'"
 "$B" run "$T/s.obj" --render 32x24 --tracer wide 2> "$T/err" > /dev/null; rc=$?

@@ -336,11 +336,15 @@ static void t_image(void)
     CHECK(image_init(&img, 0, 5, NULL, 0) == BVH_EINVAL && img.px == NULL);
     image_free(&img);
     uint32_t counts[6] = {0, 1, 2, 3, 4, 8};
-    CHECK(image_heatmap(&img, counts, 3, 2, NULL, 0) == 0);
+    CHECK(image_heatmap(&img, counts, 3, 2, 0, NULL, 0) == 0);
     uint8_t lo[3], hi[3];
     image_heat_color(0, lo);
     image_heat_color(1, hi);
     CHECK(memcmp(img.px, lo, 3) == 0 && memcmp(img.px + 15, hi, 3) == 0);
+    image_free(&img);
+    CHECK(image_heatmap(&img, counts, 3, 2, 4, NULL, 0) == 0); /* 4 and 8 at the top */
+    CHECK(memcmp(img.px + 12, hi, 3) == 0 && memcmp(img.px + 15, hi, 3) == 0 &&
+          memcmp(img.px + 9, hi, 3) != 0);
     image_heat_color(NAN, lo);
     image_heat_color(-3, hi);
     CHECK(memcmp(lo, hi, 3) == 0);
@@ -352,8 +356,57 @@ static void t_image(void)
     CHECK(a[0] > b[0] && a[1] > b[1]);
 }
 
+/* The shaded image depends on the hits only, so two trees give the same
+ * pixels (one image serves before and after); heat maps of two trees share
+ * one scale through heat_top. */
+static void t_image_and_heat_scale(void)
+{
+    mesh_t m;
+    CHECK(mk_sphere(&m, 40, 20, ORIGIN, 1.0) == 0);
+    bvh_t ta, tm;
+    bvh_build_opts o;
+    bvh_build_opts_default(&o);
+    CHECK(bvh_build(&m, &o, &ta, NULL, 0) == 0);
+    o.builder = BVH_BUILD_MEDIAN;
+    CHECK(bvh_build(&m, &o, &tm, NULL, 0) == 0);
+    render_params p;
+    render_params_default(&p);
+    p.width = 40;
+    p.height = 30;
+    p.repeats = 1;
+    render_stats sa, sm, s2;
+    image_rgb ia, im, ha, hm, h2;
+    char err[256];
+    CHECKF(render_run(&m, &ta, &p, &sa, &ia, &ha, err, sizeof err) == 0, "%s", err);
+    CHECK(render_run(&m, &tm, &p, &sm, &im, &hm, err, sizeof err) == 0);
+    CHECK(sa.primary_hits == sm.primary_hits && memcmp(ia.px, im.px, (size_t)40 * 30 * 3) == 0);
+    CHECK(sa.heat_max > 0 && sm.heat_max > 0);
+    /* on its own scale a map reaches the top of the ramp; on twice its
+     * largest count no pixel does, and the darkest stay as they were */
+    uint8_t top[3];
+    image_heat_color(1, top);
+    int own = 0, scaled = 0;
+    p.heat_top = 2 * sm.heat_max;
+    CHECK(render_run(&m, &tm, &p, &s2, NULL, &h2, err, sizeof err) == 0);
+    CHECK(s2.heat_max == sm.heat_max);
+    for (size_t i = 0; i < (size_t)40 * 30; i++) {
+        own += !memcmp(hm.px + 3 * i, top, 3);
+        scaled += !memcmp(h2.px + 3 * i, top, 3);
+    }
+    CHECKF(own > 0 && scaled == 0, "top pixels: own scale %d, doubled scale %d", own, scaled);
+    image_free(&ia);
+    image_free(&im);
+    image_free(&ha);
+    image_free(&hm);
+    image_free(&h2);
+    bvh_free(&ta);
+    bvh_free(&tm);
+    mesh_free(&m);
+}
+
 static const test_case cases[] = {
     {"render_stats", t_render_stats},
+    {"image_and_heat_scale", t_image_and_heat_scale},
     {"render_camera_light", t_render_camera_light},
     {"shadow_acne_and_leaks", t_shadow_acne},
     {"camera_default", t_camera_default},

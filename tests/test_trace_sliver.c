@@ -70,21 +70,22 @@ static void t_oa_thor_wall(void)
     mesh_free(&m);
 }
 
-/* Random slivers 200-1000 long along x, 0.5-2 wide (aspect up to 2000),
- * in planes y = const, crossed by rays whose dominant axis is x, from
- * origins at least 50 units (5 % of the longest sliver) from every sliver's
- * plane. Seeded. (Closer origins still lose one hit in about a thousand
- * rays or get t 1 % off: the edge functions themselves cancel there; see
- * trace_tri.h, TRACE_CULL.) */
+/* Random slivers 1000-2000 long along x, 0.5-1.25 wide (aspect up to
+ * 4000), in planes y in [-50, 50], crossed by rays whose dominant axis is x,
+ * from origins at least 30 units (1.5-3 % of a sliver's length) from every
+ * sliver's plane. Seeded. The earlier culling slack (2^-12) loses 3-8 of
+ * these 20000 rays for every seed tried; 2^-10 none. (Closer origins still
+ * lose about one hit in ten thousand rays or get t 1 % off: the edge
+ * functions themselves cancel there; see trace_tri.h, TRACE_CULL.) */
 static void t_random_slivers(void)
 {
-    enum { N = 300, RAYS = 4000 };
+    enum { N = 300, RAYS = 20000 };
     double *v = malloc(9 * N * sizeof *v);
     uint32_t *idx = malloc(3 * N * sizeof *idx);
     CHECK(v && idx);
     uint64_t seed = 42;
     for (int i = 0; i < N; i++) {
-        double len = 200 + 800 * test_randf(&seed), wid = 0.5 + 1.5 * test_randf(&seed);
+        double len = 1000 + 1000 * test_randf(&seed), wid = 0.5 + 0.75 * test_randf(&seed);
         double x0 = -1000 + 1000 * test_randf(&seed), y = -50 + 100 * test_randf(&seed),
                z = -50 + 100 * test_randf(&seed);
         double p[9] = {x0 + len, y, z + wid, x0, y, z, x0, y, z + wid};
@@ -102,7 +103,7 @@ static void t_random_slivers(void)
     for (int i = 0; i < RAYS; i++) {
         trace_ray r;
         double o[3] = {-1200 + 2400 * test_randf(&seed), 0, -60 + 120 * test_randf(&seed)};
-        o[1] = test_randf(&seed) < 0.5 ? -100 - 50 * test_randf(&seed) : 100 + 50 * test_randf(&seed);
+        o[1] = test_randf(&seed) < 0.5 ? -80 - 50 * test_randf(&seed) : 80 + 50 * test_randf(&seed);
         for (int k = 0; k < 3; k++)
             r.o[k] = (float)(o[k] - m.offset[k]);
         r.d[0] = (float)((test_randf(&seed) < 0.5 ? -1 : 1) * (0.6 + 0.4 * test_randf(&seed)));

@@ -1,5 +1,6 @@
 # bvhopt - see README.md. `make` builds, `make test` runs the suite,
-# `make asan` runs it under ASan+UBSan, `make fuzz` the fuzz harnesses, `make bench`
+# `make asan` runs it under ASan+UBSan, `make tsan` the optimizer's tests under
+# ThreadSanitizer, `make fuzz` the fuzz harnesses, `make bench`
 # the evaluation report; `make run` starts the daemon on 127.0.0.1:8080 with its
 # data in ./var (server/server.mk; without server/ it runs a demo job).
 
@@ -12,6 +13,10 @@ ifeq ($(SANITIZE),1)
 BUILD   ?= build-asan
 CFLAGS  += -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
 LDFLAGS += -fsanitize=address,undefined
+else ifeq ($(SANITIZE),thread)
+BUILD   ?= build-tsan
+CFLAGS  += -fsanitize=thread -fno-omit-frame-pointer
+LDFLAGS += -fsanitize=thread
 else
 BUILD   ?= build
 endif
@@ -46,7 +51,7 @@ LIB := $(BUILD)/libbvhcore.a
 CORE_PUBLIC_H := $(filter-out %_internal.h,$(wildcard core/*.h))
 PUBLIC_INC    := $(CORE_PUBLIC_H:core/%=$(BUILD)/include/%)
 
-.PHONY: all test asan run deps check-deps clean
+.PHONY: all test asan tsan tsan-run run deps check-deps clean
 all: check-deps $(LIB) $(BUILD)/bvhopt
 
 $(PUBLIC_INC): $(BUILD)/include/%.h: core/%.h
@@ -88,6 +93,16 @@ test: all $(TEST_BIN) $(TEST_EXTRA)
 asan:
 	$(MAKE) SANITIZE=1 test
 
+# The tests of the threaded code (the optimizer's pool and its parallel
+# phases) under ThreadSanitizer; any report fails them.
+TSAN_TESTS := test_optimize test_optimize_ties
+tsan:
+	$(MAKE) SANITIZE=thread tsan-run
+
+tsan-run: $(TSAN_TESTS:%=$(BUILD)/tests/%)
+	@TSAN_OPTIONS="halt_on_error=1 exitcode=66 $(TSAN_OPTIONS)" BUILD=$(BUILD) \
+	  RUN_BINS="$(TSAN_TESTS:%=$(BUILD)/tests/%)" RUN_SCRIPTS= sh tests/run.sh
+
 ifndef RUN_RECIPE_DEFINED
 run: all
 	@mkdir -p var
@@ -116,6 +131,6 @@ check-deps:
 	  $(MAKE) --no-print-directory deps DEBS="$(NEED_DEBS)"
 
 clean:
-	rm -rf build build-asan tests/bench/out
+	rm -rf build build-asan build-tsan tests/bench/out
 
 -include $(shell find $(BUILD) -name '*.d' 2>/dev/null)

@@ -349,7 +349,7 @@ void job_write_json(json_out *j, const mesh_t *m, const job_params *p, const job
         json_key(j, "batch"), json_num(j, p->opt.batch);
     }
     json_key(j, "seed"), json_uint(j, p->opt.seed);
-    json_key(j, "threads"), json_uint(j, p->opt.threads);
+    json_key(j, "threads"), json_uint(j, o->threads ? o->threads : 1);
     json_key(j, "iterations"), json_uint(j, o->iterations);
     json_key(j, "seconds"), json_num(j, o->seconds);
     json_key(j, "initial_cost"), json_num(j, o->initial_cost);
@@ -361,6 +361,8 @@ void job_write_json(json_out *j, const mesh_t *m, const job_params *p, const job
     json_key(j, "best_iteration"), json_uint(j, o->best_iteration);
     json_key(j, "random_picks"), json_uint(j, o->random_picks);
     json_key(j, "extra_bytes"), json_uint(j, o->extra_bytes);
+    json_key(j, "thread_bytes"), json_uint(j, o->thread_bytes);
+    json_key(j, "planned"), json_uint(j, o->planned);
     if (with_history)
         write_history(j, o);
     json_obj_end(j);

@@ -16,8 +16,10 @@
  * recounted in full (bvh_cost), so the best cost and the returned tree's cost
  * are exact full recounts, and every history entry is >= the best.
  *
- * Threads: every method runs on one thread whatever `threads` says, so
- * results do not depend on the thread count (why: core/README.md). */
+ * Threads: with threads > 1 the insertion optimizer starts a pool for the
+ * run, and the parallel phases (optimize_par.c, the measure scan of
+ * optimize_select.c) give exactly what one thread gives, so results do not
+ * depend on the thread count. Rotations and annealing run on one thread. */
 #include "optimize.h"
 
 #include <math.h>
@@ -132,6 +134,8 @@ int opt_params_check(const opt_params *p, char *err, size_t errlen)
         return bvh_seterr(err, errlen, BVH_EINVAL, "area_floor must be in (0, 1]");
     if (p->sweep_every && (p->treelet < 3 || p->treelet > 10))
         return bvh_seterr(err, errlen, BVH_EINVAL, "treelet must be in [3, 10] leaves");
+    if (p->threads > OPT_MAX_THREADS)
+        return bvh_seterr(err, errlen, BVH_EINVAL, "threads must be at most %d", OPT_MAX_THREADS);
     if (p->tabu > 63)
         return bvh_seterr(err, errlen, BVH_EINVAL, "tabu must be at most 63 batches");
     if (p->method == OPT_ANNEALING &&
@@ -150,30 +154,45 @@ double opt_now(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-uint64_t opt_rand(opt_ctx *c)
+uint64_t opt_rand_state(uint64_t *state)
 {
-    uint64_t z = (c->rng += 0x9E3779B97F4A7C15ull);
+    uint64_t z = (*state += OPT_RNG_STEP);
     z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
     z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
     return z ^ (z >> 31);
 }
 
+uint64_t opt_rand(opt_ctx *c) { return opt_rand_state(&c->rng); }
+
 double opt_randf(opt_ctx *c) { return (double)(opt_rand(c) >> 11) * (1.0 / 9007199254740992.0); }
+
+static int stop_now(opt_ctx *c, int why)
+{
+    c->stop = why;
+    if (c->halt) { /* a worker: the others stop too, the first reason wins */
+        int none = 0;
+        atomic_compare_exchange_strong(c->halt, &none, why);
+    }
+    return 1;
+}
 
 int opt_check_stop(opt_ctx *c)
 {
     if (c->stop)
         return 1;
-    if (c->p->cancel && atomic_load(c->p->cancel)) {
-        c->stop = OPT_STOP_CANCEL;
-        return 1;
-    }
-    if (c->p->time_limit_s > 0 && ++c->clock_tick >= 8) {
-        c->clock_tick = 0;
-        if (opt_now() - c->t0 >= c->p->time_limit_s) {
-            c->stop = OPT_STOP_TIME;
+    if (c->halt) {
+        int why = atomic_load_explicit(c->halt, memory_order_relaxed);
+        if (why) {
+            c->stop = why;
             return 1;
         }
+    }
+    if (c->p->cancel && atomic_load(c->p->cancel))
+        return stop_now(c, OPT_STOP_CANCEL);
+    if (c->p->time_limit_s > 0 && ++c->clock_tick >= 8) {
+        c->clock_tick = 0;
+        if (opt_now() - c->t0 >= c->p->time_limit_s)
+            return stop_now(c, OPT_STOP_TIME);
     }
     return 0;
 }
@@ -192,6 +211,19 @@ void opt_account(opt_ctx *c, ptrdiff_t delta)
     c->bytes = (size_t)((ptrdiff_t)c->bytes + delta);
     if (c->bytes > c->peak_bytes)
         c->peak_bytes = c->bytes;
+}
+
+void opt_dlog_grow(opt_ctx *c)
+{
+    size_t nc = c->capdlog ? c->capdlog * 2 : 4096;
+    double *nd = realloc(c->dlog, nc * sizeof *nd);
+    if (!nd) {
+        c->oom = 1;
+        return;
+    }
+    opt_account(c, (ptrdiff_t)((nc - c->capdlog) * sizeof *nd));
+    c->dlog = nd;
+    c->capdlog = nc;
 }
 
 void opt_log_grow(opt_ctx *c)
@@ -239,7 +271,7 @@ void opt_undo_to(opt_ctx *c, size_t mark)
 /* ---- the run loop ---- */
 
 /* Copies the current tree and undoes the whole log on the copy. */
-static int materialize(opt_ctx *c)
+int opt_materialize(opt_ctx *c)
 {
     bvh_t *t = c->t;
     if (!c->best_nodes) {
@@ -262,7 +294,7 @@ void opt_step_done(opt_ctx *c)
 {
     if (!c->log_keep)
         c->nlog = 0;
-    else if (c->nlog > c->cap_log && materialize(c))
+    else if (c->nlog > c->cap_log && opt_materialize(c))
         c->oom = 1;
 }
 
@@ -375,7 +407,8 @@ static uint64_t iterate(opt_ctx *c, run_state *s, uint64_t it, const char **done
         }
         moved = opt_insert_batch(c, it);
         if (p->sweep_every && it % p->sweep_every == 0 && !c->stop && !c->oom)
-            moved += opt_treelet_sweep(c, (int)p->treelet);
+            moved += c->pool ? opt_par_treelet_sweep(c, (int)p->treelet)
+                             : opt_treelet_sweep(c, (int)p->treelet);
         return moved;
     }
     int anneal = p->method == OPT_ANNEALING && !s->greedy_tail;
@@ -398,6 +431,7 @@ int opt_run(bvh_t *t, const mesh_t *m, const opt_params *pin, opt_result *r, cha
 {
     memset(r, 0, sizeof *r);
     r->stop_reason = "none";
+    r->threads = 1;
     opt_params pd;
     if (!pin) {
         opt_params_default(&pd);
@@ -464,6 +498,7 @@ int opt_run(bvh_t *t, const mesh_t *m, const opt_params *pin, opt_result *r, cha
     }
     s.temperature = p.anneal_t0 * c.avg_share;
     s.t_floor = 1e-4 * s.temperature;
+    opt_par_start(&c, p.threads);
 
     const char *reason = NULL;
     uint64_t it = 0;
@@ -513,13 +548,17 @@ int opt_run(bvh_t *t, const mesh_t *m, const opt_params *pin, opt_result *r, cha
     } else if (c.log_keep && !c.oom) {
         opt_undo_to(&c, 0);
     } /* else: an allocation failure lost the way back; the current tree is valid */
+    r->threads = c.nthreads;
+    r->planned = c.plans_used;
+    size_t worker_bytes = opt_par_stop(&c);
+    r->thread_bytes = worker_bytes;
     r->cost = bvh_cost(t, p.cost);
     r->iterations = it;
     r->best_iteration = s.best_it;
     r->stop_reason = reason ? reason : "none";
     r->random_picks = c.random_picks;
     r->best_copies = c.best_copies;
-    r->extra_bytes = c.peak_bytes + s.caph * (sizeof(opt_progress) + sizeof(double));
+    r->extra_bytes = c.peak_bytes + worker_bytes + s.caph * (sizeof(opt_progress) + sizeof(double));
     r->seconds = opt_now() - c.t0;
     free(s.bests);
     ctx_free(&c);

@@ -19,6 +19,8 @@
 
 typedef enum { OPT_NONE, OPT_INSERTION, OPT_ROTATION, OPT_ANNEALING } opt_method;
 
+#define OPT_MAX_THREADS 256 /* largest opt_params.threads */
+
 /* Which inner nodes a batch of the insertion optimizer removes and reinserts.
  * With L, R the children of N (child areas clamped from below, see area_floor):
  *   area: SA(N)   sum: SA(N) / (SA(L)+SA(R))/2   min: SA(N) / min(SA(L), SA(R))
@@ -48,7 +50,9 @@ typedef struct opt_params {
     double epsilon;          /* epsilon (relative) over the last `window` iterations; 0 = off */
 
     uint64_t seed;           /* random selection, stall remedy and annealing draw from it */
-    uint32_t threads;        /* accepted; every method runs on one thread (see optimize.c) */
+    uint32_t threads;        /* insertion: threads of the run's pool (0 and 1: none);
+                                results do not depend on it (optimize_par.c);
+                                rotation and annealing run on one thread */
     bvh_cost_model cost;
 
     const atomic_int *cancel; /* may be NULL; non-zero cancels, checked inside a batch */
@@ -105,7 +109,12 @@ typedef struct opt_result {
     uint64_t best_copies;    /* times the best tree was copied out of the undo log
                                 (a long wander without a new best, see optimize.c) */
     size_t extra_bytes;      /* peak scratch memory beyond the tree (undo log, queue,
-                                batch sets, best-tree copy if one was made, history) */
+                                batch sets, best-tree copy if one was made, history,
+                                the worker threads' scratch) */
+    uint32_t threads;        /* threads the run used (1 for rotations and annealing) */
+    size_t thread_bytes;     /* peak scratch of the worker threads (in extra_bytes) */
+    uint64_t planned;        /* moves applied from a plan made in parallel (the rest of
+                                `moved` ran on the calling thread; optimize_plan.c) */
 } opt_result;
 
 /* Optimizes tree in place and returns the best tree seen: on return

@@ -70,7 +70,7 @@ static void insert_at(opt_ctx *c, uint32_t I, uint32_t Q)
     nodes[N].parent = Q;
     opt_touch(c, I);
     nodes[I].parent = Q;
-    c->inner += opt_area(q);
+    opt_inner_add(c, opt_area(q));
     if (pn == BVH_NONE) {
         opt_set_root(c, Q);
     } else {
@@ -98,7 +98,7 @@ static uint32_t move_node(opt_ctx *c, uint32_t x)
         nodes[G].right = S;
     opt_touch(c, S);
     nodes[S].parent = G;
-    c->inner -= opt_area(&nodes[x]) + opt_area(&nodes[P]);
+    opt_inner_add(c, -(opt_area(&nodes[x]) + opt_area(&nodes[P])));
     opt_refit_up(c, G);
 
     if (opt_area(&nodes[L]) < opt_area(&nodes[R])) {
@@ -180,7 +180,12 @@ uint64_t opt_insert_batch(opt_ctx *c, uint64_t iteration)
         return 0;
     }
     uint64_t moved = 0;
+    size_t chunk_end = 0, chunk = (size_t)opt_plan_chunk_size(c);
     for (size_t j = 0; j < ns; j++) {
+        if (c->pool && j == chunk_end) { /* plan the next picks on the pool */
+            chunk_end = j + chunk < ns ? j + chunk : ns;
+            opt_plan_chunk(c, j, chunk_end);
+        }
         if (opt_check_stop(c))
             break;
         uint32_t x = c->sel_list[j];
@@ -191,13 +196,17 @@ uint64_t opt_insert_batch(opt_ctx *c, uint64_t iteration)
             continue;
         size_t mark = c->nlog;
         double before = c->inner, cbefore = p->reject_worse ? opt_inc_cost(c) : 0;
-        uint32_t P = move_node(c, x);
+        uint32_t P;
+        if (!c->pool || !opt_plan_take(c, j, &P))
+            P = move_node(c, x);
         if (p->reject_worse && opt_inc_cost(c) > cbefore && !c->oom) {
             opt_undo_to(c, mark); /* the tree and its sums exactly as before */
             c->inner = before;
             opt_step_done(c);
             continue;
         }
+        if (c->pool)
+            opt_plan_mark(c, mark); /* for the plans of later picks */
         h = opt_set_find(&c->sel, P);
         if (h != SIZE_MAX)
             c->sel.flag[h] = 1;

@@ -234,9 +234,9 @@ int opt_treelet_at(opt_ctx *c, uint32_t r, int n)
         /* unchanged since the last full sweep: it was optimal then */
         int any = 0;
         for (int i = 0; i < ni && !any; i++)
-            any = (c->dirty[in[i] >> 3] >> (in[i] & 7)) & 1;
+            any = opt_dirty_get(c, in[i]);
         for (int i = 0; i < k && !any; i++)
-            any = (c->dirty[tl[i] >> 3] >> (tl[i] & 7)) & 1;
+            any = opt_dirty_get(c, tl[i]);
         if (!any)
             return 0;
     }
@@ -305,7 +305,7 @@ int opt_treelet_at(opt_ctx *c, uint32_t r, int n)
     slot_of[sp] = r;
     sp++;
     for (int i = 1; i < ni; i++)
-        c->inner -= opt_area(&nodes[in[i]]);
+        opt_inner_add(c, -opt_area(&nodes[in[i]]));
     while (sp) {
         sp--;
         int m = stack[sp];
@@ -329,7 +329,7 @@ int opt_treelet_at(opt_ctx *c, uint32_t r, int n)
                 }
                 nn->count = 0;
                 nn->parent = s;
-                c->inner += area[q];
+                opt_inner_add(c, area[q]);
                 stack[sp] = q;
                 slot_of[sp] = ch[j];
                 sp++;

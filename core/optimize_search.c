@@ -194,6 +194,91 @@ out:
     return tie_walk(c, bestn, lo, hi);
 }
 
+/* ---- the same through a worker's view (optimize_plan.c) ---- */
+
+/* tie_walk through the view, with the view's random state. */
+static uint32_t plan_tie_walk(opt_ctx *c, uint32_t n, const float lo[3], const float hi[3])
+{
+    opt_view *v = c->view;
+    const bvh_node *nodes = c->t->nodes;
+    uint64_t bits = 0;
+    int left = 0;
+    for (;;) {
+        const bvh_node *nd = opt_vshape(v, nodes, n);
+        if (bvh_is_leaf(nd))
+            break;
+        const bvh_node *l = opt_vshape(v, nodes, nd->left), *r = opt_vshape(v, nodes, nd->right);
+        if (!opt_union_is(nd, l->lo, l->hi, lo, hi) || !opt_union_is(nd, r->lo, r->hi, lo, hi))
+            break;
+        if (!left) {
+            bits = opt_rand_state(&v->rng);
+            v->draws++;
+            left = 64;
+        }
+        n = bits & 1 ? nd->right : nd->left;
+        bits >>= 1;
+        left--;
+    }
+    return n;
+}
+
+uint32_t opt_plan_search(opt_ctx *c, const float lo[3], const float hi[3])
+{
+    opt_view *v = c->view;
+    const bvh_node *nodes = c->t->nodes;
+    uint32_t root = v->root;
+    double sai = aabb_area(lo, hi);
+    if (heap_reserve(c, 16)) {
+        v->abort = 1;
+        return root;
+    }
+    const bvh_node *rn = opt_vshape(v, nodes, root);
+    double best = aabb_union_area(rn->lo, rn->hi, lo, hi);
+    uint32_t bestn = root;
+    if (bvh_is_leaf(rn))
+        return root;
+    size_t n = 0;
+    double sar = opt_area(rn);
+    heap_push(c->heap, &n, bound(best, sar, sai), best - sar, root);
+    uint64_t limit = c->p->search_limit, pops = 0;
+    while (n) {
+        opt_heap_item it = heap_pop(c->heap, &n);
+        if (it.cost >= best)
+            break;
+        pops++;
+        /* a queued node was read (and recorded) when its parent was expanded */
+        const bvh_node *nd = opt_view_find(v, it.node);
+        if (!nd)
+            nd = &nodes[it.node];
+        uint32_t ch[2] = {nd->left, nd->right};
+        for (int j = 0; j < 2; j++) {
+            const bvh_node *e = opt_vshape(v, nodes, ch[j]);
+            double tot = it.ind + aabb_union_area(e->lo, e->hi, lo, hi);
+            if (tot < best) {
+                best = tot;
+                bestn = ch[j];
+            }
+            if (bvh_is_leaf(e))
+                continue;
+            double sae = opt_area(e);
+            double lb = bound(tot, sae, sai);
+            if (lb < best) {
+                if (n + 1 > c->capheap && heap_reserve(c, n + 1)) {
+                    v->abort = 1;
+                    return bestn;
+                }
+                heap_push(c->heap, &n, lb, tot - sae, ch[j]);
+                prefetch(&nodes[e->left]);
+                prefetch(&nodes[e->right]);
+            }
+        }
+        if (limit && pops >= limit)
+            break;
+    }
+    c->search_pops += pops;
+    return plan_tie_walk(c, bestn, lo, hi);
+}
+
 void opt_search_free(opt_ctx *c)
 {
     free(c->heap);

@@ -217,6 +217,65 @@ static int ensure_sel(opt_ctx *c, size_t k)
     return 0;
 }
 
+/* ---- the measure scan (ranges of node slots, one per thread) ---- */
+
+typedef struct scan_job {
+    const opt_ctx *c;
+    opt_selection sel;
+    double floor_area;
+    const opt_set *tabu;   /* slots left out (NULL: none) */
+    const opt_set *picked; /* random picks of this batch (NULL: none) */
+    size_t km;
+    uint32_t nth;
+    keyed *buf;            /* 2 km entries a thread */
+    size_t nb[OPT_MAX_THREADS];
+} scan_job;
+
+/* Streams the candidates of slots [lo, hi) through buf (2 km entries);
+ * returns how many it holds, the best km of the range among them. */
+static size_t scan_range(const scan_job *j, uint32_t lo, uint32_t hi, keyed *buf)
+{
+    const bvh_t *t = j->c->t;
+    size_t km = j->km, capb = 2 * km, nb = 0;
+    int have_thr = 0;
+    keyed thr = {0, 0};
+    for (uint32_t i = lo; i < hi; i++) {
+        if (!is_candidate(t, i))
+            continue;
+        keyed e = {measure(t, i, j->sel, j->floor_area), i};
+        if (have_thr && !better(&e, &thr))
+            continue;
+        if (j->tabu && opt_set_find(j->tabu, i) != SIZE_MAX)
+            continue;
+        if (j->picked && opt_set_find(j->picked, i) != SIZE_MAX)
+            continue;
+        buf[nb++] = e;
+        if (nb == capb) {
+            select_top(buf, nb, km);
+            nb = km;
+            /* worst of the kept */
+            thr = buf[0];
+            for (size_t k = 1; k < km; k++)
+                if (better(&thr, &buf[k]))
+                    thr = buf[k];
+            have_thr = 1;
+        }
+    }
+    if (nb > km) {
+        select_top(buf, nb, km);
+        nb = km;
+    }
+    return nb;
+}
+
+static void scan_worker(void *arg, uint32_t tid)
+{
+    scan_job *j = arg;
+    uint64_t n = j->c->t->nnodes;
+    uint32_t lo = (uint32_t)(n * tid / j->nth), hi = (uint32_t)(n * (tid + 1) / j->nth);
+    j->nb[tid] = scan_range(j, lo, hi, j->buf + 2 * j->km * tid);
+}
+
 size_t opt_select_batch(opt_ctx *c, size_t k, double random_frac)
 {
     const bvh_t *t = c->t;
@@ -266,14 +325,10 @@ size_t opt_select_batch(opt_ctx *c, size_t k, double random_frac)
         c->random_picks += nr;
     }
 
-    /* measure picks: streaming top-km over a buffer of 2 km */
+    /* measure picks: streaming top-km over a buffer of 2 km (per thread) */
     size_t nm = 0;
     if (km > 0) {
-        size_t capb = 2 * km;
-        keyed *buf = malloc(capb * sizeof *buf);
-        if (!buf)
-            return SIZE_MAX;
-        opt_account(c, (ptrdiff_t)(capb * sizeof *buf));
+        scan_job job;
         const bvh_node *root = &t->nodes[t->root];
         double aroot = opt_area(root);
         double floor_area = c->p->area_floor * (t->ntris ? c->leaf / t->ntris : 0);
@@ -281,31 +336,30 @@ size_t opt_select_batch(opt_ctx *c, size_t k, double random_frac)
             floor_area = 1e-12 * aroot;
         if (!(floor_area > 0))
             floor_area = 1e-300;
-        size_t nb = 0;
-        int have_thr = 0;
-        keyed thr = {0, 0};
-        const opt_set *tabu = c->tabu.n ? &c->tabu : NULL;
-        for (uint32_t i = 0; i < t->nnodes; i++) {
-            if (!is_candidate(t, i))
-                continue;
-            keyed e = {measure(t, i, sel, floor_area), i};
-            if (have_thr && !better(&e, &thr))
-                continue;
-            if (tabu && opt_set_find(tabu, i) != SIZE_MAX)
-                continue;
-            if (nr && opt_set_find(&c->sel, i) != SIZE_MAX)
-                continue;
-            buf[nb++] = e;
-            if (nb == capb) {
-                select_top(buf, nb, km);
-                nb = km;
-                /* worst of the kept */
-                thr = buf[0];
-                for (size_t j = 1; j < km; j++)
-                    if (better(&thr, &buf[j]))
-                        thr = buf[j];
-                have_thr = 1;
+        job.c = c;
+        job.sel = sel;
+        job.floor_area = floor_area;
+        job.tabu = c->tabu.n ? &c->tabu : NULL;
+        job.picked = nr ? &c->sel : NULL;
+        job.km = km;
+        job.nth = c->pool ? c->nthreads : 1;
+        size_t capb = 2 * km * job.nth;
+        keyed *buf = malloc(capb * sizeof *buf);
+        if (!buf)
+            return SIZE_MAX;
+        opt_account(c, (ptrdiff_t)(capb * sizeof *buf));
+        job.buf = buf;
+        size_t nb;
+        if (job.nth > 1) {
+            opt_pool_run(c->pool, scan_worker, &job);
+            /* each thread's top km (exact for its range) hold the global top km */
+            nb = 0;
+            for (uint32_t w = 0; w < job.nth; w++) {
+                memmove(buf + nb, buf + 2 * km * w, job.nb[w] * sizeof *buf);
+                nb += job.nb[w];
             }
+        } else {
+            nb = scan_range(&job, 0, t->nnodes, buf);
         }
         if (nb > km)
             select_top(buf, nb, km);

@@ -60,7 +60,10 @@ static void usage(FILE *f)
             "  --max-time-limit S     optimization seconds per job, also the default (60)\n"
             "  --max-iterations N     optimizer iterations per job (default 1000000)\n"
             "  --max-image-side N     render width / height (default 4096)\n"
-            "  --max-job-threads N    threads one job may use (default: cores)\n"
+            "  --max-threads N        threads all running jobs use together (default: cores):\n"
+            "                         a job's threads (optimizer and renders) are lowered to\n"
+            "                         max(1, N / workers), listed in its `clamped`\n"
+            "  --max-job-threads N    a lower cap on one job's threads (default: none)\n"
             "  --max-queue N          queued jobs before 429 (default 1000)\n"
             "  --max-connections N    open HTTP connections (default 512)\n"
             "  --conn-timeout S       HTTP timeout (default 30): idle connections, and the\n"
@@ -159,7 +162,8 @@ static int parse_args(srv_t *s, int argc, char **argv)
     L->max_time_limit_s = 60;
     L->max_iterations = 1000000;
     L->max_image_side = 4096;
-    L->max_threads = cores;
+    L->max_threads = 256; /* until the budget below is applied */
+    s->cfg.thread_budget = cores;
     L->max_queue = 1000;
     L->max_connections = 512;
     L->conn_timeout_s = 30;
@@ -245,6 +249,10 @@ static int parse_args(srv_t *s, int argc, char **argv)
             if (parse_u64(a, v, 1, RENDER_MAX_SIDE, &u))
                 return -1;
             L->max_image_side = (uint32_t)u;
+        } else if (!strcmp(a, "--max-threads")) {
+            if (parse_u64(a, v, 1, 65536, &u))
+                return -1;
+            s->cfg.thread_budget = (uint32_t)u;
         } else if (!strcmp(a, "--max-job-threads")) {
             if (parse_u64(a, v, 1, 256, &u))
                 return -1;
@@ -275,6 +283,12 @@ static int parse_args(srv_t *s, int argc, char **argv)
         }
         i += used;
     }
+    /* the thread budget: workers x a job's threads stays within --max-threads */
+    uint32_t share = s->cfg.workers ? s->cfg.thread_budget / s->cfg.workers : 1;
+    if (share < 1)
+        share = 1;
+    if (L->max_threads > share)
+        L->max_threads = share;
     return 0;
 }
 

@@ -21,7 +21,8 @@ typedef struct srv_limits {
     double max_time_limit_s;   /* --max-time-limit: a job's optimization time (also the default) */
     uint64_t max_iterations;   /* --max-iterations: a job's iterations (also the default cap) */
     uint32_t max_image_side;   /* --max-image-side: render width and height */
-    uint32_t max_threads;      /* --max-job-threads: threads one job may ask for */
+    uint32_t max_threads;      /* threads one job may use: --max-threads / --workers
+                                  (at least 1), lowered to --max-job-threads if given */
     uint32_t max_queue;        /* --max-queue: queued jobs before 429 */
     uint32_t max_connections;  /* --max-connections: open HTTP connections */
     uint32_t conn_timeout_s;   /* --conn-timeout: idle timeout, header deadline, body rate window */
@@ -34,6 +35,7 @@ typedef struct srv_config {
     char port_file[SRV_PATH_MAX]; /* --port-file: write the bound port there (tests) */
     char token[256];              /* --token or BVHOPT_TOKEN; empty = no auth */
     uint32_t workers;             /* --workers: optimization threads */
+    uint32_t thread_budget;       /* --max-threads: threads of all running jobs together */
     uint32_t http_threads;        /* --http-threads: libmicrohttpd pool size */
     int quiet;                    /* --quiet: no per-request log lines */
     int worker_nice;              /* --worker-nice: nice value of worker threads (0..19) */

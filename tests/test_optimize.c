@@ -2,7 +2,10 @@
  * random soups, hard cases and tiny trees, best-tree and history invariants,
  * incremental-cost drift, determinism, each stop condition, cancellation from
  * another thread, rotations / annealing, and the pieces (top-k selection,
- * branch-and-bound search) against brute force. */
+ * branch-and-bound search) against brute force.
+ *
+ * Every case that runs the optimizer runs twice, with threads = 1 and (the
+ * "_t2" cases) threads = 2; the threads_* cases compare thread counts. */
 #include <math.h>
 #include <pthread.h>
 #include <stdatomic.h>
@@ -17,6 +20,9 @@
 #include "optimize.h"
 #include "optimize_internal.h"
 #include "testlib.h"
+
+/* threads of the runs of the current case (quiet() sets it) */
+static uint32_t g_threads = 1;
 
 /* ---- scenes ---- */
 
@@ -137,6 +143,7 @@ static opt_params quiet(opt_method meth, uint64_t iters)
     opt_params_default(&p);
     p.method = meth;
     p.max_iterations = iters;
+    p.threads = g_threads;
     p.time_limit_s = 0;
     p.target_cost = 0;
     p.epsilon = 0;
@@ -645,17 +652,19 @@ static void test_stop_cancel_before(void)
 typedef struct canceller {
     atomic_int *flag;
     atomic_int *started;
+    long delay_ns; /* after the first batch, before cancelling */
 } canceller;
 
 static void *cancel_thread(void *arg)
 {
     canceller *c = arg;
     while (!atomic_load(c->started)) {
-        struct timespec ts = {0, 1000000};
+        struct timespec ts = {0, 100000};
         nanosleep(&ts, NULL);
     }
-    struct timespec ts = {0, 20000000};
-    nanosleep(&ts, NULL);
+    struct timespec ts = {0, c->delay_ns};
+    if (c->delay_ns)
+        nanosleep(&ts, NULL);
     atomic_store(c->flag, 1);
     return NULL;
 }
@@ -672,7 +681,7 @@ static void test_cancel_from_thread(void)
     CHECK(test_soup(&m, 3000, 61, 0.05) == 0);
     for (int meth = OPT_INSERTION; meth <= OPT_ANNEALING; meth += 2) {
         atomic_int flag = 0, started = 0;
-        canceller cc = {&flag, &started};
+        canceller cc = {&flag, &started, 20000000};
         opt_params p = quiet((opt_method)meth, 0);
         p.cancel = &flag;
         p.progress = mark_started;
@@ -754,6 +763,174 @@ static void test_deep_chain_tree(void)
         bvh_free(&w);
     }
     bvh_free(&t);
+    mesh_free(&m);
+}
+
+/* ---- threads ---- */
+
+/* Runs p from builder b's tree of m with threads = 1, 2, 3 and 4 (a tree
+ * check and a recount after every batch): the same tree and the same history
+ * each time (the parallel phases give exactly the one-thread result). */
+static int same_for_threads(const mesh_t *m, bvh_builder b, opt_params p, char *why, size_t n)
+{
+    bvh_t t0;
+    opt_result r0;
+    p.threads = 1;
+    p.check_every = 1;
+    if (!run_checked(m, b, &p, &r0, &t0, why, n))
+        return 0;
+    int ok = 1;
+    for (uint32_t th = 2; th <= 4 && ok; th++) {
+        bvh_t t;
+        opt_result r;
+        p.threads = th;
+        ok = run_checked(m, b, &p, &r, &t, why, n);
+        if (ok && (t.root != t0.root || memcmp(t.nodes, t0.nodes, t.nnodes * sizeof *t.nodes))) {
+            snprintf(why, n, "threads %u: another tree than one thread's", th);
+            ok = 0;
+        }
+        if (ok && (r.nhistory != r0.nhistory || r.cost != r0.cost || r.moved != r0.moved)) {
+            snprintf(why, n, "threads %u: %zu entries, cost %.17g, moved %llu; one thread %zu, "
+                     "%.17g, %llu", th, r.nhistory, r.cost, (unsigned long long)r.moved,
+                     r0.nhistory, r0.cost, (unsigned long long)r0.moved);
+            ok = 0;
+        }
+        for (size_t i = 0; ok && i < r.nhistory; i++)
+            if (r.history[i].cost != r0.history[i].cost || r.history[i].moved != r0.history[i].moved) {
+                snprintf(why, n, "threads %u: history[%zu] %.17g / %llu, one thread %.17g / %llu",
+                         th, i, r.history[i].cost, (unsigned long long)r.history[i].moved,
+                         r0.history[i].cost, (unsigned long long)r0.history[i].moved);
+                ok = 0;
+            }
+        if (ok && r.threads != th) {
+            snprintf(why, n, "threads %u: the result says %u", th, r.threads);
+            ok = 0;
+        }
+        opt_result_free(&r);
+        bvh_free(&t);
+    }
+    opt_result_free(&r0);
+    bvh_free(&t0);
+    return ok;
+}
+
+static void test_threads_same_tree(void)
+{
+    char why[300];
+    mesh_t m;
+    for (uint64_t seed = 1; seed <= 2; seed++) {
+        CHECK(test_soup(&m, 4000, 200 + seed, 0.05) == 0);
+        for (int variant = 0; variant < 4; variant++) {
+            opt_params p = quiet(OPT_INSERTION, 24);
+            p.seed = seed;
+            p.batch = 0.03;
+            p.sweep_every = 3;
+            if (variant == 1) {
+                p.reject_worse = 1;
+                p.tabu = 0;
+            } else if (variant == 2) {
+                p.selection = OPT_SEL_RANDOM;
+                p.treelet = 10;
+            } else if (variant == 3) {
+                p.selection = OPT_SEL_AREA;
+                p.random_mix = 0;
+                p.stall_batches = 0;
+                p.batch = 0.2;
+            }
+            int ok = same_for_threads(&m, seed == 1 ? BVH_BUILD_SAH_BINNED : BVH_BUILD_MEDIAN, p,
+                                      why, sizeof why);
+            CHECKF(ok, "soup seed %llu, variant %d: %s", (unsigned long long)seed, variant, why);
+        }
+        mesh_free(&m);
+    }
+    const char *kinds[] = {"duplicates", "coplanar", "slivers", "degenerate", "far", "multiscale"};
+    for (int k = 0; k < 6; k++) {
+        CHECK(make_hard(&m, kinds[k], 300 + (uint64_t)k) == 0);
+        opt_params p = quiet(OPT_INSERTION, 16);
+        p.batch = 0.05;
+        p.sweep_every = 2;
+        int ok = same_for_threads(&m, BVH_BUILD_SAH_BINNED, p, why, sizeof why);
+        mesh_free(&m);
+        CHECKF(ok, "%s: %s", kinds[k], why);
+    }
+    /* tiny trees: fewer pieces than threads, or none */
+    for (uint32_t n = 1; n <= 9; n += 4) {
+        CHECK(test_soup(&m, n, 400 + n, 0.2) == 0);
+        opt_params p = quiet(OPT_INSERTION, 6);
+        p.batch = 1.0;
+        p.sweep_every = 1;
+        int ok = same_for_threads(&m, BVH_BUILD_MEDIAN, p, why, sizeof why);
+        mesh_free(&m);
+        CHECKF(ok, "%u triangles: %s", n, why);
+    }
+}
+
+/* Five runs of a fixed number of batches at threads = 2 give one tree. */
+static void test_threads_repeatable(void)
+{
+    mesh_t m;
+    CHECK(test_soup(&m, 6000, 211, 0.05) == 0);
+    bvh_t first;
+    opt_result r0;
+    opt_params p = quiet(OPT_INSERTION, 30);
+    p.threads = 2;
+    p.sweep_every = 4;
+    char why[300];
+    CHECKF(run_checked(&m, BVH_BUILD_SAH_BINNED, &p, &r0, &first, why, sizeof why), "%s", why);
+    for (int rep = 1; rep < 5; rep++) {
+        bvh_t t;
+        opt_result r;
+        CHECKF(run_checked(&m, BVH_BUILD_SAH_BINNED, &p, &r, &t, why, sizeof why), "%s", why);
+        int same = t.root == first.root &&
+                   !memcmp(t.nodes, first.nodes, t.nnodes * sizeof *t.nodes) &&
+                   r.nhistory == r0.nhistory && r.cost == r0.cost;
+        for (size_t i = 0; same && i < r.nhistory; i++)
+            same = r.history[i].cost == r0.history[i].cost;
+        opt_result_free(&r);
+        bvh_free(&t);
+        CHECKF(same, "rerun %d differs from the first", rep);
+    }
+    opt_result_free(&r0);
+    bvh_free(&first);
+    mesh_free(&m);
+}
+
+/* A cancel arriving from another thread while a batch runs cuts that batch
+ * short: every batch moves every candidate, the canceller fires as soon as
+ * the first batch has been reported. A batch that ends before the flag is
+ * seen is retried (the check is that the stop lands inside a batch, not when). */
+static void test_cancel_inside_batch(void)
+{
+    mesh_t m;
+    CHECK(test_soup(&m, 8000, 213, 0.05) == 0);
+    int cut = 0;
+    for (int attempt = 0; attempt < 6 && !cut; attempt++) {
+        atomic_int flag = 0, started = 0;
+        canceller cc = {&flag, &started, 0};
+        opt_params p = quiet(OPT_INSERTION, 0);
+        p.batch = 1.0;
+        p.sweep_every = 1;
+        p.cancel = &flag;
+        p.progress = mark_started;
+        p.progress_ctx = &started;
+        pthread_t th;
+        CHECK(pthread_create(&th, NULL, cancel_thread, &cc) == 0);
+        opt_result r;
+        bvh_t t;
+        char why[300];
+        int ok = run_checked(&m, BVH_BUILD_MEDIAN, &p, &r, &t, why, sizeof why);
+        atomic_store(&started, 1);
+        pthread_join(th, NULL);
+        CHECKF(ok, "%s", why);
+        CHECKF(!strcmp(r.stop_reason, "cancelled"), "%s", r.stop_reason);
+        CHECK(r.iterations >= 1);
+        uint64_t last = r.history[r.nhistory - 1].moved;
+        if (r.iterations >= 2 && last < opt_candidates(&t))
+            cut = 1;
+        opt_result_free(&r);
+        bvh_free(&t);
+    }
+    CHECKF(cut, "no cancel landed inside a batch");
     mesh_free(&m);
 }
 
@@ -915,8 +1092,11 @@ static void test_topk_selection(void)
         c.p = &p;
         double inner;
         bvh_cost_sums(&t, &inner, &c.leaf);
+        opt_par_start(&c, g_threads); /* the per-thread top-k, merged */
+        CHECK(c.nthreads == g_threads);
         size_t k = 37;
         size_t n = opt_select_batch(&c, k, 0.0);
+        opt_par_stop(&c);
         CHECK(n == k);
         /* brute force: every candidate's measure (recomputed), sorted */
         double *all = malloc(t.nnodes * sizeof *all);
@@ -987,31 +1167,90 @@ static void test_random_picks_distinct(void)
     mesh_free(&m);
 }
 
+#define BOTH(fn)                                                                                   \
+    static void fn##_t1(void)                                                                      \
+    {                                                                                              \
+        g_threads = 1;                                                                             \
+        fn();                                                                                      \
+    }                                                                                              \
+    static void fn##_t2(void)                                                                      \
+    {                                                                                              \
+        g_threads = 2;                                                                             \
+        fn();                                                                                      \
+        g_threads = 1;                                                                             \
+    }
+/* the cases that run the optimizer, once per thread count */
+BOTH(test_insertion_needs_leaf_size_one)
+BOTH(test_none)
+BOTH(test_tiny_trees)
+BOTH(test_soups_every_selection)
+BOTH(test_hard_cases)
+BOTH(test_drift_many_moves)
+BOTH(test_returns_best_when_worse)
+BOTH(test_best_copy_path)
+BOTH(test_determinism)
+BOTH(test_stop_max_iterations)
+BOTH(test_stop_target_cost)
+BOTH(test_stop_converged)
+BOTH(test_stop_time_limit)
+BOTH(test_stop_cancel_before)
+BOTH(test_cancel_from_thread)
+BOTH(test_time_limit_inside_batch)
+BOTH(test_cancel_inside_batch)
+BOTH(test_deep_chain_tree)
+BOTH(test_insertion_from_median_gains)
+BOTH(test_rotation_and_annealing)
+BOTH(test_topk_selection)
+
 static const test_case cases[] = {
     {"names", test_names},
     {"defaults", test_defaults},
     {"params_rejected", test_params_rejected},
-    {"insertion_needs_leaf_size_one", test_insertion_needs_leaf_size_one},
-    {"none", test_none},
-    {"tiny_trees", test_tiny_trees},
-    {"soups_every_selection", test_soups_every_selection},
-    {"hard_cases", test_hard_cases},
-    {"drift_many_moves", test_drift_many_moves},
-    {"returns_best_when_worse", test_returns_best_when_worse},
-    {"best_copy_path", test_best_copy_path},
-    {"determinism", test_determinism},
-    {"stop_max_iterations", test_stop_max_iterations},
-    {"stop_target_cost", test_stop_target_cost},
-    {"stop_converged", test_stop_converged},
-    {"stop_time_limit", test_stop_time_limit},
-    {"stop_cancel_before", test_stop_cancel_before},
-    {"cancel_from_thread", test_cancel_from_thread},
-    {"time_limit_inside_batch", test_time_limit_inside_batch},
-    {"deep_chain_tree", test_deep_chain_tree},
-    {"insertion_from_median_gains", test_insertion_from_median_gains},
-    {"rotation_and_annealing", test_rotation_and_annealing},
+    {"insertion_needs_leaf_size_one", test_insertion_needs_leaf_size_one_t1},
+    {"insertion_needs_leaf_size_one_t2", test_insertion_needs_leaf_size_one_t2},
+    {"none", test_none_t1},
+    {"none_t2", test_none_t2},
+    {"tiny_trees", test_tiny_trees_t1},
+    {"tiny_trees_t2", test_tiny_trees_t2},
+    {"soups_every_selection", test_soups_every_selection_t1},
+    {"soups_every_selection_t2", test_soups_every_selection_t2},
+    {"hard_cases", test_hard_cases_t1},
+    {"hard_cases_t2", test_hard_cases_t2},
+    {"drift_many_moves", test_drift_many_moves_t1},
+    {"drift_many_moves_t2", test_drift_many_moves_t2},
+    {"returns_best_when_worse", test_returns_best_when_worse_t1},
+    {"returns_best_when_worse_t2", test_returns_best_when_worse_t2},
+    {"best_copy_path", test_best_copy_path_t1},
+    {"best_copy_path_t2", test_best_copy_path_t2},
+    {"determinism", test_determinism_t1},
+    {"determinism_t2", test_determinism_t2},
+    {"threads_same_tree", test_threads_same_tree},
+    {"threads_repeatable", test_threads_repeatable},
+    {"stop_max_iterations", test_stop_max_iterations_t1},
+    {"stop_max_iterations_t2", test_stop_max_iterations_t2},
+    {"stop_target_cost", test_stop_target_cost_t1},
+    {"stop_target_cost_t2", test_stop_target_cost_t2},
+    {"stop_converged", test_stop_converged_t1},
+    {"stop_converged_t2", test_stop_converged_t2},
+    {"stop_time_limit", test_stop_time_limit_t1},
+    {"stop_time_limit_t2", test_stop_time_limit_t2},
+    {"stop_cancel_before", test_stop_cancel_before_t1},
+    {"stop_cancel_before_t2", test_stop_cancel_before_t2},
+    {"cancel_from_thread", test_cancel_from_thread_t1},
+    {"cancel_from_thread_t2", test_cancel_from_thread_t2},
+    {"time_limit_inside_batch", test_time_limit_inside_batch_t1},
+    {"time_limit_inside_batch_t2", test_time_limit_inside_batch_t2},
+    {"cancel_inside_batch", test_cancel_inside_batch_t1},
+    {"cancel_inside_batch_t2", test_cancel_inside_batch_t2},
+    {"deep_chain_tree", test_deep_chain_tree_t1},
+    {"deep_chain_tree_t2", test_deep_chain_tree_t2},
+    {"insertion_from_median_gains", test_insertion_from_median_gains_t1},
+    {"insertion_from_median_gains_t2", test_insertion_from_median_gains_t2},
+    {"rotation_and_annealing", test_rotation_and_annealing_t1},
+    {"rotation_and_annealing_t2", test_rotation_and_annealing_t2},
     {"search_is_exact", test_search_is_exact},
-    {"topk_selection", test_topk_selection},
+    {"topk_selection", test_topk_selection_t1},
+    {"topk_selection_t2", test_topk_selection_t2},
     {"random_picks_distinct", test_random_picks_distinct},
     {NULL, NULL},
 };

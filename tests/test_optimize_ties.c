@@ -3,7 +3,8 @@
  * program in core/optimize_rotate.c): identical boxes must not pile up into
  * chains, and the tie rules must not cost anything (the search still returns
  * a minimum, the treelet optimum is unchanged, the optimized tree is valid and
- * its cost is an exact recount, the same seed gives the same tree). */
+ * its cost is an exact recount, the same seed gives the same tree). Cases
+ * that run the optimizer run with threads = 1 and (the "_t2" ones) 2. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -67,6 +68,9 @@ static int build(const mesh_t *m, bvh_t *t)
     return bvh_build(m, &o, t, err, sizeof err);
 }
 
+/* threads of the runs of the current case (quiet() sets it) */
+static uint32_t g_threads = 1;
+
 static opt_params quiet(uint64_t iters, uint64_t seed)
 {
     opt_params p;
@@ -77,6 +81,7 @@ static opt_params quiet(uint64_t iters, uint64_t seed)
     p.target_cost = 0;
     p.epsilon = 0;
     p.seed = seed;
+    p.threads = g_threads;
     return p;
 }
 
@@ -319,11 +324,30 @@ static void test_treelet_ties_balanced(void)
     mesh_free(&m);
 }
 
+#define BOTH(fn)                                                                                   \
+    static void fn##_t1(void)                                                                      \
+    {                                                                                              \
+        g_threads = 1;                                                                             \
+        fn();                                                                                      \
+    }                                                                                              \
+    static void fn##_t2(void)                                                                      \
+    {                                                                                              \
+        g_threads = 2;                                                                             \
+        fn();                                                                                      \
+        g_threads = 1;                                                                             \
+    }
+BOTH(test_search_still_minimal)
+BOTH(test_runs_stay_shallow)
+BOTH(test_same_seed_same_tree)
+
 static const test_case cases[] = {
     {"search_fills_evenly", test_search_fills_evenly},
-    {"search_still_minimal", test_search_still_minimal},
-    {"runs_stay_shallow", test_runs_stay_shallow},
-    {"same_seed_same_tree", test_same_seed_same_tree},
+    {"search_still_minimal", test_search_still_minimal_t1},
+    {"search_still_minimal_t2", test_search_still_minimal_t2},
+    {"runs_stay_shallow", test_runs_stay_shallow_t1},
+    {"runs_stay_shallow_t2", test_runs_stay_shallow_t2},
+    {"same_seed_same_tree", test_same_seed_same_tree_t1},
+    {"same_seed_same_tree_t2", test_same_seed_same_tree_t2},
     {"treelet_ties_balanced", test_treelet_ties_balanced},
     {NULL, NULL},
 };

@@ -4,14 +4,14 @@
 # (JSON, since, CSV), BVH (streamed JSON, binary), render, image, metrics,
 # delete; the result equals `bvhopt run` for the same mesh, parameters and
 # seed; every JSON answer is checked against schema/.
-echo "CASES 50" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
+echo "CASES 51" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 . "$(dirname "$0")/lib.sh"
 [ -n "${BVHOPT_TEST_DB:-}" ] && . "$(dirname "$0")/pglib.sh"
 need_tools server_flow
 
 mesh_obj "$T/a.obj" 2000
 mesh_obj "$T/b.obj" 600
-srv_start flow --workers 2 || { fail server_flow_start "daemon did not start"; exit 1; }
+srv_start flow --workers 2 --max-threads 5 || { fail server_flow_start "daemon did not start"; exit 1; }
 
 req GET /healthz
 expect flow_healthz 200 health.schema.json
@@ -170,6 +170,20 @@ expect flow_mesh_gone 404 error.schema.json not_found
 [ "$(stored_meshes)" -eq 1 ] && pass flow_mesh_file_removed || fail flow_mesh_file_removed "$(stored_meshes)"
 req GET "/v1/jobs/$J2/bvh?format=binary"
 [ "$CODE" = 200 ] && pass flow_results_outlive_mesh || fail flow_results_outlive_mesh "$CODE"
+
+# the thread budget: --max-threads 5 over 2 workers leaves a job 2 threads
+P3=$(echo "$PARAMS" | sed 's/"threads":1/"threads":3/; s/"max_iterations":40/"max_iterations":3/')
+req POST /v1/jobs -H 'Content-Type: application/json' -d "$P3"
+J3=$(jget 'd["id"]')
+if [ "$CODE" = 202 ] && [ "$(jget 'd["params"]["threads"]')" = 2 ] &&
+    [ "$(jget 'd["limits"]["max_threads"]')" = 2 ] && [ "$(jget '"threads" in d["clamped"]')" = true ] &&
+    wait_job "$J3" 60 && [ "$STATUS" = done ]; then
+    req GET "/v1/jobs/$J3"
+    [ "$(jget 'd["result"]["optimize"]["threads"]')" = 2 ] && pass flow_threads_clamped ||
+        fail flow_threads_clamped "$(head -c 400 "$T/body")"
+else
+    fail flow_threads_clamped "$CODE $STATUS $(head -c 400 "$T/body")"
+fi
 
 srv_stop
 [ "$SRV_RC" = 0 ] && pass flow_sigterm_exit0 || fail flow_sigterm_exit0 "exit status $SRV_RC"

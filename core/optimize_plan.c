@@ -1,0 +1,502 @@
+/* optimize_plan.c - the insertion batch on the thread pool: moves planned in
+ * parallel, applied in selection order, with exactly the one-thread result.
+ *
+ * A batch's picks are taken in chunks. For a chunk, the pool's threads plan
+ * every pick's whole move (remove, both searches, both insertions, refits) on
+ * the tree as it stands at the chunk's start, each through its own view: the
+ * nodes a plan writes go to an overlay, and every node it reads from the
+ * shared tree is recorded. Nobody writes the tree while plans are made. Then
+ * the calling thread walks the chunk in selection order, doing the
+ * one-thread loop's checks; a pick whose plan read no node that an earlier
+ * move of the chunk changed (nor the root index) gets its plan applied: the
+ * plan is a function of what it read, so it is the move one thread would make
+ * now (same nodes written with the same content, touched and logged as that
+ * move touches them, the same inner-sum changes added in the same order).
+ * Any other pick (a conflict, or a plan that could not be made: a move
+ * writing more than OPT_PLAN_MAX_WRITES nodes, an allocation) is moved by the
+ * calling thread with the one-thread code. Either way the nodes the move changed are marked
+ * for the rest of the chunk. So the tree, the history and the random stream
+ * are those of one thread whatever the number of threads; only the work done
+ * twice (plans that conflict) and the time differ.
+ *
+ * Random draws. The search's tie walk draws from the run's random state,
+ * which the moves before a pick advance. A plan draws from an assumed state
+ * (the chunk's start advanced by the draws the earlier picks' plans made:
+ * the picks that draw are planned a second time once the first round has
+ * counted them) and is applied only when the run's state is exactly the one
+ * it assumed, which then becomes its end state.
+ *
+ * Chunk size: PLAN_CHUNK picks a thread. Plans later in a chunk see more of its
+ * moves as conflicts; a smaller chunk costs more pool round trips. */
+#include <stdlib.h>
+#include <string.h>
+
+#include "optimize_internal.h"
+
+#define PLAN_CHUNK 16 /* picks per thread and chunk */
+
+/* ---- views ---- */
+
+static int view_init(opt_ctx *w)
+{
+    opt_view *v = calloc(1, sizeof *v);
+    if (!v)
+        return -1;
+    w->view = v;
+    v->hcap = 2 * OPT_PLAN_MAX_WRITES;
+    v->slot = malloc(v->hcap * sizeof *v->slot);
+    if (!v->slot)
+        return -1;
+    memset(v->slot, 0xFF, v->hcap * sizeof *v->slot);
+    opt_account(w, (ptrdiff_t)(sizeof *v + v->hcap * sizeof *v->slot));
+    return 0;
+}
+
+static void view_free(opt_view *v)
+{
+    if (!v)
+        return;
+    free(v->slot);
+    free(v->idx);
+    free(v->node);
+    free(v->pos);
+    free(v->rd);
+    free(v);
+}
+
+void opt_view_read_grow(opt_view *v)
+{
+    size_t nc = v->caprd ? 2 * v->caprd : 16384;
+    uint32_t *r = realloc(v->rd, nc * sizeof *r);
+    if (!r)
+        return;
+    v->rd = r;
+    v->caprd = nc; /* (accounted when the plans end: opt_plan_free) */
+}
+
+/* Room for one more plan's writes, so overlay pointers stay valid during it. */
+static int view_reserve(opt_ctx *w)
+{
+    opt_view *v = w->view;
+    size_t need = v->nov + OPT_PLAN_MAX_WRITES + 1;
+    if (need <= v->capov)
+        return 0;
+    size_t nc = v->capov ? 2 * v->capov : 4096;
+    while (nc < need)
+        nc *= 2;
+    uint32_t *i = realloc(v->idx, nc * sizeof *i);
+    if (!i)
+        return -1;
+    v->idx = i;
+    bvh_node *n = realloc(v->node, nc * sizeof *n);
+    if (!n)
+        return -1;
+    v->node = n;
+    uint32_t *p = realloc(v->pos, nc * sizeof *p);
+    if (!p)
+        return -1;
+    v->pos = p;
+    opt_account(w, (ptrdiff_t)((nc - v->capov) * (2 * sizeof *i + sizeof *n)));
+    v->capov = nc;
+    return 0;
+}
+
+/* Node i for writing: copied into the overlay on first use. */
+static bvh_node *vput(opt_ctx *w, uint32_t i)
+{
+    opt_view *v = w->view;
+    bvh_node *o = opt_view_find(v, i);
+    if (o)
+        return o;
+    const bvh_node *src = opt_vget(v, w->t->nodes, i);
+    size_t k = v->nov;
+    if (k - v->base >= OPT_PLAN_MAX_WRITES) {
+        v->abort = 1;
+        k = v->base + OPT_PLAN_MAX_WRITES; /* a spare entry (reserved), never applied */
+        v->node[k] = *src;
+        return &v->node[k];
+    }
+    v->nov++;
+    v->idx[k] = i;
+    v->node[k] = *src;
+    uint32_t h = opt_view_hash(i, v->hcap);
+    while (v->slot[h] != BVH_NONE)
+        h = (h + 1) & (uint32_t)(v->hcap - 1);
+    v->slot[h] = (uint32_t)k;
+    v->pos[k] = h;
+    return &v->node[k];
+}
+
+/* ---- the one-thread move (optimize_insert.c), through the view ---- */
+
+static void p_refit_up(opt_ctx *w, uint32_t i)
+{
+    opt_view *v = w->view;
+    const bvh_node *nodes = w->t->nodes;
+    while (i != BVH_NONE && !v->abort) {
+        const bvh_node *n = opt_vshape(v, nodes, i);
+        const bvh_node *a = opt_vshape(v, nodes, n->left), *b = opt_vshape(v, nodes, n->right);
+        float lo[3], hi[3];
+        int same = 1;
+        for (int k = 0; k < 3; k++) {
+            lo[k] = a->lo[k] < b->lo[k] ? a->lo[k] : b->lo[k];
+            hi[k] = a->hi[k] > b->hi[k] ? a->hi[k] : b->hi[k];
+            same &= lo[k] == n->lo[k] && hi[k] == n->hi[k];
+        }
+        if (same)
+            return;
+        bvh_node *m = vput(w, i);
+        opt_inner_add(w, aabb_area(lo, hi) - aabb_area(m->lo, m->hi));
+        for (int k = 0; k < 3; k++) {
+            m->lo[k] = lo[k];
+            m->hi[k] = hi[k];
+        }
+        i = m->parent;
+    }
+}
+
+static int p_tie_up(opt_ctx *w, uint32_t P, uint32_t n, uint32_t I)
+{
+    if (P == BVH_NONE)
+        return 0;
+    opt_view *v = w->view;
+    const bvh_node *nodes = w->t->nodes;
+    const bvh_node *pp = opt_vshape(v, nodes, P), *nn = opt_vshape(v, nodes, n);
+    const bvh_node *ii = opt_vshape(v, nodes, I);
+    return opt_union_is(pp, nn->lo, nn->hi, ii->lo, ii->hi);
+}
+
+static uint32_t p_climb_ties(opt_ctx *w, uint32_t n, uint32_t I)
+{
+    opt_view *v = w->view;
+    const bvh_node *nodes = w->t->nodes;
+    uint32_t P = opt_vget(v, nodes, n)->parent;
+    if (bvh_is_leaf(opt_vshape(v, nodes, I)) || !p_tie_up(w, P, n, I))
+        return n;
+    uint32_t h = 0;
+    for (uint32_t m = I;; h++) {
+        const bvh_node *mm = opt_vshape(v, nodes, m);
+        if (bvh_is_leaf(mm))
+            break;
+        uint64_t z = (uint64_t)m * 0x9E3779B97F4A7C15ull;
+        m = (z >> 32) & 1 ? mm->right : mm->left;
+    }
+    while (h-- && p_tie_up(w, P, n, I)) {
+        n = P;
+        P = opt_vget(v, nodes, n)->parent;
+    }
+    return n;
+}
+
+static void p_insert_at(opt_ctx *w, uint32_t I, uint32_t Q)
+{
+    opt_view *v = w->view;
+    const bvh_node *nodes = w->t->nodes;
+    const bvh_node *iv = opt_vshape(v, nodes, I);
+    float ilo[3], ihi[3];
+    memcpy(ilo, iv->lo, sizeof ilo);
+    memcpy(ihi, iv->hi, sizeof ihi);
+    uint32_t s = opt_plan_search(w, ilo, ihi);
+    if (v->abort)
+        return;
+    uint32_t N = p_climb_ties(w, s, I);
+    uint32_t pn = opt_vget(v, nodes, N)->parent;
+    bvh_node *q = vput(w, Q);
+    const bvh_node *nn = opt_vshape(v, nodes, N), *ii = opt_vshape(v, nodes, I);
+    for (int k = 0; k < 3; k++) {
+        q->lo[k] = nn->lo[k] < ii->lo[k] ? nn->lo[k] : ii->lo[k];
+        q->hi[k] = nn->hi[k] > ii->hi[k] ? nn->hi[k] : ii->hi[k];
+    }
+    q->left = N;
+    q->right = I;
+    q->count = 0;
+    q->parent = pn;
+    vput(w, N)->parent = Q;
+    vput(w, I)->parent = Q;
+    opt_inner_add(w, opt_area(q));
+    if (pn == BVH_NONE) {
+        v->root = Q;
+    } else {
+        bvh_node *pp = vput(w, pn);
+        if (pp->left == N)
+            pp->left = Q;
+        else
+            pp->right = Q;
+        p_refit_up(w, pn);
+    }
+}
+
+static uint32_t p_move_node(opt_ctx *w, uint32_t x)
+{
+    opt_view *v = w->view;
+    const bvh_node *nodes = w->t->nodes;
+    const bvh_node *xv = opt_vget(v, nodes, x);
+    uint32_t P = xv->parent, L = xv->left, R = xv->right;
+    const bvh_node *pv = opt_vget(v, nodes, P);
+    uint32_t G = pv->parent;
+    uint32_t S = pv->left == x ? pv->right : pv->left;
+
+    bvh_node *g = vput(w, G);
+    if (g->left == P)
+        g->left = S;
+    else
+        g->right = S;
+    vput(w, S)->parent = G;
+    opt_inner_add(w, -(opt_area(opt_vshape(v, nodes, x)) + opt_area(opt_vshape(v, nodes, P))));
+    p_refit_up(w, G);
+    if (v->abort)
+        return P;
+
+    if (opt_area(opt_vshape(v, nodes, L)) < opt_area(opt_vshape(v, nodes, R))) {
+        uint32_t tmp = L;
+        L = R;
+        R = tmp;
+    }
+    p_insert_at(w, L, x);
+    if (v->abort)
+        return P;
+    p_insert_at(w, R, P);
+    return P;
+}
+
+/* ---- chunks ---- */
+
+typedef struct plan_job {
+    opt_ctx *c;
+    size_t a, n;        /* the chunk's first pick and its size */
+    const uint32_t *redo; /* second round: these picks of the chunk only */
+    size_t nredo;
+    uint64_t rng;       /* first round: the random state every plan assumes */
+    atomic_size_t next;
+} plan_job;
+
+static int plannable(const opt_ctx *c, uint32_t x)
+{
+    size_t h = opt_set_find(&c->sel, x);
+    if (h != SIZE_MAX && c->sel.flag[h])
+        return 0; /* reused earlier in the batch */
+    const bvh_node *n = &c->t->nodes[x];
+    return !bvh_is_leaf(n) && n->parent != BVH_NONE && n->parent != c->t->root;
+}
+
+static void plan_worker(void *arg, uint32_t tid)
+{
+    plan_job *j = arg;
+    opt_ctx *c = j->c, *w = &c->wk[tid];
+    opt_view *v = w->view;
+    if (!j->redo) { /* the first round: buffers from scratch */
+        v->nov = 0;
+        v->nrd = 0;
+        w->ndlog = 0;
+    }
+    for (;;) {
+        size_t q = atomic_fetch_add(&j->next, 1);
+        if (q >= (j->redo ? j->nredo : j->n))
+            break;
+        size_t k = j->redo ? j->redo[q] : q;
+        opt_plan *pl = &c->plans[k];
+        pl->ok = 0;
+        uint64_t rng0 = j->redo ? c->redo_rng[q] : j->rng;
+        uint32_t x = c->sel_list[j->a + k];
+        if (!plannable(c, x) || view_reserve(w))
+            continue;
+        v->base = v->nov;
+        v->root = c->t->root;
+        v->rng = rng0;
+        v->draws = 0;
+        v->abort = 0;
+        w->oom = 0;
+        size_t r0 = v->nrd, d0 = w->ndlog;
+        uint32_t P = p_move_node(w, x);
+        for (size_t e = v->base; e < v->nov; e++)
+            v->slot[v->pos[e]] = BVH_NONE;
+        if (v->abort || w->oom) {
+            v->nov = v->base;
+            v->nrd = r0;
+            w->ndlog = d0;
+            w->oom = 0;
+            continue;
+        }
+        *pl = (opt_plan){.ok = 1, .tid = tid, .P = P, .root = v->root, .draws = v->draws,
+                         .rng0 = rng0, .rng1 = v->rng, .r0 = r0, .nr = v->nrd - r0,
+                         .w0 = v->base, .nw = v->nov - v->base, .d0 = d0,
+                         .nd = w->ndlog - d0};
+    }
+}
+
+static void chg_clear(opt_ctx *c)
+{
+    for (size_t i = 0; i < c->nchg; i++) {
+        c->chg[c->chg_list[i] >> 3] = 0;
+        c->chg_shape[c->chg_list[i] >> 3] = 0;
+    }
+    c->nchg = 0;
+    c->root_chg = 0;
+}
+
+uint32_t opt_plan_chunk_size(const opt_ctx *c) { return PLAN_CHUNK * c->nthreads; }
+
+void opt_plan_chunk(opt_ctx *c, size_t a, size_t b)
+{
+    size_t n = b - a;
+    c->chunk0 = a;
+    if (c->t->nnodes >= OPT_READ_SHAPE)
+        goto none; /* node indices would not leave the read tag's bit */
+    if (!c->chg) {
+        size_t nb = ((size_t)c->t->nnodes + 7) / 8;
+        c->chg = calloc(nb, 1);
+        c->chg_shape = calloc(nb, 1);
+        if (!c->chg || !c->chg_shape)
+            goto none;
+        opt_account(c, (ptrdiff_t)(2 * nb));
+    }
+    chg_clear(c);
+    if (n > c->capplans) {
+        opt_plan *np = realloc(c->plans, n * sizeof *np);
+        if (!np)
+            goto none;
+        c->plans = np;
+        uint32_t *nr = realloc(c->redo, n * sizeof *nr);
+        if (!nr)
+            goto none;
+        c->redo = nr;
+        uint64_t *ng = realloc(c->redo_rng, n * sizeof *ng);
+        if (!ng)
+            goto none;
+        c->redo_rng = ng;
+        opt_account(c, (ptrdiff_t)((n - c->capplans) * (sizeof *np + sizeof *nr + sizeof *ng)));
+        c->capplans = n;
+    }
+    for (uint32_t i = 0; i < c->nthreads; i++)
+        if (!c->wk[i].view && view_init(&c->wk[i]))
+            goto none;
+    plan_job j = {.c = c, .a = a, .n = n, .rng = c->rng};
+    atomic_init(&j.next, 0);
+    opt_pool_run(c->pool, plan_worker, &j);
+    c->plans_made += n;
+    /* the picks that drew, after others that drew: again, from the state
+     * the first round's draws lead to */
+    uint64_t drawn = 0;
+    size_t nredo = 0;
+    for (size_t k = 0; k < n; k++) {
+        const opt_plan *pl = &c->plans[k];
+        if (!pl->ok || !pl->draws)
+            continue;
+        if (drawn) {
+            c->redo[nredo] = (uint32_t)k;
+            c->redo_rng[nredo++] = c->rng + drawn * OPT_RNG_STEP;
+        }
+        drawn += pl->draws;
+    }
+    if (nredo) {
+        plan_job j2 = {.c = c, .a = a, .n = n, .redo = c->redo, .nredo = nredo};
+        atomic_init(&j2.next, 0);
+        opt_pool_run(c->pool, plan_worker, &j2);
+        c->plans_made += nredo;
+    }
+    return;
+none: /* no plans: every pick of the chunk is moved by the caller */
+    if (c->plans)
+        for (size_t i = 0; i < n && i < c->capplans; i++)
+            c->plans[i].ok = 0;
+    c->root_chg = 1;
+}
+
+int opt_plan_take(opt_ctx *c, size_t j, uint32_t *P)
+{
+    if (c->root_chg || j - c->chunk0 >= c->capplans)
+        return 0;
+    const opt_plan *pl = &c->plans[j - c->chunk0];
+    if (!pl->ok || (pl->draws && pl->rng0 != c->rng))
+        return 0;
+    opt_ctx *w = &c->wk[pl->tid];
+    const opt_view *v = w->view;
+    const unsigned char *chg = c->chg, *chs = c->chg_shape;
+    for (size_t r = pl->r0, e = pl->r0 + pl->nr; r < e; r++) {
+        uint32_t i = v->rd[r];
+        const unsigned char *bits = i & OPT_READ_SHAPE ? chs : chg;
+        i &= ~OPT_READ_SHAPE;
+        if ((bits[i >> 3] >> (i & 7)) & 1)
+            return 0;
+    }
+    bvh_node *nodes = c->t->nodes;
+    for (size_t k = pl->w0, e = pl->w0 + pl->nw; k < e; k++) {
+        opt_touch(c, v->idx[k]);
+        nodes[v->idx[k]] = v->node[k];
+    }
+    for (size_t d = pl->d0, e = pl->d0 + pl->nd; d < e; d++)
+        opt_inner_add(c, w->dlog[d]);
+    if (pl->root != c->t->root)
+        opt_set_root(c, pl->root);
+    if (pl->draws)
+        c->rng = pl->rng1;
+    *P = pl->P;
+    c->plans_used++;
+    return 1;
+}
+
+static void chg_set(opt_ctx *c, uint32_t i, int shape)
+{
+    unsigned char bit = (unsigned char)(1u << (i & 7));
+    if (shape)
+        c->chg_shape[i >> 3] |= bit;
+    if (c->chg[i >> 3] & bit)
+        return;
+    if (c->nchg == c->capchg) {
+        size_t nc = c->capchg ? 2 * c->capchg : 4096;
+        uint32_t *l = realloc(c->chg_list, nc * sizeof *l);
+        if (!l) {
+            c->root_chg = 1; /* no record: nothing more is taken from plans */
+            return;
+        }
+        opt_account(c, (ptrdiff_t)((nc - c->capchg) * sizeof *l));
+        c->chg_list = l;
+        c->capchg = nc;
+    }
+    c->chg[i >> 3] |= bit;
+    c->chg_list[c->nchg++] = i;
+}
+
+void opt_plan_mark(opt_ctx *c, size_t mark)
+{
+    if (!c->chg)
+        return;
+    const bvh_node *nodes = c->t->nodes;
+    for (size_t k = mark; k < c->nlog; k++) {
+        const opt_undo *u = &c->log[k];
+        if (u->idx == BVH_NONE) {
+            if (u->old.left != c->t->root)
+                c->root_chg = 1;
+        } else {
+            const bvh_node *a = &u->old, *b = &nodes[u->idx];
+            int shape = memcmp(a->lo, b->lo, sizeof a->lo) || memcmp(a->hi, b->hi, sizeof a->hi) ||
+                        a->left != b->left || a->right != b->right || a->count != b->count;
+            if (shape || a->parent != b->parent)
+                chg_set(c, u->idx, shape);
+        }
+    }
+}
+
+void opt_plan_free(opt_ctx *c)
+{
+    free(c->plans);
+    free(c->redo);
+    free(c->redo_rng);
+    c->redo = NULL;
+    c->redo_rng = NULL;
+    free(c->chg);
+    free(c->chg_shape);
+    free(c->chg_list);
+    c->plans = NULL;
+    c->chg = NULL;
+    c->chg_shape = NULL;
+    c->chg_list = NULL;
+    c->capplans = c->nchg = c->capchg = 0;
+    for (uint32_t i = 0; c->wk && i < c->nthreads; i++) {
+        opt_view *v = c->wk[i].view;
+        if (v)
+            c->wk[i].peak_bytes += v->caprd * sizeof *v->rd;
+        view_free(v);
+        c->wk[i].view = NULL;
+    }
+}

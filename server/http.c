@@ -24,7 +24,9 @@
 #include "connguard.h"
 #include "events.h"
 #include "meshfmt.h"
+#include "mhd_errors.h"
 #include "metrics.h"
+#include "reqcheck.h"
 #include "ui_assets.h"
 #include "util.h"
 
@@ -63,7 +65,7 @@ static const char OOM_BODY[] =
 
 /* Every answer: the page may only load its own files (no inline script, no
  * eval, no other host), is never framed, and no type is sniffed. */
-static const char CSP[] = "default-src 'none'; script-src 'self'; style-src 'self'; "
+const char HTTP_CSP[] = "default-src 'none'; script-src 'self'; style-src 'self'; "
                           "img-src 'self' blob:; connect-src 'self'; base-uri 'none'; "
                           "form-action 'none'; frame-ancestors 'none'";
 
@@ -77,7 +79,7 @@ void http_send(req_t *r, unsigned status, struct MHD_Response *resp)
             return;
         MHD_add_response_header(resp, "Content-Type", "application/json");
     }
-    MHD_add_response_header(resp, "Content-Security-Policy", CSP);
+    MHD_add_response_header(resp, "Content-Security-Policy", HTTP_CSP);
     MHD_add_response_header(resp, "X-Content-Type-Options", "nosniff");
     MHD_add_response_header(resp, "Referrer-Policy", "no-referrer");
     if (MHD_queue_response(r->conn, status, resp) == MHD_YES) {
@@ -170,29 +172,32 @@ const char *http_header(req_t *r, const char *name)
 
 /* ---------- routing ---------- */
 
-/* 1 if path matches pattern; the {id} segment is copied into id. */
+/* 1 if the raw path (%-escaped as sent, without the query) matches pattern.
+ * Segments are compared after decoding each one on its own, so an escaped
+ * '/' (%2F) never separates segments: inside a literal segment it matches
+ * nothing, inside {id} it makes the id invalid (copied as "", which the
+ * handler answers 404), as does an id too long for id. */
 static int match(const char *pattern, const char *path, char *id, size_t idlen)
 {
     const char *p = pattern, *s = path;
+    char seg[512];
     while (*p && *s) {
-        if (*p == '{') {
-            const char *close = strchr(p, '}');
-            size_t n = strcspn(s, "/");
-            if (!close || n == 0)
-                return 0;
-            if (n < idlen) {
-                memcpy(id, s, n);
-                id[n] = 0;
-            } else {
-                id[0] = 0; /* too long to be an id: the handler answers 404 */
-            }
-            p = close + 1;
-            s += n;
-            continue;
-        }
-        if (*p != *s)
+        if (*p != '/' || *s != '/')
             return 0;
         p++, s++;
+        size_t pn = strcspn(p, "/"), sn = strcspn(s, "/");
+        int n = reqcheck_segment(s, sn, seg, sizeof seg);
+        if (pn >= 2 && p[0] == '{' && p[pn - 1] == '}') {
+            if (sn == 0)
+                return 0;
+            if (n >= 0 && (size_t)n < idlen)
+                memcpy(id, seg, (size_t)n + 1);
+            else
+                id[0] = 0; /* not an id: the handler answers 404 */
+        } else if (n < 0 || (size_t)n != pn || memcmp(seg, p, pn)) {
+            return 0;
+        }
+        p += pn, s += sn;
     }
     return *p == 0 && *s == 0;
 }
@@ -228,6 +233,8 @@ static void send_set_error(req_t *r)
         MHD_add_response_header(resp, "WWW-Authenticate", "Bearer realm=\"bvhoptd\"");
     if (resp && r->err_status == 503)
         MHD_add_response_header(resp, "Retry-After", "5");
+    if (resp && r->close_conn)
+        MHD_add_response_header(resp, "Connection", "close");
     http_send(r, r->err_status, resp);
 }
 
@@ -235,6 +242,7 @@ typedef struct qcheck {
     const char *allowed;
     const char *bad;
     int dup;       /* bad is a repeated (known) parameter */
+    int novalue;   /* bad is a known parameter given without "=value" */
     unsigned seen; /* bit k: the k-th allowed parameter was given */
 } qcheck;
 
@@ -243,7 +251,7 @@ typedef struct qcheck {
 static enum MHD_Result query_iter(void *cls, enum MHD_ValueKind kind, const char *key,
                                   const char *value)
 {
-    (void)kind, (void)value;
+    (void)kind;
     qcheck *q = cls;
     size_t n = strlen(key);
     unsigned k = 0;
@@ -257,6 +265,11 @@ static enum MHD_Result query_iter(void *cls, enum MHD_ValueKind kind, const char
             }
             if (k < 32)
                 q->seen |= 1u << k;
+            if (!value) { /* "?limit" without "=": not the same as absent */
+                q->bad = key;
+                q->novalue = 1;
+                return MHD_NO;
+            }
             return MHD_YES;
         }
         a += m;
@@ -384,6 +397,28 @@ static uint64_t content_length(req_t *r)
     return *end ? UINT64_MAX : (uint64_t)n;
 }
 
+/* The parameters of a JSON Content-Type: none, or charset=utf-8 (JSON is
+ * UTF-8, RFC 8259 §8.1), any case, the value optionally quoted. */
+static int json_charset_ok(const char *ct)
+{
+    const char *p = strchr(ct, ';');
+    while (p) {
+        p++;
+        while (*p == ' ' || *p == '\t')
+            p++;
+        size_t n = strcspn(p, ";");
+        char v[40];
+        snprintf(v, sizeof v, "%.*s", (int)(n < 39 ? n : 39), p);
+        size_t m = strlen(v);
+        while (m && (v[m - 1] == ' ' || v[m - 1] == '\t'))
+            v[--m] = 0;
+        if (m && strcasecmp(v, "charset=utf-8") && strcasecmp(v, "charset=\"utf-8\""))
+            return 0;
+        p = strchr(p, ';');
+    }
+    return 1;
+}
+
 /* Sets up the body sink of a route with a body; records an error when the
  * request can be refused before its body is read. */
 static void body_begin(req_t *r)
@@ -404,10 +439,12 @@ static void body_begin(req_t *r)
         }
         cap = L->max_upload_bytes; /* the whole body: mesh part, params part, boundaries */
     } else if (r->route->body == BODY_JSON) {
-        if (mt[0] && strcmp(mt, "application/json") &&
-            strcmp(mt, "application/x-www-form-urlencoded") && strcmp(mt, "text/plain")) {
+        const char *ct = http_header(r, "Content-Type");
+        if (strcmp(mt, "application/json") || !json_charset_ok(ct)) {
             set_error(r, 415, "unsupported_media_type", NULL,
-                      "Content-Type %s: send application/json or multipart/form-data", mt);
+                      "Content-Type %s: send application/json (charset utf-8 if any) or "
+                      "multipart/form-data",
+                      mt[0] ? ct : "missing");
             return;
         }
         r->in = IN_JSON;
@@ -485,8 +522,10 @@ static int auth_ok(req_t *r)
         !h || n < 7 || strncasecmp(h, "Bearer ", 7))
         return 0;
     h += 7, n -= 7;
-    while (n && *h == ' ')
+    while (n && (*h == ' ' || *h == '\t'))
         h++, n--;
+    while (n && (h[n - 1] == ' ' || h[n - 1] == '\t')) /* RFC 9110 §5.5: not part of the value */
+        n--;
     return util_ct_equal(h, n, tok, strlen(tok));
 }
 
@@ -558,11 +597,16 @@ static void begin(req_t *r, const char *url, const char *method)
             set_error(r, 404, "not_found", NULL, "no such route: %.200s", url);
         return;
     }
-    qcheck q = {r->route->query, NULL, 0, 0};
+    qcheck q = {r->route->query, NULL, 0, 0, 0};
     MHD_get_connection_values(r->conn, MHD_GET_ARGUMENT_KIND, query_iter, &q);
     if (q.bad && q.dup) {
         set_error(r, 400, "duplicate_parameter", q.bad,
                   "query parameter '%.64s' is given more than once", q.bad);
+        return;
+    }
+    if (q.bad && q.novalue) {
+        set_error(r, 400, "invalid_parameter", q.bad,
+                  "query parameter '%.64s' needs a value (%.64s=...)", q.bad, q.bad);
         return;
     }
     if (q.bad) {
@@ -578,25 +622,68 @@ static void begin(req_t *r, const char *url, const char *method)
         body_begin(r);
 }
 
+/* MHD_OPTION_URI_LOG_CALLBACK: runs on the request line, before
+ * libmicrohttpd decodes the target; the request's state starts here so the
+ * handler can route on the target as it was sent (match). */
+static void *uri_log(void *cls, const char *uri, struct MHD_Connection *c)
+{
+    req_t *r = calloc(1, sizeof *r);
+    if (!r)
+        return NULL;
+    r->s = cls;
+    r->conn = c;
+    r->route_index = -1;
+    r->t0 = util_mono();
+    r->up.fd = -1;
+    r->raw = strdup(uri ? uri : "");
+    r->raw_at = uri;
+    return r;
+}
+
+/* The request line and header checks of reqcheck.h; 0, or -1 after
+ * recording the 400 (answered at once, closing the connection). */
+static int framing_ok(req_t *r, const char *method, const char *url, const char *version)
+{
+    char field[64], msg[200];
+    size_t wire = 0;
+    if (r->raw_at && url == r->raw_at && version && !strncmp(version, "HTTP/", 5))
+        wire = (size_t)(version - 1 - url); /* the target ends where the version begins */
+    int http11 = !strncmp(version ? version : "", "HTTP/1.", 7) && strcmp(version, "HTTP/1.0");
+    if (reqcheck_target(r->raw, wire, field, sizeof field, msg, sizeof msg) == 0 &&
+        reqcheck_headers(r->conn, http11, method, version, field, sizeof field, msg,
+                         sizeof msg) == 0) {
+        r->raw[strcspn(r->raw, "?")] = 0; /* routing needs the path only */
+        return 0;
+    }
+    snprintf(r->path, sizeof r->path, "%s", r->raw);
+    util_utf8_clean(r->path);
+    set_error(r, 400, "bad_request", field[0] ? field : NULL, "%s", msg);
+    r->close_conn = 1;
+    return -1;
+}
+
 static enum MHD_Result ahc(void *cls, struct MHD_Connection *c, const char *url,
                            const char *method, const char *version, const char *upload_data,
                            size_t *upload_data_size, void **req_cls)
 {
-    (void)version;
     req_t *r = *req_cls;
-    if (!r) {
-        r = calloc(1, sizeof *r);
+    if (!r) { /* the URI-log callback could not allocate */
+        r = uri_log(cls, NULL, c);
         if (!r)
             return MHD_NO;
-        r->s = cls;
-        r->conn = c;
-        r->route_index = -1;
-        r->t0 = util_mono();
-        r->up.fd = -1;
         *req_cls = r;
+    }
+    if (!r->begun) {
+        r->begun = 1;
+        mhderr_request_begun(c);
         connguard_request_begin(r->s->guard, c);
-        begin(r, url, method);
-        if (r->err_status && has_body(r) && refuse_now(r)) {
+        snprintf(r->method, sizeof r->method, "%s", method);
+        if (!r->raw) {
+            set_error(r, 500, "internal", NULL, "out of memory");
+        } else if (framing_ok(r, method, url, version) == 0) {
+            begin(r, r->raw, method);
+        }
+        if (r->err_status && (r->close_conn || (has_body(r) && refuse_now(r)))) {
             send_set_error(r); /* refused before the body is read */
             if (!r->status)
                 return MHD_NO;
@@ -642,28 +729,49 @@ static void completed(void *cls, struct MHD_Connection *c, void **req_cls,
     if (!r)
         return;
     *req_cls = NULL;
-    connguard_request_end(s->guard, c);
+    mhderr_request_ended(c);
+    if (r->begun)
+        connguard_request_end(s->guard, c);
     double ms = 1e3 * (util_mono() - r->t0);
     if (r->pp)
         MHD_destroy_post_processor(r->pp);
     upload_discard(&r->up);
     metrics_request(r->route_index, r->status, ms * 1e-3);
-    if (!s->cfg.quiet)
+    if (!r->begun && !s->cfg.quiet) /* libmicrohttpd refused it (its own HTML answer) */
+        util_log("- %.200s (refused by libmicrohttpd before the handler) %.1fms",
+                 r->raw ? r->raw : "", ms);
+    else if (!s->cfg.quiet)
         util_log("%s %s %u %.1fms%s", r->method, r->path, r->status, ms,
                  toe == MHD_REQUEST_TERMINATED_COMPLETED_OK ? "" : " (connection closed early)");
     membuf_free(&r->json);
+    free(r->raw);
     free(r);
 }
 
 static void mhd_log(void *cls, const char *fmt, va_list ap)
 {
     (void)cls;
+    if (mhderr_on_log(fmt, ap)) /* answered as JSON; its HTML is not sent */
+        util_log("libmicrohttpd: refused a request; answered with the JSON error");
     char msg[512];
     vsnprintf(msg, sizeof msg, fmt, ap);
     size_t n = strlen(msg);
     while (n && (msg[n - 1] == '\n' || msg[n - 1] == '\r'))
         msg[--n] = 0;
     util_log("libmicrohttpd: %s", msg);
+}
+
+/* Connection start and end: the guard (connguard.h) and the per-thread
+ * connection list of mhd_errors.h. */
+static void notify_connection(void *cls, struct MHD_Connection *c, void **socket_context,
+                              enum MHD_ConnectionNotificationCode code)
+{
+    srv_t *s = cls;
+    if (code == MHD_CONNECTION_NOTIFY_STARTED)
+        mhderr_conn_started(c);
+    connguard_notify(s->guard, c, socket_context, code);
+    if (code == MHD_CONNECTION_NOTIFY_CLOSED)
+        mhderr_conn_closed(c);
 }
 
 int http_start(srv_t *s, int listen_fd)
@@ -689,8 +797,9 @@ int http_start(srv_t *s, int listen_fd)
             MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)s->lim.conn_timeout_s,
             MHD_OPTION_CONNECTION_MEMORY_LIMIT, (size_t)(128 * 1024),
             MHD_OPTION_NOTIFY_COMPLETED, completed, s,
-            MHD_OPTION_NOTIFY_CONNECTION, connguard_notify, s->guard,
-            MHD_OPTION_UNESCAPE_CALLBACK, unescape, NULL, MHD_OPTION_END);
+            MHD_OPTION_NOTIFY_CONNECTION, notify_connection, s,
+            MHD_OPTION_UNESCAPE_CALLBACK, unescape, NULL,
+            MHD_OPTION_URI_LOG_CALLBACK, uri_log, s, MHD_OPTION_END);
     }
     if (!s->mhd) {
         events_stop(s->events);

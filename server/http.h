@@ -46,6 +46,10 @@ struct req {
     int route_index;        /* into srv_routes, -1 if none matched */
     char method[16];
     char path[512];         /* for the log line (truncated) */
+    char *raw;              /* the request target as sent (path?query), before decoding */
+    const char *raw_at;     /* where libmicrohttpd holds it (to measure its real length) */
+    int begun;              /* the access handler has seen this request */
+    int close_conn;         /* answer with Connection: close (framing in doubt) */
     char id[64];            /* the {id} segment, NOT validated: use util_id_valid */
     double t0;
     unsigned status;        /* status of the queued response, 0 = none yet */
@@ -93,6 +97,9 @@ void http_error_extra(req_t *r, unsigned status, const char *code, const char *f
 /* 429 / 503 with Retry-After. */
 void http_error_retry(req_t *r, unsigned status, const char *code, unsigned retry_after_s,
                       const char *msg);
+
+/* The Content-Security-Policy every answer carries. */
+extern const char HTTP_CSP[];
 
 /* Builds the error body; the caller may add members before sending. */
 cJSON *http_error_body(const char *code, const char *field, const char *msg);

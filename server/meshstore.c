@@ -38,7 +38,8 @@ int meshstore_stage(srv_t *s, upload_t *u, const char *format_q, mesh_info *mi, 
         return store_seterr(e, 500, "storage", NULL, "cannot store the upload: %s", strerror(errno));
     /* the temp file stays open (u->fd) until meshstore_commit fsyncs it */
     mesh_format f = MESH_FMT_AUTO;
-    if (format_q && mesh_format_parse(format_q, &f))
+    /* the API's names are lower case, as the schema says (the CLI is lenient) */
+    if (format_q && (mesh_format_parse(format_q, &f) || strcmp(format_q, mesh_format_name(f))))
         return store_seterr(e, 415, "unsupported_format", "format",
                     "unknown mesh format '%.32s' (obj, ply, stl, off, auto)", format_q);
     if (f == MESH_FMT_AUTO && u->ctype[0] && !meshfmt_from_ctype(u->ctype, &f))

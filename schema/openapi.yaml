@@ -20,7 +20,15 @@ info:
       images and connections; no inline script, no eval, no framing),
       `X-Content-Type-Options: nosniff` and `Referrer-Policy: no-referrer`.
     - Unknown query parameters are rejected (400 unknown_parameter), and so is a parameter
-      given twice (400 duplicate_parameter).
+      given twice (400 duplicate_parameter) or a known one without a value (`?limit`: 400
+      invalid_parameter). Enum values are case-sensitive (`MEDIAN` is 422 invalid_value).
+    - Request framing is strict (400 bad_request naming the header or `path`, with
+      `Connection: close`): one Host (HTTP/1.1), at most one Content-Length, Transfer-Encoding
+      only a single `chunked` and never with Content-Length, no whitespace before a colon, no
+      NUL or control byte in the head. The path is routed as sent: `%2F` never separates
+      segments. The HTTP layer's own refusals (413 Content-Length beyond 2^64, 414, 431, 505)
+      carry the same JSON error (server/README.md says when it cannot).
+    - JSON bodies need `Content-Type: application/json` (`charset=utf-8` at most), else 415.
     - JSON bodies are strict: besides the checks of each field, NUL (`\u0000`), raw control
       characters and control bytes between tokens are malformed JSON (400 invalid_json).
     - Lists are oldest first and paginated with `limit` and the cursor `after` (the `next`
@@ -93,6 +101,78 @@ components:
       content:
         application/json:
           schema: {$ref: "./error.schema.json"}
+    BadRequest:
+      description: |
+        malformed request (bad_request, closing the connection): no or several Host fields
+        or an invalid one (HTTP/1.1), several or a malformed Content-Length, Transfer-Encoding
+        other than a single "chunked" or with Content-Length, whitespace before a header's
+        colon, NUL or control bytes in a header or the target; or a query parameter unknown
+        (unknown_parameter), given twice (duplicate_parameter), without a value or with a bad
+        one (invalid_parameter, field names it)
+      content:
+        application/json:
+          schema: {$ref: "./error.schema.json"}
+    Conflict:
+      description: the resource is not in a state that allows it (the code says which)
+      content:
+        application/json:
+          schema: {$ref: "./error.schema.json"}
+    PayloadTooLarge:
+      description: a Content-Length beyond 2^64 (payload_too_large, field Content-Length)
+      content:
+        application/json:
+          schema: {$ref: "./error.schema.json"}
+    UriTooLong:
+      description: the request target does not fit the connection's memory (uri_too_long)
+      content:
+        application/json:
+          schema: {$ref: "./error.schema.json"}
+    UnsupportedMediaType:
+      description: the body's Content-Type is not accepted here
+      content:
+        application/json:
+          schema: {$ref: "./error.schema.json"}
+    Unprocessable:
+      description: the body is well-formed but invalid (field names the member)
+      content:
+        application/json:
+          schema: {$ref: "./error.schema.json"}
+    TooManyRequests:
+      description: over a limit; retry after Retry-After seconds
+      headers:
+        Retry-After: {schema: {type: integer}}
+      content:
+        application/json:
+          schema: {$ref: "./error.schema.json"}
+    HeadersTooLarge:
+      description: the header fields exceed the connection's memory, 128 KiB (headers_too_large)
+      content:
+        application/json:
+          schema: {$ref: "./error.schema.json"}
+    Internal:
+      description: an internal error (internal, out of memory) or a storage failure (storage, database)
+      content:
+        application/json:
+          schema: {$ref: "./error.schema.json"}
+    Unavailable:
+      description: |
+        shutting down (shutting_down), database busy (database_busy) or unreachable
+        (database_unavailable); retry after Retry-After seconds
+      headers:
+        Retry-After: {schema: {type: integer}}
+      content:
+        application/json:
+          schema: {$ref: "./error.schema.json"}
+    VersionNotSupported:
+      description: an HTTP version other than 1.0 and 1.1 (http_version_not_supported)
+      content:
+        application/json:
+          schema: {$ref: "./error.schema.json"}
+    InsufficientStorage:
+      description: the disk holding the data directory is full (insufficient_storage); nothing was stored
+      content:
+        application/json:
+          schema: {$ref: "./error.schema.json"}
 security:
   - {}
   - bearer: []
@@ -107,6 +187,13 @@ paths:
           content:
             application/json:
               schema: {$ref: "./health.schema.json"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
   /metrics:
     get:
       summary: Prometheus text metrics
@@ -120,6 +207,14 @@ paths:
           description: text/plain; version=0.0.4
           content:
             text/plain: {schema: {type: string}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
   /v1/meshes:
     post:
       summary: upload a mesh (stored once per content)
@@ -149,6 +244,11 @@ paths:
               properties:
                 mesh: {type: string, format: binary}
       responses:
+        "200":
+          description: the same bytes were stored before (deduplicated true)
+          content:
+            application/json:
+              schema: {$ref: "./mesh.schema.json"}
         "201":
           description: stored (Location /v1/meshes/{id})
           headers:
@@ -156,18 +256,15 @@ paths:
           content:
             application/json:
               schema: {$ref: "./mesh.schema.json"}
-        "200":
-          description: the same bytes were stored before (deduplicated true)
-          content:
-            application/json:
-              schema: {$ref: "./mesh.schema.json"}
         "400": {$ref: "#/components/responses/Error"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "413":
           description: body over --max-upload-bytes (payload_too_large) or mesh over --max-triangles (mesh_too_large)
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
         "415":
           description: not a mesh format, unknown ?format, or undetectable content (unsupported_format)
           content:
@@ -178,11 +275,14 @@ paths:
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
         "500":
           description: the upload cannot be stored (storage, with the reason) or a database error
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
         "507":
           description: the disk holding the data directory is full (insufficient_storage); nothing was stored
           content:
@@ -200,6 +300,15 @@ paths:
             application/json:
               schema: {$ref: "./mesh_list.schema.json"}
         "400": {$ref: "#/components/responses/Error"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
   /v1/meshes/{id}:
     parameters:
       - {$ref: "#/components/parameters/id"}
@@ -211,17 +320,37 @@ paths:
           content:
             application/json:
               schema: {$ref: "./mesh.schema.json"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
     delete:
       summary: delete a mesh (finished jobs keep their results)
       responses:
         "204": {description: deleted}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "409":
           description: queued or running jobs use it (mesh_in_use)
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
   /v1/jobs:
     post:
       summary: submit a job
@@ -269,11 +398,13 @@ paths:
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "413":
           description: body over --max-json-bytes / --max-upload-bytes, or mesh part over --max-triangles
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
         "415":
           description: neither JSON nor multipart, or an unsupported mesh part
           content:
@@ -291,11 +422,14 @@ paths:
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
         "503":
           description: shutting down, database busy or unreachable (Retry-After)
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
         "507":
           description: the disk holding the data directory is full (insufficient_storage); nothing was stored
           content:
@@ -319,6 +453,15 @@ paths:
             application/json:
               schema: {$ref: "./job_list.schema.json"}
         "400": {$ref: "#/components/responses/Error"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
   /v1/jobs/{id}:
     parameters:
       - {$ref: "#/components/parameters/id"}
@@ -330,7 +473,17 @@ paths:
           content:
             application/json:
               schema: {$ref: "./job.schema.json"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
     delete:
       summary: cancel
       description: |
@@ -349,12 +502,22 @@ paths:
           content:
             application/json:
               schema: {$ref: "./job.schema.json"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "409":
           description: already final (job_finished)
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
   /v1/jobs/{id}/history:
     parameters:
       - {$ref: "#/components/parameters/id"}
@@ -378,7 +541,17 @@ paths:
               schema: {$ref: "./history.schema.json"}
             text/csv:
               schema: {type: string}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
   /v1/jobs/{id}/bvh:
     parameters:
       - {$ref: "#/components/parameters/id"}
@@ -396,16 +569,26 @@ paths:
               schema: {$ref: "./bvh.schema.json"}
             application/octet-stream:
               schema: {type: string, format: binary}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "404":
           description: no such job, or it ended without a result (no_result)
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "409":
           description: queued or running (not_ready)
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
   /v1/jobs/{id}/render:
     parameters:
       - {$ref: "#/components/parameters/id"}
@@ -417,16 +600,26 @@ paths:
           content:
             application/json:
               schema: {$ref: "./render.schema.json"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "404":
           description: no such job, no result, or submitted without render (no_render)
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "409":
           description: queued or running (not_ready)
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
   /v1/jobs/{id}/image.png:
     parameters:
       - {$ref: "#/components/parameters/id"}
@@ -437,8 +630,18 @@ paths:
           description: PNG
           content:
             image/png: {schema: {type: string, format: binary}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "409": {$ref: "#/components/responses/Error"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
   /v1/jobs/{id}/heatmap.png:
     parameters:
       - {$ref: "#/components/parameters/id"}
@@ -449,8 +652,18 @@ paths:
           description: PNG
           content:
             image/png: {schema: {type: string, format: binary}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "409": {$ref: "#/components/responses/Error"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
   /v1/jobs/{id}/events:
     parameters:
       - {$ref: "#/components/parameters/id"}
@@ -489,12 +702,20 @@ paths:
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
         "503":
           description: too many open streams (too_many_streams, with Retry-After) or shutting down
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
   /v1/schema/{id}:
     parameters:
       - name: id
@@ -513,7 +734,15 @@ paths:
           description: the schema
           content:
             application/schema+json: {schema: {type: object}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
   /:
     get:
       summary: the dashboard (HTML; public, holds no job data)
@@ -529,6 +758,14 @@ paths:
           description: text/html
           content:
             text/html: {schema: {type: string}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
   /ui/{id}:
     parameters:
       - name: id
@@ -544,4 +781,11 @@ paths:
           description: text/javascript, text/css or image/svg+xml
           content:
             text/javascript: {schema: {type: string}}
+        "400": {$ref: "#/components/responses/BadRequest"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}

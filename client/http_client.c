@@ -5,6 +5,9 @@
 #include <errno.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
+#include <time.h>
+#include <unistd.h>
 
 typedef struct sink {
     hc_resp *r;
@@ -13,6 +16,7 @@ typedef struct sink {
     FILE *out;      /* hc_download: 2xx bodies go here */
     int to_file;    /* -1 undecided, 0 memory, 1 file */
     int write_failed;
+    int has_retry_after; /* the answer carried a Retry-After header */
 } sink;
 
 static int grow(sink *s, size_t add)
@@ -63,6 +67,8 @@ int hc_init(hc_conn *c, const char *base, const char *token, char *err, size_t e
     memset(c, 0, sizeof *c);
     c->connect_timeout_s = 10;
     c->stall_timeout_s = 60;
+    c->retries = HC_RETRIES_DEFAULT;
+    c->rng = (unsigned)time(NULL) ^ ((unsigned)getpid() << 16);
     size_t n = strlen(base);
     while (n > 0 && base[n - 1] == '/')
         n--;
@@ -129,6 +135,24 @@ void hc_resp_free(hc_resp *r)
     r->len = 0;
 }
 
+/* Notes a Retry-After header (libcurl reports 0 both for "0" and none). */
+static size_t on_header(char *data, size_t size, size_t nmemb, void *ctx)
+{
+    sink *s = ctx;
+    size_t n = size * nmemb;
+    if (n >= 12 && !strncasecmp(data, "Retry-After:", 12))
+        s->has_retry_after = 1;
+    return n;
+}
+
+/* Stops a transfer once the abort flag is up. */
+static int on_progress(void *ctx, curl_off_t dlt, curl_off_t dln, curl_off_t ult, curl_off_t uln)
+{
+    (void)dlt, (void)dln, (void)ult, (void)uln;
+    const hc_conn *c = ctx;
+    return c->abort_flag && *c->abort_flag;
+}
+
 /* Resets the handle and sets the options every request shares. */
 static void setup(hc_conn *c, const char *path, sink *s, char *errbuf)
 {
@@ -148,7 +172,14 @@ static void setup(hc_conn *c, const char *path, sink *s, char *errbuf)
     curl_easy_setopt(h, CURLOPT_USERAGENT, "bvhopt/0.1");
     curl_easy_setopt(h, CURLOPT_WRITEFUNCTION, on_data);
     curl_easy_setopt(h, CURLOPT_WRITEDATA, s);
+    curl_easy_setopt(h, CURLOPT_HEADERFUNCTION, on_header);
+    curl_easy_setopt(h, CURLOPT_HEADERDATA, s);
     curl_easy_setopt(h, CURLOPT_ERRORBUFFER, errbuf);
+    if (c->abort_flag) {
+        curl_easy_setopt(h, CURLOPT_XFERINFOFUNCTION, on_progress);
+        curl_easy_setopt(h, CURLOPT_XFERINFODATA, c);
+        curl_easy_setopt(h, CURLOPT_NOPROGRESS, 0L);
+    }
 #if LIBCURL_VERSION_NUM >= 0x075500
     curl_easy_setopt(h, CURLOPT_PROTOCOLS_STR, "http,https");
 #else
@@ -160,6 +191,7 @@ static void setup(hc_conn *c, const char *path, sink *s, char *errbuf)
 static int finish(hc_conn *c, CURLcode rc, sink *s, const char *errbuf)
 {
     hc_resp *r = s->r;
+    r->retry_after = -1;
     if (!r->body && grow(s, 0) == 0)
         r->body[0] = 0;
     if (!r->body) {
@@ -168,7 +200,10 @@ static int finish(hc_conn *c, CURLcode rc, sink *s, const char *errbuf)
     }
     if (rc != CURLE_OK) {
         r->status = 0;
-        if (s->write_failed)
+        r->aborted = rc == CURLE_ABORTED_BY_CALLBACK;
+        if (r->aborted)
+            snprintf(r->err, sizeof r->err, "aborted");
+        else if (s->write_failed)
             snprintf(r->err, sizeof r->err, "writing the download: %s", strerror(s->write_failed));
         else
             snprintf(r->err, sizeof r->err, "%s", errbuf[0] ? errbuf : curl_easy_strerror(rc));
@@ -181,14 +216,63 @@ static int finish(hc_conn *c, CURLcode rc, sink *s, const char *errbuf)
     char *ct = NULL;
     if (curl_easy_getinfo(c->curl, CURLINFO_CONTENT_TYPE, &ct) == CURLE_OK && ct)
         snprintf(r->ctype, sizeof r->ctype, "%s", ct);
+    curl_off_t ra = -1;
+    if (curl_easy_getinfo(c->curl, CURLINFO_RETRY_AFTER, &ra) == CURLE_OK && ra >= 0 &&
+        (r->status == 429 || r->status == 503)) /* 0 when absent; a header says 0 too */
+        r->retry_after = s->has_retry_after ? (long)ra : -1;
     return 0;
 }
 
-int hc_request(hc_conn *c, const char *method, const char *path, const char *ctype,
-               const char *body, size_t len, hc_resp *r)
+/* A uniform number in [0, 1) from the connection's jitter state. */
+static double jitter(hc_conn *c)
+{
+    c->rng = c->rng * 1103515245u + 12345u;
+    return (double)((c->rng >> 8) & 0xffffff) / 16777216.0;
+}
+
+/* Sleeps s seconds in slices, stopping early when the abort flag goes up.
+ * 0, or -1 when aborted. */
+static int nap(const hc_conn *c, double s)
+{
+    while (s > 0) {
+        if (c->abort_flag && *c->abort_flag)
+            return -1;
+        double d = s < 0.1 ? s : 0.1;
+        struct timespec ts = {0, (long)(d * 1e9)};
+        nanosleep(&ts, NULL);
+        s -= d;
+    }
+    return c->abort_flag && *c->abort_flag ? -1 : 0;
+}
+
+/* After attempt k (0-based) answered r: 1 when it is to be retried (the
+ * wait is over and r freed), 0 when r stands. */
+static int retry(hc_conn *c, hc_resp *r, int k)
+{
+    if ((r->status != 429 && r->status != 503) || k >= c->retries)
+        return 0;
+    double wait;
+    if (r->retry_after > HC_RETRY_AFTER_MAX)
+        return 0;
+    if (r->retry_after >= 0) {
+        wait = (double)r->retry_after + 0.5 * jitter(c);
+    } else {
+        double base = 0.5 * (double)(1u << (k < 4 ? k : 4));
+        wait = base * (0.5 + jitter(c));
+    }
+    fprintf(stderr, "bvhopt: HTTP %ld from the server; retry %d of %d in %.1f s%s\n", r->status,
+            k + 1, c->retries, wait, r->retry_after >= 0 ? " (Retry-After)" : "");
+    if (nap(c, wait))
+        return 0; /* aborted: the last answer stands, the caller sees the flag */
+    hc_resp_free(r);
+    return 1;
+}
+
+static int request_once(hc_conn *c, const char *method, const char *path, const char *ctype,
+                        const char *body, size_t len, hc_resp *r)
 {
     memset(r, 0, sizeof *r);
-    sink s = {r, 0, c->curl, NULL, 0, 0};
+    sink s = {r, 0, c->curl, NULL, 0, 0, 0};
     char errbuf[CURL_ERROR_SIZE];
     setup(c, path, &s, errbuf);
     CURL *h = c->curl;
@@ -225,7 +309,8 @@ int hc_request(hc_conn *c, const char *method, const char *path, const char *cty
     return ret;
 }
 
-int hc_post_file(hc_conn *c, const char *path, const char *part, const char *file, hc_resp *r)
+static int post_file_once(hc_conn *c, const char *path, const char *part, const char *file,
+                          hc_resp *r)
 {
     memset(r, 0, sizeof *r);
     FILE *probe = fopen(file, "rb");
@@ -235,7 +320,7 @@ int hc_post_file(hc_conn *c, const char *path, const char *part, const char *fil
         return -1;
     }
     fclose(probe);
-    sink s = {r, 0, c->curl, NULL, 0, 0};
+    sink s = {r, 0, c->curl, NULL, 0, 0, 0};
     char errbuf[CURL_ERROR_SIZE];
     setup(c, path, &s, errbuf);
     CURL *h = c->curl;
@@ -261,10 +346,10 @@ int hc_post_file(hc_conn *c, const char *path, const char *part, const char *fil
     return ret;
 }
 
-int hc_download(hc_conn *c, const char *path, FILE *out, hc_resp *r)
+static int download_once(hc_conn *c, const char *path, FILE *out, hc_resp *r)
 {
     memset(r, 0, sizeof *r);
-    sink s = {r, 0, c->curl, out, -1, 0};
+    sink s = {r, 0, c->curl, out, -1, 0, 0};
     char errbuf[CURL_ERROR_SIZE];
     setup(c, path, &s, errbuf);
     CURL *h = c->curl;
@@ -274,6 +359,34 @@ int hc_download(hc_conn *c, const char *path, FILE *out, hc_resp *r)
     int ret = finish(c, rc, &s, errbuf);
     curl_easy_setopt(h, CURLOPT_HTTPHEADER, NULL);
     return ret;
+}
+
+int hc_request(hc_conn *c, const char *method, const char *path, const char *ctype,
+               const char *body, size_t len, hc_resp *r)
+{
+    for (int k = 0;; k++) {
+        int rc = request_once(c, method, path, ctype, body, len, r);
+        if (rc || !retry(c, r, k))
+            return rc;
+    }
+}
+
+int hc_post_file(hc_conn *c, const char *path, const char *part, const char *file, hc_resp *r)
+{
+    for (int k = 0;; k++) {
+        int rc = post_file_once(c, path, part, file, r);
+        if (rc || !retry(c, r, k))
+            return rc;
+    }
+}
+
+int hc_download(hc_conn *c, const char *path, FILE *out, hc_resp *r)
+{
+    for (int k = 0;; k++) {
+        int rc = download_once(c, path, out, r);
+        if (rc || !retry(c, r, k))
+            return rc;
+    }
 }
 
 int hc_escape(const char *s, char *out, size_t len)

@@ -5,8 +5,12 @@
 #ifndef BVHOPT_HTTP_CLIENT_H
 #define BVHOPT_HTTP_CLIENT_H
 
+#include <signal.h>
 #include <stddef.h>
 #include <stdio.h>
+
+#define HC_RETRIES_DEFAULT 3
+#define HC_RETRY_AFTER_MAX 60 /* a longer Retry-After is not waited for: the answer stands */
 
 typedef struct hc_conn {
     void *curl;              /* CURL * */
@@ -14,6 +18,11 @@ typedef struct hc_conn {
     char base[1024];         /* "http://host:port", no trailing '/' */
     long connect_timeout_s;  /* default 10 */
     long stall_timeout_s;    /* abort when no byte moved for this long; default 60 */
+    int retries;             /* a 429 or 503 answer is retried up to this often; default 3 */
+    /* When set and non-zero, a transfer in progress and a wait between
+     * retries stop (status 0, err "aborted"); a signal handler sets it. */
+    volatile sig_atomic_t *abort_flag;
+    unsigned rng;            /* jitter state */
 } hc_conn;
 
 typedef struct hc_resp {
@@ -23,6 +32,8 @@ typedef struct hc_resp {
     size_t len;
     char ctype[128];         /* Content-Type ("" when none) */
     char err[512];           /* transport failure message when status == 0 */
+    long retry_after;        /* Retry-After in seconds, -1 when absent */
+    int aborted;             /* stopped through abort_flag */
 } hc_resp;
 
 /* Prepares a connection to base ("http://host:port[/prefix]"); token may be
@@ -30,7 +41,14 @@ typedef struct hc_resp {
 int hc_init(hc_conn *c, const char *base, const char *token, char *err, size_t errlen);
 void hc_close(hc_conn *c);
 
-/* METHOD base+path with an optional body (ctype NULL = no Content-Type).
+/* Every request below: an answer 429 or 503 is retried up to c->retries
+ * times, after Retry-After seconds (plus up to 0.5 s of jitter) when the
+ * server sent it (at most HC_RETRY_AFTER_MAX), else after an exponential
+ * backoff with jitter (0.5 s, 1 s, 2 s, ... up to 8 s, each times a random
+ * factor in [0.5, 1.5)); each retry is noted on stderr. The last answer is
+ * the one returned.
+ *
+ * METHOD base+path with an optional body (ctype NULL = no Content-Type).
  * Returns 0 when an HTTP answer arrived (any status, in r), -1 on a
  * transport failure (r->status 0, r->err). Free r with hc_resp_free. */
 int hc_request(hc_conn *c, const char *method, const char *path, const char *ctype,

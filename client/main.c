@@ -8,7 +8,7 @@
 static void usage(FILE *f)
 {
     fprintf(f,
-            "usage: bvhopt [--server URL] [--token T] COMMAND [options]\n"
+            "usage: bvhopt [--server URL] [--token T] [--retries N] COMMAND [options]\n"
             "\n"
             "In-process commands (no daemon needed):\n"
             "  run MESH [options]      load, build, optimize and render; print a summary or JSON\n"
@@ -50,9 +50,11 @@ int main(int argc, char **argv)
 {
     /* connection options before the command move behind its name */
     int g = 1;
-    while (g + 1 < argc && (!strcmp(argv[g], "--server") || !strcmp(argv[g], "--token")))
+    while (g + 1 < argc && (!strcmp(argv[g], "--server") || !strcmp(argv[g], "--token") ||
+                            !strcmp(argv[g], "--retries")))
         g += 2;
-    if (g < argc && (!strcmp(argv[g], "--server") || !strcmp(argv[g], "--token"))) {
+    if (g < argc && (!strcmp(argv[g], "--server") || !strcmp(argv[g], "--token") ||
+                     !strcmp(argv[g], "--retries"))) {
         fprintf(stderr, "bvhopt: option %s needs a value\n", argv[g]);
         return 2;
     }
@@ -75,7 +77,9 @@ int main(int argc, char **argv)
         if (g == 1)
             return COMMANDS[k].fn(argc - 1, argv + 1);
         if (!COMMANDS[k].remote) {
-            fprintf(stderr, "bvhopt: --server and --token apply to the remote commands, not %s\n",
+            fprintf(stderr,
+                    "bvhopt: --server, --token and --retries apply to the remote commands, "
+                    "not %s\n",
                     cmd);
             return 2;
         }

@@ -24,6 +24,14 @@ int remote_option(int argc, char **argv, int *i, remote_opts *o)
             o->token = v;
         return 1;
     }
+    if (!strcmp(a, "--retries")) {
+        uint64_t n;
+        if (cli_u64(argc, argv, i, 0, 100, &n))
+            return -1;
+        o->retries_given = 1;
+        o->retries = (int)n;
+        return 1;
+    }
     return 0;
 }
 
@@ -33,12 +41,15 @@ void remote_usage(FILE *f)
             "Connection (also before the command: bvhopt --server URL COMMAND ...):\n"
             "  --server URL       bvhoptd address (default $BVHOPT_SERVER, else %s)\n"
             "  --token T          bearer token (default $BVHOPT_TOKEN, else none)\n"
+            "  --retries N        retry an answer 429 / 503 up to N times, waiting\n"
+            "                     Retry-After or a growing backoff with jitter (default %d)\n"
             "Exit status: 0 success; 1 a job failed (failed, cancelled, interrupted);\n"
             "  2 bad usage or input (also a mesh or parameters the server rejected:\n"
             "  HTTP 400, 413, 415, 422); 3 server or network error (unreachable, timeout,\n"
             "  bad token 401, unknown job 404, not ready 409, queue full 429, 5xx);\n"
-            "  130 interrupted by Ctrl-C while waiting.\n",
-            REMOTE_DEFAULT_SERVER);
+            "  130 interrupted by Ctrl-C while waiting, or by a second Ctrl-C during an\n"
+            "  upload.\n",
+            REMOTE_DEFAULT_SERVER, HC_RETRIES_DEFAULT);
 }
 
 int remote_open(remote *r, const remote_opts *o, const char *cmd)
@@ -56,6 +67,8 @@ int remote_open(remote *r, const remote_opts *o, const char *cmd)
         fprintf(stderr, "bvhopt %s: %s\n", cmd, err);
         return EXIT_USAGE;
     }
+    if (o->retries_given)
+        r->http.retries = o->retries;
     return 0;
 }
 

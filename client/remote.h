@@ -20,6 +20,8 @@
 typedef struct remote_opts {
     const char *server; /* NULL: $BVHOPT_SERVER, else REMOTE_DEFAULT_SERVER */
     const char *token;  /* NULL: $BVHOPT_TOKEN, else none */
+    int retries_given;  /* --retries N was given (else HC_RETRIES_DEFAULT) */
+    int retries;        /* retries of an answer 429 / 503 (http_client.h) */
 } remote_opts;
 
 typedef struct remote {
@@ -27,7 +29,7 @@ typedef struct remote {
     const char *cmd;    /* the command, for messages ("bvhopt CMD: ...") */
 } remote;
 
-/* If argv[*i] is --server URL or --token T, takes it (and its value) into o,
+/* If argv[*i] is --server URL, --token T or --retries N, takes it (and its value) into o,
  * advances *i and returns 1; 0 if it is not; -1 after a message. */
 int remote_option(int argc, char **argv, int *i, remote_opts *o);
 

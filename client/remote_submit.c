@@ -1,9 +1,32 @@
 /* remote_submit.c - mesh upload and job submission (see remote_submit.h). */
 #include "remote_submit.h"
 
+#include <signal.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "commands.h"
+
+/* Ctrl-C during an upload: the first press says how to abort (and is passed
+ * on to the handler that was there, e.g. the batch's wait, which acts on it
+ * once the upload is over); the second stops the transfer. Signal handlers
+ * can only reach static storage. */
+static volatile sig_atomic_t g_presses, g_abort;
+static struct sigaction g_prev;
+
+static void on_sigint(int sig)
+{
+    if (++g_presses >= 2) {
+        g_abort = 1;
+        return;
+    }
+    static const char msg[] = "\nbvhopt: an upload is in progress; Ctrl-C again aborts it\n";
+    ssize_t w = write(STDERR_FILENO, msg, sizeof msg - 1);
+    (void)w;
+    if (!(g_prev.sa_flags & SA_SIGINFO) && g_prev.sa_handler != SIG_DFL &&
+        g_prev.sa_handler != SIG_IGN)
+        g_prev.sa_handler(sig);
+}
 
 int remote_upload(remote *r, const char *file, const char *format, cJSON **mesh, char *why,
                   size_t whylen)
@@ -21,7 +44,23 @@ int remote_upload(remote *r, const char *file, const char *format, cJSON **mesh,
         snprintf(path, sizeof path, "/v1/meshes?format=%s", esc);
     }
     hc_resp resp;
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_sigint;
+    sigemptyset(&sa.sa_mask);
+    g_presses = g_abort = 0;
+    sigaction(SIGINT, &sa, &g_prev);
+    r->http.abort_flag = &g_abort;
     int rc = hc_post_file(&r->http, path, "mesh", file, &resp);
+    r->http.abort_flag = NULL;
+    sigaction(SIGINT, &g_prev, NULL);
+    if (g_abort) {
+        fprintf(stderr, "bvhopt %s: %s: upload aborted (Ctrl-C twice)\n", r->cmd, file);
+        if (why)
+            snprintf(why, whylen, "upload aborted");
+        hc_resp_free(&resp);
+        return 130;
+    }
     if (rc && resp.status == 0 && !strncmp(resp.err, "cannot read", 11)) {
         fprintf(stderr, "bvhopt %s: %s\n", r->cmd, resp.err);
         if (why)

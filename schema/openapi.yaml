@@ -201,7 +201,8 @@ paths:
         bvhoptd_http_requests_total{method,route,code}, bvhoptd_http_request_seconds_total,
         bvhoptd_jobs{state}, bvhoptd_queue_length, bvhoptd_jobs_finished_total{state},
         bvhoptd_workers, bvhoptd_workers_busy, bvhoptd_worker_busy_seconds_total,
-        bvhoptd_optimization_iterations_total, bvhoptd_upload_bytes_total, bvhoptd_uptime_seconds.
+        bvhoptd_optimization_iterations_total, bvhoptd_upload_bytes_total,
+        bvhoptd_http_layer_refusals_total{answer}, bvhoptd_uptime_seconds.
       responses:
         "200":
           description: text/plain; version=0.0.4

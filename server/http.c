@@ -32,7 +32,6 @@
 
 #define PP_BUFFER 65536
 #define DISCARD_MAX (16u << 20)
-#define DISCARD_MAX_UNAUTH (64u << 10) /* an unauthenticated body is drained only if small */
 
 /* ---------- responses ---------- */
 
@@ -534,20 +533,22 @@ static int auth_ok(req_t *r)
  * once means closing the connection with the body still arriving, and a
  * close with unread data makes the kernel send a reset, which can destroy
  * the answer before the client reads it (seen in about 1 of 100 uploads of
- * 250 KB over the cap). So the body is drained when it is small enough
- * (Content-Length up to DISCARD_MAX, or DISCARD_MAX_UNAUTH for a client
- * without the token, or chunked: dropped up to DISCARD_MAX, then closed), and
- * the answer is immediate only when the client waits for it before sending
- * (Expect: 100-continue, which curl uses for large bodies) or announced a
- * larger body. */
+ * 250 KB over the cap; behind nginx, which streams the body on, a reset
+ * makes it answer 502 and count the daemon as failed - max_fails of them
+ * take the daemon out of its pool). So the body is drained when it is small
+ * enough (Content-Length up to DISCARD_MAX, with or without the token: a
+ * body sent to any route without one is read and dropped the same way; or
+ * chunked: dropped up to DISCARD_MAX, then closed), and the answer is
+ * immediate only when the client waits for it before sending (Expect:
+ * 100-continue, which curl uses for large bodies) or announced a larger
+ * body. */
 static int refuse_now(req_t *r)
 {
     const char *ex = http_header(r, "Expect");
     if (ex && strcasestr(ex, "100-continue"))
         return 1;
     uint64_t cl = content_length(r);
-    uint64_t cap = r->err_status == 401 ? DISCARD_MAX_UNAUTH : DISCARD_MAX;
-    return cl != UINT64_MAX && cl > cap;
+    return cl != UINT64_MAX && cl > DISCARD_MAX;
 }
 
 /* 1 if the request announces a body (Content-Length > 0 or chunked). */

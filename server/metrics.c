@@ -9,6 +9,7 @@
 
 #include "connguard.h"
 #include "http.h"
+#include "mhd_errors.h"
 #include "running.h"
 #include "service_limits.h"
 #include "store.h"
@@ -240,6 +241,16 @@ char *metrics_render(srv_t *s, size_t *len)
             (unsigned long long)g.header_deadline, (unsigned long long)g.slow_body,
             (unsigned long long)g.evicted);
     }
+    unsigned long mj, mh;
+    mhderr_counts(&mj, &mh);
+    put(&b, "# HELP bvhoptd_http_layer_refusals_total Requests libmicrohttpd refused before "
+            "any handler ran (malformed head, bad Content-Length, too large, bad version): "
+            "answered with the JSON error, or with its own HTML when the connection could not "
+            "be told for certain (server/README.md).\n"
+            "# TYPE bvhoptd_http_layer_refusals_total counter\n"
+            "bvhoptd_http_layer_refusals_total{answer=\"json\"} %lu\n"
+            "bvhoptd_http_layer_refusals_total{answer=\"html\"} %lu\n",
+        mj, mh);
     put(&b, "# HELP bvhoptd_uptime_seconds Seconds since the daemon started.\n"
             "# TYPE bvhoptd_uptime_seconds gauge\nbvhoptd_uptime_seconds %.3f\n",
         util_mono() - start_mono);

@@ -12,6 +12,7 @@ earlier results byte for byte.
 usage: strict.py BVHOPTD WORKDIR"""
 import json
 import os
+import re
 import sys
 import time
 
@@ -209,6 +210,13 @@ def main():
         {"Authorization": "Bearer " + TOKEN[:4] + " " + TOKEN[4:]})
 
     F.check("strict_every_refusal_json", not not_json, not_json)
+    m = F.request(port, "GET", "/metrics", headers=ok_h).body.decode()
+    got = {k: int(v) for k, v in re.findall(
+        r'^bvhoptd_http_layer_refusals_total\{answer="(\w+)"\} (\d+)$', m, re.M)}
+    # the 11 requests above that libmicrohttpd refuses itself (Content-Length x5, version x2,
+    # header line, chunk, header and target size)
+    F.check("strict_layer_refusals_counted", got.get("json") == 11 and got.get("html") == 0,
+            got)
     # ---- afterwards: alive, nothing created, earlier results byte-identical
     r = F.try_request(port, "GET", "/healthz")
     F.check("strict_alive_after", r is not None and r.status == 200, r.status if r else None)

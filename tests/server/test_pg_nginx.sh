@@ -3,10 +3,11 @@
 # one machine", the ```nginx block, loopback addresses substituted) in front
 # of two daemons sharing one PostgreSQL database (pglib.sh), nginx with its
 # own configuration, logs and temp files in a temp directory. Through nginx
-# only: the token is checked (every daemon has it), a mesh upload streams
+# only: the token is checked (every daemon has it; a large upload without it
+# gets its 401, never nginx's 502), a mesh upload streams
 # through, jobs run on both daemons, results stream back (the BVH equals
 # `bvhopt run`'s), history and cancel work, every JSON answer matches schema/.
-echo "CASES 11" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
+echo "CASES 12" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 . "$(dirname "$0")/lib.sh"
 . "$(dirname "$0")/pglib.sh"
 need_tools server_pg_nginx
@@ -59,13 +60,21 @@ expect pgn_healthz_through_nginx 200 health.schema.json || { tail -5 "$N/error.l
 
 A="Authorization: Bearer $TOKEN"
 mesh_obj "$T/m.obj" 20000
-# The token check with a body small enough to arrive with the headers: the
-# daemon answers 401 before reading a large body and closes, and nginx, still
-# sending that body, then answers 502 now and then (seen under load; a known
-# limit, see the closing note of session 4).
 mesh_obj "$T/small.obj" 20
 req POST /v1/meshes --data-binary "@$T/small.obj"
 expect pgn_token_required 401 error.schema.json
+# a large upload without the token: the daemon reads and drops its body before
+# the 401 (closing on it instead made nginx, still streaming the body, answer
+# 502 about every other time and mark the daemon down)
+bad=""
+k=0
+while [ $k -lt 8 ]; do
+    req POST /v1/meshes -H 'Expect:' --data-binary "@$T/m.obj"
+    [ "$CODE" = 401 ] || bad="$bad $CODE"
+    k=$((k + 1))
+done
+[ -z "$bad" ] && ! grep -q 'upstream' "$N/error.log" && pass pgn_token_required_large_upload ||
+    fail pgn_token_required_large_upload "answers:$bad; $(grep upstream "$N/error.log" | tail -2)"
 req POST /v1/meshes -H "$A" --data-binary "@$T/m.obj"
 expect pgn_upload 201 mesh.schema.json
 MID=$(jget 'd["id"]')

@@ -140,6 +140,9 @@ def input_tests(exe, work):
         {"mesh_id": mid, "termination": {"max_iterations": 2}}).encode(),
         {"Content-Type": "application/json"})
     jid = r.json()["id"]
+    F.wait_jobs_final(port, [jid], 60)
+    kept = ["/v1/meshes/" + mid, "/v1/jobs/" + jid + "/bvh", "/v1/jobs/" + jid + "/history"]
+    before = [F.request(port, "GET", p).body for p in kept]
     total = 0
 
     def alive():
@@ -209,6 +212,9 @@ def input_tests(exe, work):
         total += 1
         if st not in want:
             bad.append("%s: %s %r" % (name, st, out[:60]))
+        elif st is not None and b"\r\nContent-Type: application/json\r\n" not in \
+                out.split(b"\r\n\r\n")[0] + b"\r\n":
+            bad.append("%s: %s without a JSON error: %r" % (name, st, out[:80]))
         if not alive():
             bad.append("no answer after " + name)
     F.check("security_malformed_http_4xx", not bad, bad)
@@ -334,6 +340,9 @@ def input_tests(exe, work):
         if r.status != 400 or r.json()["error"]["code"] != "duplicate_parameter":
             bad.append("%s: %d" % (q, r.status))
     F.check("security_dup_query_400", not bad, bad)
+    # the earlier results are served byte for byte as before
+    F.check("security_results_unchanged", [F.request(port, "GET", p).body for p in kept] == before,
+            "a result changed after the hostile requests")
     # nothing of it was stored
     jobs = F.request(port, "GET", "/v1/jobs").json()["jobs"]
     F.check("security_bad_input_stored_nothing", [j["id"] for j in jobs] == [jid],

@@ -3,13 +3,13 @@
 # token on every route but /healthz (no token, wrong, shorter, longer,
 # other scheme, in the query: 401, nothing created), opaque validated ids
 # (traversal, SQL, NUL, wrong kind: 404 / 400), oversized and malformed HTTP
-# (431 / 400 / 414), deep JSON nesting, numbers out of range, NaN /
+# (431 / 400 / 414, each a JSON error), deep JSON nesting, numbers out of range, NaN /
 # Infinity, duplicate keys and query parameters, NUL and control bytes
 # (4xx), answers that stay valid UTF-8, and the loopback bind by default with
 # its start-up line. Plus static checks of the server sources: the token is
 # compared in constant time, SQL text is never built at run time, ids from
 # the URL are validated before use.
-echo "CASES 23" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
+echo "CASES 24" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 . "$(dirname "$0")/lib.sh"
 need_tools server_security
 "$PY" -c 'import yaml' 2>/dev/null || { skip server_security "python3-yaml not installed"; exit 0; }

@@ -352,6 +352,8 @@ void job_write_json(json_out *j, const mesh_t *m, const job_params *p, const job
     json_key(j, "threads"), json_uint(j, o->threads ? o->threads : 1);
     json_key(j, "iterations"), json_uint(j, o->iterations);
     json_key(j, "seconds"), json_num(j, o->seconds);
+    json_key(j, "cpu_seconds"), json_num(j, o->cpu_seconds);
+    json_key(j, "span_seconds"), json_num(j, o->span_seconds);
     json_key(j, "initial_cost"), json_num(j, o->initial_cost);
     json_key(j, "cost"), json_num(j, o->cost);
     json_key(j, "reduction_pct"),

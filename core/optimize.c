@@ -456,6 +456,7 @@ int opt_run(bvh_t *t, const mesh_t *m, const opt_params *pin, opt_result *r, cha
     opt_ctx c;
     memset(&c, 0, sizeof c);
     c.t0 = opt_now();
+    double cpu0 = opt_thread_cpu();
     r->initial_cost = bvh_cost(t, p.cost);
     r->cost = r->initial_cost;
     s.best_cost = r->initial_cost;
@@ -550,8 +551,12 @@ int opt_run(bvh_t *t, const mesh_t *m, const opt_params *pin, opt_result *r, cha
     } /* else: an allocation failure lost the way back; the current tree is valid */
     r->threads = c.nthreads;
     r->planned = c.plans_used;
-    size_t worker_bytes = opt_par_stop(&c);
+    opt_pool_cpu pc;
+    size_t worker_bytes = opt_par_stop(&c, &pc);
     r->thread_bytes = worker_bytes;
+    double main_cpu = opt_thread_cpu() - cpu0;
+    r->cpu_seconds = main_cpu + pc.workers;
+    r->span_seconds = main_cpu - pc.caller_in + pc.span;
     r->cost = bvh_cost(t, p.cost);
     r->iterations = it;
     r->best_iteration = s.best_it;

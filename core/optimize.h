@@ -99,6 +99,11 @@ typedef struct opt_result {
     double initial_cost;     /* full recount of the input tree */
     double cost;             /* full recount of the returned tree (the best seen) */
     double seconds;          /* wall time of the run */
+    double cpu_seconds;      /* CPU time of the run, all its threads */
+    double span_seconds;     /* its critical path: the caller's CPU time outside the
+                                parallel phases plus each phase's longest thread (the
+                                wall time with a free core per thread; optimize_pool.c);
+                                = cpu_seconds on one thread */
     uint64_t iterations;     /* batches / sweeps run (a cut-short last one counts) */
     uint64_t moved;          /* nodes moved in total (removals or rotations applied) */
     const char *stop_reason; /* "max_iterations" | "time_limit" | "target_cost" |

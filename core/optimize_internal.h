@@ -257,6 +257,12 @@ static inline int opt_union_is(const bvh_node *n, const float alo[3], const floa
 int opt_materialize(opt_ctx *c);
 
 /* --- optimize_pool.c --- */
+/* CPU seconds of a pool's run (optimize_pool.c): its worker threads' whole
+ * lives, the sum of each phase's longest thread, the caller's share of them. */
+typedef struct opt_pool_cpu {
+    double workers, span, caller_in;
+} opt_pool_cpu;
+double opt_thread_cpu(void); /* CPU seconds of the calling thread */
 /* Starts n - 1 threads (the caller is the n-th); returns the pool's size,
  * which is smaller when threads could not be created, and 1 (*out NULL)
  * when there is no pool. */
@@ -264,15 +270,17 @@ uint32_t opt_pool_start(opt_pool **out, uint32_t n);
 /* Runs fn(arg, tid) on every thread of the pool, tid 0 the caller; returns
  * when all have returned. */
 void opt_pool_run(opt_pool *p, void (*fn)(void *arg, uint32_t tid), void *arg);
-void opt_pool_stop(opt_pool *p); /* joins the threads; p may be NULL */
+/* Joins the threads and fills *cpu (may be NULL); p may be NULL. */
+void opt_pool_stop(opt_pool *p, opt_pool_cpu *cpu);
 
 /* --- optimize_par.c: the parallel phases --- */
 /* Starts the pool and the worker contexts when p->threads > 1 (c->pool stays
  * NULL when a pool cannot be had: the run goes on one thread, with the same
  * results). */
 void opt_par_start(opt_ctx *c, uint32_t threads);
-/* Joins the pool, frees the workers; returns their peak scratch bytes. */
-size_t opt_par_stop(opt_ctx *c);
+/* Joins the pool, frees the workers; returns their peak scratch bytes and
+ * fills *cpu (may be NULL; zeros without a pool). */
+size_t opt_par_stop(opt_ctx *c, opt_pool_cpu *cpu);
 /* opt_treelet_sweep on the pool: disjoint subtrees in parallel, then the top
  * of the tree; the same tree and incremental sums as opt_treelet_sweep. */
 uint64_t opt_par_treelet_sweep(opt_ctx *c, int n);

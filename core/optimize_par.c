@@ -43,7 +43,7 @@ void opt_par_start(opt_ctx *c, uint32_t threads)
         return;
     c->wk = calloc(n, sizeof *c->wk);
     if (!c->wk) {
-        opt_pool_stop(pool);
+        opt_pool_stop(pool, NULL);
         return;
     }
     atomic_init(&c->halt_flag, 0);
@@ -65,10 +65,12 @@ void opt_par_start(opt_ctx *c, uint32_t threads)
     c->nthreads = n;
 }
 
-size_t opt_par_stop(opt_ctx *c)
+size_t opt_par_stop(opt_ctx *c, opt_pool_cpu *cpu)
 {
     size_t bytes = 0;
-    opt_pool_stop(c->pool);
+    if (cpu)
+        *cpu = (opt_pool_cpu){0, 0, 0};
+    opt_pool_stop(c->pool, cpu);
     opt_plan_free(c);
     c->pool = NULL;
     if (c->wk) {

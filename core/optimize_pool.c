@@ -1,16 +1,31 @@
 /* optimize_pool.c - the optimizer's thread pool: started once per run
  * (opt_run), reused by every parallel phase of every batch, joined at the end.
- * The caller is thread 0 and works too; a phase returns when every thread has
- * finished it. Threads block on a condition variable between phases (no
- * spinning: the machines are shared). */
+ * The caller is thread 0 and works too. A phase's work is handed out through
+ * counters, so whichever threads take part do all of it: a phase returns once
+ * the caller has run out of work and every thread that joined has finished,
+ * without waiting for one that has not woken up yet (a descheduled thread on
+ * a busy machine). Between phases a thread first spins a little (phases follow
+ * each other within microseconds inside a batch), then blocks on a condition
+ * variable (the machines are shared: no long spinning).
+ *
+ * CPU accounting: each phase's thread CPU times give the phase's work (their
+ * sum) and its span (their maximum); the caller's CPU outside phases plus the
+ * spans is the run's critical path, what its wall time would be with a core
+ * per thread and free synchronization (opt_result.span_seconds). */
 #include <pthread.h>
 #include <stdlib.h>
+#include <time.h>
 
 #include "optimize_internal.h"
+
+#define POOL_SPIN 0 /* polls of the phase counter before blocking (~ tens of us) */
 
 typedef struct pool_thread {
     struct opt_pool *pool;
     uint32_t tid;
+    uint64_t phase_gen;   /* the last phase it took part in */
+    double phase_cpu;     /* its CPU seconds in that phase */
+    double life_cpu;      /* CPU seconds over its life (set when it ends) */
 } pool_thread;
 
 struct opt_pool {
@@ -19,34 +34,76 @@ struct opt_pool {
     uint32_t n;           /* threads, the caller included */
     pthread_t *th;
     pool_thread *arg;
-    uint64_t gen;         /* phase counter: a new value starts a phase */
-    uint32_t pending;     /* pool threads still in the current phase */
+    atomic_uint_fast64_t gen; /* phase counter: a new value starts a phase */
+    /* the current phase: (gen << 32) | (closed << 31) | threads in it; a pool
+     * thread joins only while the phase is open, so the caller never waits
+     * for one that has not started (phases hand out work through counters,
+     * so any subset of the threads does all of it) */
+    atomic_uint_fast64_t state;
     int quit;
     void (*fn)(void *, uint32_t);
     void *fnarg;
+    double span, caller_in; /* sum of phase maxima; the caller's CPU inside phases */
 };
+
+#define ST_CLOSED (1ull << 31)
+#define ST_COUNT 0x7FFFFFFFull
+
+static inline void cpu_relax(void)
+{
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+}
+
+double opt_thread_cpu(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
 
 static void *pool_main(void *a)
 {
     pool_thread *pt = a;
     opt_pool *p = pt->pool;
     uint64_t seen = 0;
-    pthread_mutex_lock(&p->mu);
     for (;;) {
-        while (p->gen == seen && !p->quit)
+        for (int i = 0; i < POOL_SPIN && atomic_load(&p->gen) == seen; i++)
+            cpu_relax();
+        pthread_mutex_lock(&p->mu);
+        while (atomic_load(&p->gen) == seen && !p->quit)
             pthread_cond_wait(&p->go, &p->mu);
-        if (p->quit)
+        if (p->quit) {
+            pthread_mutex_unlock(&p->mu);
             break;
-        seen = p->gen;
+        }
+        seen = atomic_load(&p->gen);
         void (*fn)(void *, uint32_t) = p->fn;
         void *arg = p->fnarg;
         pthread_mutex_unlock(&p->mu);
+        /* join the phase unless the caller closed it meanwhile */
+        uint64_t st = atomic_load(&p->state);
+        int joined = 0;
+        while ((st >> 32) == (seen & 0xFFFFFFFFull) && !(st & ST_CLOSED))
+            if (atomic_compare_exchange_weak(&p->state, &st, st + 1)) {
+                joined = 1;
+                break;
+            }
+        if (!joined)
+            continue;
+        double c0 = opt_thread_cpu();
         fn(arg, pt->tid);
-        pthread_mutex_lock(&p->mu);
-        if (--p->pending == 0)
+        pt->phase_cpu = opt_thread_cpu() - c0;
+        pt->phase_gen = seen;
+        st = atomic_fetch_sub(&p->state, 1) - 1;
+        if ((st & ST_CLOSED) && !(st & ST_COUNT)) { /* the last one the caller waits for */
+            pthread_mutex_lock(&p->mu);
             pthread_cond_signal(&p->done);
+            pthread_mutex_unlock(&p->mu);
+        }
     }
-    pthread_mutex_unlock(&p->mu);
+    pt->life_cpu = opt_thread_cpu();
     return NULL;
 }
 
@@ -68,15 +125,17 @@ uint32_t opt_pool_start(opt_pool **out, uint32_t n)
     }
     pthread_cond_init(&p->go, NULL);
     pthread_cond_init(&p->done, NULL);
+    atomic_init(&p->gen, 0);
+    atomic_init(&p->state, 0);
     p->n = 1;
     for (uint32_t i = 1; i < n; i++) {
-        p->arg[i] = (pool_thread){p, i};
+        p->arg[i] = (pool_thread){p, i, 0, 0, 0};
         if (pthread_create(&p->th[i], NULL, pool_main, &p->arg[i]))
             break; /* fewer threads: results do not depend on their number */
         p->n++;
     }
     if (p->n < 2) {
-        opt_pool_stop(p);
+        opt_pool_stop(p, NULL);
         return 1;
     }
     *out = p;
@@ -88,18 +147,35 @@ void opt_pool_run(opt_pool *p, void (*fn)(void *arg, uint32_t tid), void *arg)
     pthread_mutex_lock(&p->mu);
     p->fn = fn;
     p->fnarg = arg;
-    p->pending = p->n - 1;
-    p->gen++;
+    uint64_t g = atomic_load(&p->gen) + 1;
+    atomic_store(&p->state, (g & 0xFFFFFFFFull) << 32);
+    atomic_store(&p->gen, g);
     pthread_cond_broadcast(&p->go);
     pthread_mutex_unlock(&p->mu);
+    double c0 = opt_thread_cpu();
     fn(arg, 0);
-    pthread_mutex_lock(&p->mu);
-    while (p->pending)
-        pthread_cond_wait(&p->done, &p->mu);
-    pthread_mutex_unlock(&p->mu);
+    double mine = opt_thread_cpu() - c0;
+    /* all work is handed out: close the phase, wait for those in it */
+    uint64_t st = atomic_fetch_or(&p->state, ST_CLOSED) | ST_CLOSED;
+    for (int i = 0; i < POOL_SPIN && (st & ST_COUNT); i++) {
+        cpu_relax();
+        st = atomic_load(&p->state);
+    }
+    if (st & ST_COUNT) {
+        pthread_mutex_lock(&p->mu);
+        while (atomic_load(&p->state) & ST_COUNT)
+            pthread_cond_wait(&p->done, &p->mu);
+        pthread_mutex_unlock(&p->mu);
+    }
+    double mx = mine;
+    for (uint32_t i = 1; i < p->n; i++)
+        if (p->arg[i].phase_gen == g && p->arg[i].phase_cpu > mx)
+            mx = p->arg[i].phase_cpu;
+    p->span += mx;
+    p->caller_in += mine;
 }
 
-void opt_pool_stop(opt_pool *p)
+void opt_pool_stop(opt_pool *p, opt_pool_cpu *cpu)
 {
     if (!p)
         return;
@@ -107,8 +183,16 @@ void opt_pool_stop(opt_pool *p)
     p->quit = 1;
     pthread_cond_broadcast(&p->go);
     pthread_mutex_unlock(&p->mu);
-    for (uint32_t i = 1; i < p->n; i++)
+    double workers = 0;
+    for (uint32_t i = 1; i < p->n; i++) {
         pthread_join(p->th[i], NULL);
+        workers += p->arg[i].life_cpu;
+    }
+    if (cpu) {
+        cpu->workers = workers;
+        cpu->span = p->span;
+        cpu->caller_in = p->caller_in;
+    }
     pthread_cond_destroy(&p->go);
     pthread_cond_destroy(&p->done);
     pthread_mutex_destroy(&p->mu);

@@ -229,14 +229,17 @@ typedef struct scan_job {
     uint32_t nth;
     keyed *buf;            /* 2 km entries a thread */
     size_t nb[OPT_MAX_THREADS];
+    uint32_t nblocks;      /* slot ranges, handed out in turn */
+    atomic_uint next;
 } scan_job;
 
-/* Streams the candidates of slots [lo, hi) through buf (2 km entries);
- * returns how many it holds, the best km of the range among them. */
-static size_t scan_range(const scan_job *j, uint32_t lo, uint32_t hi, keyed *buf)
+/* Streams the candidates of slots [lo, hi) through buf (2 km entries, nb of
+ * them in use: the best km of the slots streamed before, when nb = km);
+ * returns how many it holds, the best km of all those slots among them. */
+static size_t scan_range(const scan_job *j, uint32_t lo, uint32_t hi, keyed *buf, size_t nb)
 {
     const bvh_t *t = j->c->t;
-    size_t km = j->km, capb = 2 * km, nb = 0;
+    size_t km = j->km, capb = 2 * km;
     int have_thr = 0;
     keyed thr = {0, 0};
     for (uint32_t i = lo; i < hi; i++) {
@@ -272,8 +275,15 @@ static void scan_worker(void *arg, uint32_t tid)
 {
     scan_job *j = arg;
     uint64_t n = j->c->t->nnodes;
-    uint32_t lo = (uint32_t)(n * tid / j->nth), hi = (uint32_t)(n * (tid + 1) / j->nth);
-    j->nb[tid] = scan_range(j, lo, hi, j->buf + 2 * j->km * tid);
+    size_t nb = 0;
+    for (;;) {
+        uint32_t b = atomic_fetch_add(&j->next, 1);
+        if (b >= j->nblocks)
+            break;
+        uint32_t lo = (uint32_t)(n * b / j->nblocks), hi = (uint32_t)(n * (b + 1) / j->nblocks);
+        nb = scan_range(j, lo, hi, j->buf + 2 * j->km * tid, nb);
+    }
+    j->nb[tid] = nb;
 }
 
 size_t opt_select_batch(opt_ctx *c, size_t k, double random_frac)
@@ -351,6 +361,10 @@ size_t opt_select_batch(opt_ctx *c, size_t k, double random_frac)
         job.buf = buf;
         size_t nb;
         if (job.nth > 1) {
+            for (uint32_t w = 0; w < job.nth; w++)
+                job.nb[w] = 0; /* a thread that does not take part holds nothing */
+            job.nblocks = 8 * job.nth;
+            atomic_init(&job.next, 0);
             opt_pool_run(c->pool, scan_worker, &job);
             /* each thread's top km (exact for its range) hold the global top km */
             nb = 0;
@@ -359,7 +373,7 @@ size_t opt_select_batch(opt_ctx *c, size_t k, double random_frac)
                 nb += job.nb[w];
             }
         } else {
-            nb = scan_range(&job, 0, t->nnodes, buf);
+            nb = scan_range(&job, 0, t->nnodes, buf, 0);
         }
         if (nb > km)
             select_top(buf, nb, km);

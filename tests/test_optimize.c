@@ -1096,7 +1096,7 @@ static void test_topk_selection(void)
         CHECK(c.nthreads == g_threads);
         size_t k = 37;
         size_t n = opt_select_batch(&c, k, 0.0);
-        opt_par_stop(&c);
+        opt_par_stop(&c, NULL);
         CHECK(n == k);
         /* brute force: every candidate's measure (recomputed), sorted */
         double *all = malloc(t.nnodes * sizeof *all);

@@ -12,7 +12,7 @@ BENCH_DEBS  := libembree-dev libtinyobjloader-dev g++ wrk
 BENCH_UTIL  := $(BENCH_DIR)/bench_util.o
 BENCH_MESH  := $(BENCH_DIR)/bench_mesh.o
 BENCH_PROGS := $(addprefix $(BENCH_DIR)/,bench_load bench_build bench_opt bench_trace \
-  bench_embree bench_tinyobj bench_report)
+  bench_embree bench_tinyobj bench_report bench_par)
 CXX         ?= g++
 BENCH_CXXFLAGS := -std=c++11 $(OPT) -Wall -Wextra -D_DEFAULT_SOURCE -D_GNU_SOURCE
 TINYOBJ_CFLAGS = $(shell pkg-config --cflags tinyobjloader 2>/dev/null)
@@ -44,6 +44,9 @@ $(BENCH_DIR)/bench_load: $(BENCH_DIR)/bench_load.o $(BENCH_UTIL) $(LIB)
 $(BENCH_DIR)/bench_build: $(BENCH_DIR)/bench_build.o $(BENCH_MESH) $(BENCH_UTIL) $(LIB)
 	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
+$(BENCH_DIR)/bench_par: $(BENCH_DIR)/bench_par.o $(BENCH_MESH) $(BENCH_UTIL) $(LIB)
+	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
 # The optimizer and tracer harnesses share the bench's rays (bench_rays.c).
 $(addprefix $(BENCH_DIR)/,bench_opt bench_trace): $(BENCH_DIR)/%: $(BENCH_DIR)/%.o \
   $(BENCH_DIR)/bench_rays.o $(BENCH_MESH) $(BENCH_UTIL) $(LIB)
@@ -51,7 +54,7 @@ $(addprefix $(BENCH_DIR)/,bench_opt bench_trace): $(BENCH_DIR)/%: $(BENCH_DIR)/%
 
 # The report writer and its SVG plotting need libc and libm only.
 BENCH_REPORT_OBJ := $(addprefix $(BENCH_DIR)/,bench_report.o report_db.o report_opt.o \
-  report_core.o report_gain.o report_scale.o svg.o)
+  report_core.o report_gain.o report_scale.o report_par.o svg.o)
 $(BENCH_DIR)/bench_report: $(BENCH_REPORT_OBJ)
 	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 

@@ -21,6 +21,8 @@
  *               of work for the scaling table, --reps times; the record adds
  *               t90, the seconds until the cost had made 90 % of the gain of
  *               the N batches (nan when the gain is below 1e-6 of the cost)
+ *   scale_t2    the same once with threads = 2 (the scratch memory a second
+ *               thread adds: extra_bytes against scale's)
  * --cap S adds a time limit to every run but scale (QUICK mode; 0 = none).
  *
  * Times: build_sec and cpu_sec are process CPU seconds (bvh_build, opt_run);
@@ -56,7 +58,7 @@ typedef struct cfg {
 static int want(const cfg *c, const char *label)
 {
     if (!c->runs[0])
-        return strcmp(label, "scale") != 0;
+        return strncmp(label, "scale", 5) != 0;
     size_t n = strlen(label);
     for (const char *p = c->runs; (p = strstr(p, label)); p += n)
         if ((p == c->runs || p[-1] == ',') && (p[n] == 0 || p[n] == ','))
@@ -135,6 +137,7 @@ typedef struct run_spec {
     opt_method method;
     opt_selection sel;
     int plain, budget, same_time, reps, render, scale;
+    uint32_t threads; /* 0: 1 */
 } run_spec;
 
 /* Seconds (wall, the history's clock) until the cost had made 90 % of the
@@ -201,6 +204,7 @@ static int run_one(const cfg *c, const mesh_t *m, const run_spec *s, const bench
         }
         if (time_limit > 0)
             op.time_limit_s = time_limit;
+        op.threads = s->threads ? s->threads : 1;
         opt_result r;
         double c0 = bench_cpu_process();
         int rc = opt_run(&t, m, &op, &r, err, sizeof err);
@@ -218,14 +222,14 @@ static int run_one(const cfg *c, const mesh_t *m, const run_spec *s, const bench
                   "scene=%s tris=%u run=%s builder=%s method=%s selection=%s rep=%d "
                   "build_sec=%.9g build_cost=%.9g sec=%.9g iterations=%llu initial=%.9g cost=%.9g "
                   "stop=%s best_it=%llu moved=%llu random_picks=%llu extra_bytes=%zu "
-                  "time_limit=%.6g depth=%u t90=%.9g cpu_sec=%.9g",
+                  "time_limit=%.6g depth=%u t90=%.9g cpu_sec=%.9g threads=%u thread_bytes=%zu",
                   c->scene, m->ntris, s->label, bvh_builder_name(s->builder),
                   opt_method_name(s->method), opt_selection_name(s->sel), rep, build_sec,
                   r.initial_cost, r.seconds, (unsigned long long)r.iterations, r.initial_cost,
                   r.cost, r.stop_reason ? r.stop_reason : "none",
                   (unsigned long long)r.best_iteration, (unsigned long long)r.moved,
                   (unsigned long long)r.random_picks, r.extra_bytes, op.time_limit_s, bvh_depth(&t),
-                  t90_of(&r), cpu_sec);
+                  t90_of(&r), cpu_sec, op.threads, r.thread_bytes);
         if (rep == 0) {
             print_history(c, s->label, &r);
             size_t trace_bytes = 0;
@@ -239,7 +243,7 @@ static int run_one(const cfg *c, const mesh_t *m, const run_spec *s, const bench
                 fprintf(stderr, "bench_opt: %s: trace layout: %s\n", c->path, err);
             }
             if (s->builder == BVH_BUILD_SAH_BINNED && s->method == OPT_INSERTION && !s->plain &&
-                s->sel == OPT_SEL_COMB && !s->budget)
+                s->sel == OPT_SEL_COMB && !s->budget && op.threads == 1)
                 bench_rec("mem",
                           "scene=%s tris=%u mesh_bytes=%zu tree_bytes=%zu "
                           "trace_bytes=%zu opt_extra=%zu node_bytes=%zu",
@@ -316,17 +320,18 @@ int main(int argc, char **argv)
     }
 
     const run_spec specs[] = {
-        {"ins_median", BVH_BUILD_MEDIAN, OPT_INSERTION, OPT_SEL_COMB, 0, 0, 0, c.reps, 1, 0},
-        {"ins_binned", BVH_BUILD_SAH_BINNED, OPT_INSERTION, OPT_SEL_COMB, 0, 0, 0, c.reps, 1, 0},
-        {"rot_binned", BVH_BUILD_SAH_BINNED, OPT_ROTATION, OPT_SEL_COMB, 0, 0, 1, 1, 0, 0},
-        {"ann_binned", BVH_BUILD_SAH_BINNED, OPT_ANNEALING, OPT_SEL_COMB, 0, 0, 1, 1, 0, 0},
-        {"comb_plain", BVH_BUILD_SAH_BINNED, OPT_INSERTION, OPT_SEL_COMB, 1, 0, 0, 1, 0, 0},
-        {"area", BVH_BUILD_SAH_BINNED, OPT_INSERTION, OPT_SEL_AREA, 0, 0, 0, 1, 0, 0},
-        {"sum", BVH_BUILD_SAH_BINNED, OPT_INSERTION, OPT_SEL_SUM, 0, 0, 0, 1, 0, 0},
-        {"min", BVH_BUILD_SAH_BINNED, OPT_INSERTION, OPT_SEL_MIN, 0, 0, 0, 1, 0, 0},
-        {"random", BVH_BUILD_SAH_BINNED, OPT_INSERTION, OPT_SEL_RANDOM, 0, 0, 0, 1, 0, 0},
-        {"budget", BVH_BUILD_SAH_BINNED, OPT_INSERTION, OPT_SEL_COMB, 0, 1, 0, 1, 0, 0},
-        {"scale", BVH_BUILD_SAH_BINNED, OPT_INSERTION, OPT_SEL_COMB, 0, 0, 0, c.reps, 0, 1},
+        {"ins_median", BVH_BUILD_MEDIAN, OPT_INSERTION, OPT_SEL_COMB, 0, 0, 0, c.reps, 1, 0, 0},
+        {"ins_binned", BVH_BUILD_SAH_BINNED, OPT_INSERTION, OPT_SEL_COMB, 0, 0, 0, c.reps, 1, 0, 0},
+        {"rot_binned", BVH_BUILD_SAH_BINNED, OPT_ROTATION, OPT_SEL_COMB, 0, 0, 1, 1, 0, 0, 0},
+        {"ann_binned", BVH_BUILD_SAH_BINNED, OPT_ANNEALING, OPT_SEL_COMB, 0, 0, 1, 1, 0, 0, 0},
+        {"comb_plain", BVH_BUILD_SAH_BINNED, OPT_INSERTION, OPT_SEL_COMB, 1, 0, 0, 1, 0, 0, 0},
+        {"area", BVH_BUILD_SAH_BINNED, OPT_INSERTION, OPT_SEL_AREA, 0, 0, 0, 1, 0, 0, 0},
+        {"sum", BVH_BUILD_SAH_BINNED, OPT_INSERTION, OPT_SEL_SUM, 0, 0, 0, 1, 0, 0, 0},
+        {"min", BVH_BUILD_SAH_BINNED, OPT_INSERTION, OPT_SEL_MIN, 0, 0, 0, 1, 0, 0, 0},
+        {"random", BVH_BUILD_SAH_BINNED, OPT_INSERTION, OPT_SEL_RANDOM, 0, 0, 0, 1, 0, 0, 0},
+        {"budget", BVH_BUILD_SAH_BINNED, OPT_INSERTION, OPT_SEL_COMB, 0, 1, 0, 1, 0, 0, 0},
+        {"scale", BVH_BUILD_SAH_BINNED, OPT_INSERTION, OPT_SEL_COMB, 0, 0, 0, c.reps, 0, 1, 0},
+        {"scale_t2", BVH_BUILD_SAH_BINNED, OPT_INSERTION, OPT_SEL_COMB, 0, 0, 0, 1, 0, 1, 2},
     };
     int status = 0;
     double ins_binned_sec = 0;

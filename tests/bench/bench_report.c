@@ -135,6 +135,7 @@ int main(int argc, char **argv)
     rep_gain(f, &d);
     rep_table5(f, &d);
     rep_table6(f, &d);
+    rep_partable(f, &d);
     int rc = fclose(f) == 0 ? 0 : 1;
     if (db_first(&d, "opt", NULL))
         rep_table1(stdout, &d);

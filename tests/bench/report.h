@@ -44,6 +44,9 @@ void rep_table3(FILE *f, const db *d); /* builders vs Embree */
 void rep_table4(FILE *f, const db *d); /* tracing vs Embree */
 void rep_table5(FILE *f, const db *d); /* loading vs tinyobjloader */
 
+/* report_par.c */
+void rep_partable(FILE *f, const db *d); /* the parallel optimizer */
+
 /* report_gain.c */
 void rep_gain(FILE *f, const db *d); /* render gain on the default rays */
 

@@ -175,8 +175,8 @@ void rep_table6(FILE *f, const db *d)
     fprintf(f,
             "Generated scenes (`bvhopt gen KIND --tris N --seed 1`). Fixed work: insertion "
             "from binned SAH with the defaults but exactly **%s batches** (no convergence "
-            "stop, no time limit), %s runs per scene; seconds are process CPU seconds (the "
-            "optimizer runs on one thread), median [min, max]. A batch "
+            "stop, no time limit), %s runs per scene at threads = 1; seconds are process CPU "
+            "seconds, median [min, max]. A batch "
             "is 1%% of the nodes, so the %s batches are the same relative amount of work at "
             "every size. *gain* = cost reduction after the %s batches; *t90* = seconds until "
             "the cost first came within 10%% of that gain (median over the runs; the history's "
@@ -186,15 +186,19 @@ void rep_table6(FILE *f, const db *d)
             "build (timed inside these runs), the %s batches, and t90. Bytes per triangle of "
             "each structure: the mesh (float positions + 32-bit indices), the editable tree "
             "(%s-byte nodes, allocated capacity), the traversal layout (binary + wide nodes + "
-            "triangle copies) and the optimizer's peak scratch memory (undo log, queue, batch "
-            "sets, best-tree copy, history).\n\n",
-            nb, db_meta(d, "reps", "?"), nb, nb, nb, db_meta(d, "node_bytes", "40"));
+            "triangle copies), the optimizer's peak scratch memory (undo log, queue, batch "
+            "sets, best-tree copy, history) and what a second thread adds to it (the same "
+            "%s batches with threads = 2, which give the same trees: the peak scratch "
+            "difference, i.e. the worker contexts' logs, queues, plan views and the batch's "
+            "change bitmaps).\n\n",
+            nb, db_meta(d, "reps", "?"), nb, nb, nb, db_meta(d, "node_bytes", "40"), nb);
     fprintf(f,
             "| kind | triangles | binned build s | %s batches s | ms per batch | gain %% | t90 "
-            "s | mesh B/tri | tree B/tri | trace B/tri | optimizer scratch B/tri |\n"
-            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+            "s | mesh B/tri | tree B/tri | trace B/tri | optimizer scratch B/tri | per extra "
+            "thread B/tri |\n"
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
             nb);
-    char b[10][64];
+    char b[11][64];
     for (size_t k = 0; k < nk; k++) {
         const char *sc[REP_MAXS];
         size_t m = scenes_of(d, "scale", kinds[k], sc);
@@ -213,20 +217,23 @@ void rep_table6(FILE *f, const db *d)
             bs[i] = bld.med;
             t9[i] = t90.med;
             all_t90 &= isfinite(t90.med);
-            fprintf(f, "| %s | %.0f | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", kinds[k], n,
+            const rec *o2 = db_first(d, "opt", "scene", sc[i], "run", "scale_t2", NULL);
+            double extra2 = o2 ? (rec_num(o2, "extra_bytes") - rec_num(o, "extra_bytes")) / n : NAN;
+            fprintf(f, "| %s | %.0f | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n",
+                    kinds[k], n,
                     fmt_stat(b[0], 64, bld, 1, 3), fmt_stat(b[1], 64, os, 1, 3),
                     fmt_num(b[2], 64, it > 0 ? 1e3 * os.med / it : NAN, 2),
                     fmt_num(b[3], 64, 100.0 * (c0 - c1) / c0, 2), fmt_num(b[4], 64, t90.med, 3),
                     fmt_num(b[5], 64, per_tri(mem, "mesh_bytes", n), 1),
                     fmt_num(b[6], 64, per_tri(mem, "tree_bytes", n), 1),
                     fmt_num(b[7], 64, per_tri(mem, "trace_bytes", n), 1),
-                    fmt_num(b[8], 64, per_tri(mem, "opt_extra", n), 1));
+                    fmt_num(b[8], 64, per_tri(mem, "opt_extra", n), 1), fmt_num(b[9], 64, extra2, 1));
         }
         if (all_t90)
             fmt_num(b[2], 64, fit_exponent(xs, t9, m), 2);
         else
             snprintf(b[2], 64, "n/a (no gain at some sizes)");
-        fprintf(f, "| **%s: fitted exponent b** | | %s | %s | | | %s | | | | |\n", kinds[k],
+        fprintf(f, "| **%s: fitted exponent b** | | %s | %s | | | %s | | | | | |\n", kinds[k],
                 fmt_num(b[0], 64, fit_exponent(xs, bs, m), 2),
                 fmt_num(b[1], 64, fit_exponent(xs, ys, m), 2), b[2]);
     }

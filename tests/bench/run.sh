@@ -19,7 +19,10 @@
 #
 # BENCH_PLAN=1 prints the steps' predicted durations and exits.
 # BENCH_SECTIONS="trace opt" runs only those sections (of: load build trace
-# opt ins scale; default all); the report says which ran.
+# opt ins scale paropt; default all); the report says which ran. paropt is the
+# parallel optimizer table (bench_par: city_composite, ons_reborn, oacmpctf3,
+# sphere_1m at 1, 2 and 4, 8, 16 threads as far as the cores go; 20 s runs,
+# 60 s for the city; QUICK: oacmpctf3, 3 s).
 # BENCH_OUT=DIR writes everything (report, figures, raw records, generated
 # scenes) to DIR instead of tests/bench/out.
 #
@@ -100,15 +103,22 @@ if [ "$QUICK" = 1 ]; then
     TRACE_SET="$(real armadillo) $(real oa_thor) $(real cyberparcour01) $(g sphere_100k)"
     OPT_FULL_SET="$(real armadillo)"              # every optimizer run
     OPT_INS_SET="$(g soup_10k)"
+    PAR_SET="$(real oacmpctf3)"
 else
     LOAD_SET="$REAL_ALL $GEN_ALL"
     BUILD_SET="$REAL_ALL $GEN_ALL"
     TRACE_SET="$REAL_ALL $(g sphere_100k grid_100k soup_100k sphere_1m)"
     OPT_FULL_SET="$REAL_ALL"
     OPT_INS_SET="$(g sphere_10k grid_10k soup_10k sphere_100k grid_100k soup_100k)"
+    PAR_SET="$(real city_composite) $(real ons_reborn) $(real oacmpctf3) $(g sphere_1m)"
 fi
+# the parallel table's thread counts: 1, 2, then 4, 8, 16 as far as the cores go
+PAR_THREADS=1,2
+NCORES=$(nproc 2>/dev/null || echo 2)
+i=4
+while [ $i -le "$NCORES" ] && [ $i -le 16 ]; do PAR_THREADS="$PAR_THREADS,$i"; i=$((i * 2)); done
 
-SECTIONS=${BENCH_SECTIONS:-load build trace opt ins scale}
+SECTIONS=${BENCH_SECTIONS:-load build trace opt ins scale paropt}
 want() { case " $SECTIONS " in *" $1 "*) return 0 ;; esac; return 1; }
 want load || LOAD_SET=""
 want build || BUILD_SET=""
@@ -116,6 +126,7 @@ want trace || TRACE_SET=""
 want opt || OPT_FULL_SET=""
 want ins || OPT_INS_SET=""
 want scale || SCALE_SET=""
+want paropt || PAR_SET=""
 
 # ---- what this run is ----
 meta date "$(date -u '+%Y-%m-%d %H:%M:%S UTC')"
@@ -131,7 +142,7 @@ meta tinyobj "$(dpkg-query -W -f='${Package} ${Version}' libtinyobjloader-dev 2>
 [ -n "${BENCH_SECTIONS:-}" ] && meta sections "only $SECTIONS (BENCH_SECTIONS)"
 meta mode "$( [ "$QUICK" = 1 ] && echo "QUICK=1 (subset of scenes, optimizer runs capped at $OPT_CAP s, $OPT_REPS runs of insertion per scene instead of 5)" || echo "full (optimizer runs capped at $OPT_CAP s)")"
 meta quick "$QUICK"
-meta threads "1 everywhere (builders, optimizer, tracers, Embree)"
+meta threads "1 everywhere (builders, optimizer, tracers, Embree) but the parallel optimizer table ($PAR_THREADS) and Table 6's per-thread scratch (2)"
 meta cost_model "C_T = 1, C_I = 1"
 meta reps "$REPS"
 meta opt_reps "$OPT_REPS"
@@ -141,7 +152,7 @@ meta rays "${RAYS_W}x${RAYS_H}"
 meta opt_cap "$OPT_CAP"
 meta budget "$BUDGET"
 meta gain_budget "$GAIN_BUDGET"
-meta scenes "$(for s in $LOAD_SET $BUILD_SET $TRACE_SET $OPT_FULL_SET $OPT_INS_SET $SCALE_SET; do basename "$s" .obj; done | awk '!seen[$0]++' | tr '\n' ' ')(generated ones: bvhopt gen KIND --tris N --seed 1)"
+meta scenes "$(for s in $LOAD_SET $BUILD_SET $TRACE_SET $OPT_FULL_SET $OPT_INS_SET $SCALE_SET $PAR_SET; do basename "$s" .obj; done | awk '!seen[$0]++' | tr '\n' ' ')(generated ones: bvhopt gen KIND --tris N --seed 1)"
 meta generated "$(for s in $GEN_ALL $SCALE_SET; do basename "$s" .obj; done | awk '!seen[$0]++' | tr '\n' ' ')"
 [ -n "$REAL_ALL" ] || meta scenes_note "../shared/scenes not present: generated scenes only"
 
@@ -166,7 +177,8 @@ tris_of() { # triangle count of an OBJ (f lines), cached by path and size
 pred() { # section file -> predicted seconds (integer, at least 1)
     awk -v sec="$1" -v n="$(tris_of "$2")" -v bytes="$(wc -c < "$2")" -v reps="$REPS" \
         -v oreps="$OPT_REPS" -v lreps="$LOAD_REPS" -v px=$((RAYS_W * RAYS_H)) -v cap="$OPT_CAP" \
-        -v budget="$BUDGET" -v batches="$SCALE_BATCHES" -v gain="$GAIN_BUDGET" 'BEGIN {
+        -v budget="$BUDGET" -v batches="$SCALE_BATCHES" -v gain="$GAIN_BUDGET" \
+        -v quick="$QUICK" 'BEGIN {
         T = 3e-4 * n; if (cap > 0 && T > cap) T = cap       # one converged insertion run
         render = 2 * reps * 4 * (0.05 + 2.5e-6 * px) + 2 * px * 1e-5
         if (sec == "load") p = lreps * (bytes / 200e6 + bytes / 30e6 + 0.02)
@@ -174,6 +186,7 @@ pred() { # section file -> predicted seconds (integer, at least 1)
         else if (sec == "trace") p = 3.6e-4 * px + 1e-6 * n * reps + gain
         else if (sec == "opt") p = (2 * oreps + 6.5) * T + budget + render
         else if (sec == "ins") p = oreps * T + render
+        else if (sec == "paropt") p = (quick ? 6 : (n > 500000 ? 150 : 70)) + 4e-5 * n
         else p = reps * (batches * 1e-7 * n + 3e-6 * n)    # scale
         printf "%d\n", p < 1 ? 1 : p + 0.5 }'
 }
@@ -185,6 +198,7 @@ for f in $TRACE_SET; do echo "trace $f" >> "$PLAN"; done
 for f in $OPT_FULL_SET; do echo "opt $f" >> "$PLAN"; done
 for f in $OPT_INS_SET; do echo "ins $f" >> "$PLAN"; done
 for f in $SCALE_SET; do echo "scale $f" >> "$PLAN"; done
+for f in $PAR_SET; do echo "paropt $f" >> "$PLAN"; done
 while read -r sec f; do echo "$sec $(pred "$sec" "$f") $f"; done < "$PLAN" > "$PLAN.tmp" &&
     mv "$PLAN.tmp" "$PLAN"
 NSTEPS=$(wc -l < "$PLAN")
@@ -275,7 +289,16 @@ for f in $OPT_INS_SET; do
 done
 for f in $SCALE_SET; do
     progress scale "$f" "scaling: $(basename "$f") ($SCALE_BATCHES insertion batches from binned SAH x$REPS)"
-    run "$BIN/bench_opt" "$f" --runs scale --reps $REPS --batches $SCALE_BATCHES
+    run "$BIN/bench_opt" "$f" --runs scale,scale_t2 --reps $REPS --batches $SCALE_BATCHES
+done
+[ -n "$PAR_SET" ] || meta skip_paropt "no scenes for the parallel optimizer table (BENCH_SECTIONS or ../shared/scenes)"
+for f in $PAR_SET; do
+    s=$(basename "$f" .obj)
+    if [ "$QUICK" = 1 ]; then long=3 short=1 nb=10
+    elif [ "$s" = city_composite ]; then long=60 short=5 nb=30
+    else long=20 short=5 nb=40; fi
+    progress paropt "$f" "parallel optimizer: $s (threads $PAR_THREADS: $nb batches, ${long} s runs, 1 thread seeds 2-3 for ${short} s)"
+    run "$BIN/bench_par" "$f" --threads $PAR_THREADS --batches $nb --long $long --short $short --seeds 3
 done
 
 step_end

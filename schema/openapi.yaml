@@ -11,7 +11,8 @@ info:
     Conventions:
     - Bodies are JSON unless said otherwise; errors are `{"error": {"code", "message",
       "field"?}}` (error.schema.json) with the status listed per operation.
-    - Ids are opaque random strings (`m_` + 20 base32 characters for meshes, `j_` for jobs);
+    - Ids are opaque random strings (`m_` + 20 base32 characters for meshes, `j_` for jobs,
+      `b_` for batches);
       a malformed id is simply not found (404).
     - With `--token T` (or BVHOPT_TOKEN) every route but /healthz and the dashboard's static
       files (`/`, `/ui/{id}`: operations with `security: [{}]`) needs
@@ -33,7 +34,8 @@ info:
       characters and control bytes between tokens are malformed JSON (400 invalid_json).
     - Lists are oldest first and paginated with `limit` and the cursor `after` (the `next`
       member of the previous page).
-    - Server caps are daemon flags (`bvhoptd --help`) and are reported in every job (`limits`).
+    - Server caps are daemon flags (`bvhoptd --help`) and are reported in every job and
+      batch (`limits`).
     - Jobs that were running when the daemon stopped (SIGTERM) are marked `interrupted`;
       a job whose daemon died (its lease expired) is re-queued while `attempts <
       max_attempts`, else `interrupted` (schema/README.md, "Leases and attempts"); queued
@@ -78,6 +80,16 @@ components:
       in: query
       description: cursor - the `next` value of the previous page
       schema: {type: string}
+    idempotency_key:
+      name: Idempotency-Key
+      in: header
+      description: |
+        A retry with the same key and the same request (the same effective parameters and
+        meshes) creates nothing and answers the first resource (202, header
+        `Idempotent-Replayed: true`); the same key with another request is 422
+        idempotency_key_reused. Keys are per route (jobs, batches) and kept with the database.
+        1 to 255 visible ASCII characters (else 400 invalid_header).
+      schema: {type: string, minLength: 1, maxLength: 255, pattern: "^[!-~]+$"}
   responses:
     Error:
       description: error (see the code)
@@ -365,6 +377,7 @@ paths:
         - name: format
           in: query
           schema: {enum: [obj, ply, stl, off, auto]}
+        - {$ref: "#/components/parameters/idempotency_key"}
       requestBody:
         required: true
         content:
@@ -382,14 +395,15 @@ paths:
                 params: {$ref: "./job_request.schema.json"}
       responses:
         "202":
-          description: queued (Location /v1/jobs/{id})
+          description: queued (Location /v1/jobs/{id}); or the first job of a replayed Idempotency-Key
           headers:
             Location: {schema: {type: string}}
+            Idempotent-Replayed: {schema: {const: "true"}}
           content:
             application/json:
               schema: {$ref: "./job.schema.json"}
         "400":
-          description: malformed JSON, with position, line and column (invalid_json)
+          description: malformed JSON, with position, line and column (invalid_json); malformed Idempotency-Key (invalid_header)
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
@@ -412,7 +426,7 @@ paths:
             application/json:
               schema: {$ref: "./error.schema.json"}
         "422":
-          description: unknown field, duplicate key, wrong type or out-of-range value (field names it); invalid mesh part
+          description: unknown field, duplicate key, wrong type or out-of-range value (field names it); invalid mesh part; Idempotency-Key used for another request (idempotency_key_reused)
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
@@ -717,6 +731,167 @@ paths:
               schema: {$ref: "./error.schema.json"}
         "505": {$ref: "#/components/responses/VersionNotSupported"}
         "507": {$ref: "#/components/responses/InsufficientStorage"}
+  /v1/batches:
+    post:
+      summary: submit a batch - one job per mesh, one parameter set
+      description: |
+        `{"mesh_ids": [...], "params": {...}, "overrides": {"m_...": {...}}, "skip_done": false}`
+        (batch_request.schema.json): params is a job request without mesh_id, checked exactly as
+        POST /v1/jobs checks it (errors name `params.<field>`); overrides[m] is merged into it
+        for mesh m (objects member by member; errors name `overrides.<m>.<field>`). Each mesh
+        at most once (duplicate_mesh names `mesh_ids[i]`), 1 to `limits.max_batch_jobs`
+        (`--max-batch-jobs`, default 1000) meshes. One transaction: every job of the batch is
+        queued, or none. The queue serves batches and single jobs round-robin (fair share,
+        server/README.md). Meshes are uploaded first with POST /v1/meshes.
+      parameters:
+        - {$ref: "#/components/parameters/idempotency_key"}
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "./batch_request.schema.json"}
+      responses:
+        "202":
+          description: queued (Location /v1/batches/{id}), with the member job ids in `jobs`; or the first batch of a replayed Idempotency-Key
+          headers:
+            Location: {schema: {type: string}}
+            Idempotent-Replayed: {schema: {const: "true"}}
+          content:
+            application/json:
+              schema: {$ref: "./batch.schema.json"}
+        "400":
+          description: malformed JSON (invalid_json, with position), malformed Idempotency-Key (invalid_header), unknown query parameter
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "413":
+          description: body over --max-json-bytes
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+        "415":
+          description: not application/json (multipart batches are not taken; upload the meshes first)
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+        "422":
+          description: |
+            empty mesh_ids (invalid_value), over the cap (too_many_meshes), a duplicate
+            (duplicate_mesh, `mesh_ids[i]`), an unknown mesh (mesh_not_found, `mesh_ids[i]`,
+            the message names the id), an override for a mesh not in mesh_ids (unknown_mesh),
+            bad parameters (the job checks: `params.*`, `overrides.<m>.*`), an Idempotency-Key
+            used for another request (idempotency_key_reused)
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+        "429":
+          description: the batch's new jobs do not fit under --max-queue (queue_full; nothing queued); retry after Retry-After seconds
+          headers:
+            Retry-After: {schema: {type: integer}}
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+        "500":
+          description: database or storage failure
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+        "503":
+          description: shutting down, database busy or unreachable (Retry-After)
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+        "507":
+          description: the database's disk is full (insufficient_storage); nothing was stored
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+    get:
+      summary: list batches (without their job ids)
+      parameters:
+        - {$ref: "#/components/parameters/limit"}
+        - {$ref: "#/components/parameters/after"}
+      responses:
+        "200":
+          description: one page (limit default 50, at most 500)
+          content:
+            application/json:
+              schema: {$ref: "./batch_list.schema.json"}
+        "400": {$ref: "#/components/responses/Error"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "500": {$ref: "#/components/responses/Error"}
+        "503": {$ref: "#/components/responses/Error"}
+  /v1/batches/{id}:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    get:
+      summary: batch status - counts per state, progress, ETA, member job ids
+      responses:
+        "200":
+          description: the batch
+          content:
+            application/json:
+              schema: {$ref: "./batch.schema.json"}
+        "400": {$ref: "#/components/responses/Error"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "500": {$ref: "#/components/responses/Error"}
+        "503": {$ref: "#/components/responses/Error"}
+    delete:
+      summary: cancel what has not finished
+      description: |
+        Queued members are cancelled at once, running ones are asked to stop (as DELETE
+        /v1/jobs/{id}; any daemon's), done ones are kept. The answer waits up to 2 s for the
+        running ones: 200 when every member is final, else 202 (poll).
+      responses:
+        "200":
+          description: cancelled
+          content:
+            application/json:
+              schema: {$ref: "./batch.schema.json"}
+        "202":
+          description: running members still stopping
+          content:
+            application/json:
+              schema: {$ref: "./batch.schema.json"}
+        "400": {$ref: "#/components/responses/Error"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "409":
+          description: every member is already final (batch_finished)
+          content:
+            application/json:
+              schema: {$ref: "./error.schema.json"}
+        "500": {$ref: "#/components/responses/Error"}
+        "503": {$ref: "#/components/responses/Error"}
+  /v1/batches/{id}/table:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    get:
+      summary: the evaluation table - one row per scene, the jobs' own figures
+      parameters:
+        - name: format
+          in: query
+          schema: {enum: [json, csv]}
+      responses:
+        "200":
+          description: the table (batch_table.schema.json); `?format=csv` the same columns as CSV
+          content:
+            application/json:
+              schema: {$ref: "./batch_table.schema.json"}
+            text/csv:
+              schema: {type: string}
+        "400": {$ref: "#/components/responses/Error"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "500": {$ref: "#/components/responses/Error"}
+        "503": {$ref: "#/components/responses/Error"}
   /v1/schema/{id}:
     parameters:
       - name: id

@@ -404,5 +404,6 @@ cJSON *jp_limits_json(const srv_limits *lim)
     cJSON_AddNumberToObject(o, "max_triangles", (double)lim->max_triangles);
     cJSON_AddNumberToObject(o, "max_upload_bytes", (double)lim->max_upload_bytes);
     cJSON_AddNumberToObject(o, "max_queue", lim->max_queue);
+    cJSON_AddNumberToObject(o, "max_batch_jobs", lim->max_batch_jobs);
     return o;
 }

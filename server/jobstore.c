@@ -55,6 +55,10 @@ cJSON *jobstore_json(srv_t *s, const job_row *j)
     cJSON_AddStringToObject(o, "id", j->id);
     cJSON_AddStringToObject(o, "status", j->status);
     cJSON_AddStringToObject(o, "mesh_id", j->mesh_id);
+    if (j->batch_id[0])
+        cJSON_AddStringToObject(o, "batch_id", j->batch_id);
+    else
+        cJSON_AddNullToObject(o, "batch_id");
     add_parsed(o, "params", j->params);
     add_parsed(o, "limits", j->limits);
     add_parsed(o, "clamped", j->clamped);

@@ -65,6 +65,7 @@ static void usage(FILE *f)
             "                         max(1, N / workers), listed in its `clamped`\n"
             "  --max-job-threads N    a lower cap on one job's threads (default: none)\n"
             "  --max-queue N          queued jobs before 429 (default 1000)\n"
+            "  --max-batch-jobs N     meshes in one batch (POST /v1/batches; default 1000)\n"
             "  --max-connections N    open HTTP connections (default 512)\n"
             "  --conn-timeout S       HTTP timeout (default 30): idle connections, and the\n"
             "                         time a client may take to send a request's headers\n"
@@ -165,6 +166,7 @@ static int parse_args(srv_t *s, int argc, char **argv)
     L->max_threads = 256; /* until the budget below is applied */
     s->cfg.thread_budget = cores;
     L->max_queue = 1000;
+    L->max_batch_jobs = 1000;
     L->max_connections = 512;
     L->conn_timeout_s = 30;
     s->cfg.max_event_streams = 256;
@@ -261,6 +263,10 @@ static int parse_args(srv_t *s, int argc, char **argv)
             if (parse_u64(a, v, 0, 10000000, &u))
                 return -1;
             L->max_queue = (uint32_t)u;
+        } else if (!strcmp(a, "--max-batch-jobs")) {
+            if (parse_u64(a, v, 1, 100000, &u))
+                return -1;
+            L->max_batch_jobs = (uint32_t)u;
         } else if (!strcmp(a, "--max-connections")) {
             if (parse_u64(a, v, 1, 100000, &u))
                 return -1;

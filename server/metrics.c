@@ -130,6 +130,23 @@ static void put(sbuf *b, const char *fmt, ...)
     }
 }
 
+/* Batches in /metrics: at most this many series (label cardinality). */
+#define METRICS_MAX_GROUPS 100
+
+typedef struct group_ctx {
+    sbuf *b;
+    int64_t singles;
+} group_ctx;
+
+static void put_group(void *ctx, const char *batch_id, int64_t queued)
+{
+    group_ctx *g = ctx;
+    if (!batch_id)
+        g->singles = queued;
+    else
+        put(g->b, "bvhoptd_batch_queued{batch=\"%s\"} %lld\n", batch_id, (long long)queued);
+}
+
 char *metrics_render(srv_t *s, size_t *len)
 {
     if (start_mono == 0)
@@ -180,6 +197,20 @@ char *metrics_render(srv_t *s, size_t *len)
     put(&b, "# HELP bvhoptd_queue_length Jobs waiting for a worker.\n"
             "# TYPE bvhoptd_queue_length gauge\nbvhoptd_queue_length %lld\n",
         (long long)counts[0]);
+    if (up) {
+        group_ctx g = {&b, 0};
+        put(&b, "# HELP bvhoptd_batch_queued Queued jobs per batch (fair-share group; the %d "
+                "next in claim order).\n# TYPE bvhoptd_batch_queued gauge\n",
+            METRICS_MAX_GROUPS);
+        if (s->st->queued_groups(s, METRICS_MAX_GROUPS, put_group, &g)) {
+            char why[64];
+            s->st->take_failure(s, why, sizeof why);
+        }
+        put(&b, "# HELP bvhoptd_single_jobs_queued Queued jobs outside batches (each its own "
+                "fair-share group).\n# TYPE bvhoptd_single_jobs_queued gauge\n"
+                "bvhoptd_single_jobs_queued %lld\n",
+            (long long)g.singles);
+    }
     put(&b, "# HELP bvhoptd_lease_renewals_total Lease renewals (heartbeats) of this daemon's "
             "running jobs.\n# TYPE bvhoptd_lease_renewals_total counter\n"
             "bvhoptd_lease_renewals_total %llu\n",

@@ -24,6 +24,11 @@ const route_t srv_routes[] = {
     {"GET", "/v1/jobs/{id}/image.png", "", BODY_NONE, h_job_image},
     {"GET", "/v1/jobs/{id}/heatmap.png", "", BODY_NONE, h_job_heatmap},
     {"GET", "/v1/jobs/{id}/events", "", BODY_NONE, h_job_events},
+    {"POST", "/v1/batches", "", BODY_JSON, h_batch_submit},
+    {"GET", "/v1/batches", "limit,after", BODY_NONE, h_batch_list},
+    {"GET", "/v1/batches/{id}", "", BODY_NONE, h_batch_get},
+    {"DELETE", "/v1/batches/{id}", "", BODY_NONE, h_batch_cancel},
+    {"GET", "/v1/batches/{id}/table", "format", BODY_NONE, h_batch_table},
     {"GET", "/v1/schema/{id}", "", BODY_NONE, h_schema},
     {"GET", "/", "", BODY_NONE, h_ui_index},
     {"GET", "/ui/{id}", "", BODY_NONE, h_ui_asset},
@@ -109,7 +114,7 @@ int route_after(req_t *r, char kind, int64_t (*seq)(srv_t *, const char *), int6
     }
     if (v == 0) {
         http_error(r, 400, "invalid_parameter", "after", "'after' is not a known %s id",
-                   kind == 'j' ? "job" : "mesh");
+                   kind == 'j' ? "job" : kind == 'b' ? "batch" : "mesh");
         return -1;
     }
     *out = v;

@@ -23,6 +23,17 @@ void h_job_list(req_t *r);
 void h_job_get(req_t *r);
 void h_job_cancel(req_t *r);
 
+/* routes_batches.c */
+void h_batch_submit(req_t *r);
+void h_batch_list(req_t *r);
+void h_batch_get(req_t *r);
+void h_batch_cancel(req_t *r);
+void h_batch_table(req_t *r);
+
+/* The Idempotency-Key header (POST /v1/jobs, /v1/batches): *key NULL when
+ * absent. 0, or -1 after answering 400 (not 1..255 visible ASCII). */
+int route_idem_key(req_t *r, const char **key);
+
 /* routes_results.c */
 void h_job_history(req_t *r);
 void h_job_bvh(req_t *r);
@@ -46,8 +57,8 @@ int route_store(req_t *r);
 /* ?limit= (default def, 1..max). 0, or -1 after answering 400. */
 int route_limit(req_t *r, int def, int max, int *out);
 
-/* ?after= cursor of a list: the sequence number of the id it names (kind 'm'
- * or 'j', looked up with seq), 0 when absent. 0, or -1 after answering 400
+/* ?after= cursor of a list: the sequence number of the id it names (kind 'm',
+ * 'j' or 'b', looked up with seq), 0 when absent. 0, or -1 after answering 400
  * (unknown id) or the database error. */
 int route_after(req_t *r, char kind, int64_t (*seq)(srv_t *, const char *), int64_t *out);
 

@@ -10,6 +10,7 @@
 #include "meshstore.h"
 #include "routes.h"
 #include "running.h"
+#include "sha256.h"
 #include "util.h"
 #include "service_limits.h"
 #include "worker.h"
@@ -30,7 +31,7 @@ static void send_jp_error(req_t *r, const jp_error *e)
 }
 
 /* status 0: 200 when the job is final, 202 while it still runs. */
-static void send_job(req_t *r, const char *id, unsigned status, int location)
+static void send_job(req_t *r, const char *id, unsigned status, int location, int replayed)
 {
     job_row j;
     int rc = r->s->st->job_get(r->s, id, &j);
@@ -46,6 +47,8 @@ static void send_job(req_t *r, const char *id, unsigned status, int location)
         snprintf(loc, sizeof loc, "/v1/jobs/%s", id);
         MHD_add_response_header(resp, "Location", loc);
     }
+    if (resp && replayed)
+        MHD_add_response_header(resp, "Idempotent-Replayed", "true");
     job_row_free(&j);
     http_send(r, status, resp);
 }
@@ -59,6 +62,9 @@ void h_job_submit(req_t *r)
                    "a multipart job submission needs a 'mesh' part (and optionally 'params')");
         return;
     }
+    const char *key;
+    if (route_idem_key(r, &key))
+        return;
     const char *text = membuf_text(&r->json);
     size_t len = r->json.len;
     if (multipart && !r->have_params)
@@ -84,11 +90,22 @@ void h_job_submit(req_t *r)
     cJSON *lim = jp_limits_json(&s->lim);
     char *limits_txt = lim ? cJSON_PrintUnformatted(lim) : NULL;
     cJSON_Delete(lim);
-    int existed = 1, rc = -1;
-    char job_id[ID_BUF];
-    if (clamped && limits_txt) {
+    int existed = 1, rc = -1, replayed = 0;
+    char job_id[ID_BUF], fp[65] = "";
+    char *eff = key ? cJSON_PrintUnformatted(jp.effective) : NULL;
+    if (eff) { /* what the job will run: its parameters and its mesh (id, or content) */
+        srv_sha256 h;
+        srv_sha256_init(&h);
+        srv_sha256_update(&h, eff, strlen(eff));
+        srv_sha256_update(&h, "\n", 1);
+        const char *mesh = multipart ? mi.sha256 : jp.mesh_id;
+        srv_sha256_update(&h, mesh, strlen(mesh));
+        srv_sha256_final_hex(&h, fp);
+        free(eff);
+    }
+    if (clamped && limits_txt && (!key || fp[0])) {
         job_new n = {multipart ? NULL : jp.mesh_id, jp.effective, limits_txt, clamped,
-                     s->lim.max_queue, s->cfg.max_attempts};
+                     s->lim.max_queue, s->cfg.max_attempts, key, fp, &replayed};
         rc = s->st->job_submit(s, multipart ? &r->up : NULL, &mi, &n, job_id, &existed, &se);
     } else {
         store_seterr(&se, 500, "internal", NULL, "out of memory");
@@ -100,13 +117,18 @@ void h_job_submit(req_t *r)
         route_store_err(r, &se);
         return;
     }
+    if (replayed) {
+        util_log("job %s: Idempotency-Key replayed", job_id);
+        send_job(r, job_id, 202, 1, 1);
+        return;
+    }
     faultpt("job_committed");
     if (!existed)
         util_log("mesh %s stored: %s, %u triangles, %llu bytes", mi.id, mi.format, mi.triangles,
                  (unsigned long long)mi.bytes);
     util_log("job %s queued (mesh %s)", job_id, mi.id);
     worker_notify(s);
-    send_job(r, job_id, 202, 1);
+    send_job(r, job_id, 202, 1, 0);
 }
 
 typedef struct list_ctx {
@@ -215,7 +237,7 @@ void h_job_cancel(req_t *r)
     }
     if (rc == 1) {
         util_log("job %s cancelled (was queued)", id);
-        send_job(r, id, 200, 0);
+        send_job(r, id, 200, 0, 0);
         return;
     }
     if (rc == 2) {
@@ -224,8 +246,8 @@ void h_job_cancel(req_t *r)
             worker_wait_final(r->s, id, CANCEL_WAIT_S);
         else
             wait_final_elsewhere(r->s, id, CANCEL_WAIT_S);
-        send_job(r, id, 0, 0);
+        send_job(r, id, 0, 0, 0);
         return;
     }
-    send_job(r, id, 200, 0); /* it finished meanwhile */
+    send_job(r, id, 200, 0, 0); /* it finished meanwhile */
 }

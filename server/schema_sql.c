@@ -11,14 +11,20 @@ static const char SQLITE_1[] =
 static const char SQLITE_2[] =
 #include "sqlite_002.inc"
     ;
+static const char SQLITE_3[] =
+#include "sqlite_003.inc"
+    ;
 static const char PG_1[] =
 #include "pg_001.inc"
     ;
 static const char PG_2[] =
 #include "pg_002.inc"
     ;
+static const char PG_3[] =
+#include "pg_003.inc"
+    ;
 
-const char *const srv_migrations[] = {SQLITE_1, SQLITE_2};
+const char *const srv_migrations[] = {SQLITE_1, SQLITE_2, SQLITE_3};
 const int srv_nmigrations = (int)(sizeof srv_migrations / sizeof srv_migrations[0]);
-const char *const pg_migrations[] = {PG_1, PG_2};
+const char *const pg_migrations[] = {PG_1, PG_2, PG_3};
 const int pg_nmigrations = (int)(sizeof pg_migrations / sizeof pg_migrations[0]);

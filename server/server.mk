@@ -27,11 +27,14 @@ $(BUILD)/server/%.o: server/%.c | $(PUBLIC_INC)
 # The SQL migrations under schema/ are the single source of both schemas:
 # each is compiled in as a C string.
 SCHEMA_INC := $(BUILD)/server/schema_sql.inc $(BUILD)/server/sqlite_002.inc \
-              $(BUILD)/server/pg_001.inc $(BUILD)/server/pg_002.inc
+              $(BUILD)/server/sqlite_003.inc $(BUILD)/server/pg_001.inc \
+              $(BUILD)/server/pg_002.inc $(BUILD)/server/pg_003.inc
 $(BUILD)/server/schema_sql.inc: schema/schema.sql
 $(BUILD)/server/sqlite_002.inc: schema/migrations/002_leases.sql
 $(BUILD)/server/pg_001.inc: schema/pg/001_schema.sql
 $(BUILD)/server/pg_002.inc: schema/pg/002_leases.sql
+$(BUILD)/server/sqlite_003.inc: schema/migrations/003_batches.sql
+$(BUILD)/server/pg_003.inc: schema/pg/003_batches.sql
 $(SCHEMA_INC):
 	@mkdir -p $(@D)
 	sed -e 's/\\/\\\\/g' -e 's/"/\\"/g' -e 's/^/"/' -e 's/$$/\\n"/' $< > $@

@@ -5,15 +5,14 @@
 
 #include "sqlite_store.h"
 
-#define JOB_COLS                                                                          \
-    "seq, id, mesh_id, status, params, limits, clamped, result, error_code, "           \
-    "error_message, created, started, finished, cancel_requested, iteration, cost, "    \
-    "seconds, bvh_file, image_file, heatmap_file, attempts, max_attempts"
+#define JOB_COLS SQ_JOB_COLS
 
-static const char SQL_GET[] = "SELECT " JOB_COLS " FROM jobs WHERE id = ?1";
+static const char SQL_GET[] = "SELECT " JOB_COLS " FROM jobs WHERE jobs.id = ?1";
+/* a single job (?8 = 1) has the current fair-share ticket, a batch's job its batch's */
 static const char SQL_INSERT[] =
-    "INSERT INTO jobs (id, mesh_id, status, params, limits, clamped, created, max_attempts) "
-    "VALUES (?1, ?2, 'queued', ?3, ?4, ?5, ?6, ?7)";
+    "INSERT INTO jobs (id, mesh_id, status, params, limits, clamped, created, max_attempts, "
+    "batch_seq, turn) VALUES (?1, ?2, 'queued', ?3, ?4, ?5, ?6, ?7, ?9, CASE WHEN ?8 THEN "
+    "(SELECT n FROM queue_turns WHERE id = 1) END)";
 static const char SQL_COUNT[] = "SELECT count(*) FROM jobs WHERE status = ?1";
 static const char SQL_IN_USE[] =
     "SELECT 1 FROM jobs WHERE mesh_id = ?1 AND status IN ('queued', 'running') LIMIT 1";
@@ -56,7 +55,10 @@ static void row_from_stmt(sqlite3_stmt *st, job_row *j)
     j->heatmap_file = sqlite3_column_int(st, 19);
     j->attempts = sqlite3_column_int(st, 20);
     j->max_attempts = sqlite3_column_int(st, 21);
+    copy_col(j->batch_id, sizeof j->batch_id, st, 22);
 }
+
+void sq_job_row(sqlite3_stmt *st, job_row *j) { row_from_stmt(st, j); }
 
 int sq_job_get(db_conn *c, const char *id, job_row *j)
 {
@@ -129,8 +131,21 @@ int sq_job_list(db_conn *c, const char *status, const char *mesh_id, int64_t aft
     return rc == SQLITE_ROW || rc == SQLITE_DONE ? 0 : -1;
 }
 
+static const char SQL_TICKET[] = "UPDATE queue_turns SET n = n + 1 WHERE id = 1";
+
+int sq_queue_ticket(db_conn *c)
+{
+    sqlite3_stmt *st = db_prep(c, SQL_TICKET);
+    if (!st)
+        return -1;
+    int rc = sqlite3_step(st);
+    sqlite3_reset(st);
+    return rc == SQLITE_DONE ? 0 : -1;
+}
+
 int sq_job_insert(db_conn *c, const char *id, const char *mesh_id, const char *params,
-                  const char *limits, const char *clamped, int max_attempts, int64_t created)
+                  const char *limits, const char *clamped, int max_attempts, int64_t created,
+                  int64_t batch_seq)
 {
     sqlite3_stmt *st = db_prep(c, SQL_INSERT);
     if (!st)
@@ -142,6 +157,11 @@ int sq_job_insert(db_conn *c, const char *id, const char *mesh_id, const char *p
     sqlite3_bind_text(st, 5, clamped, -1, SQLITE_TRANSIENT);
     sqlite3_bind_int64(st, 6, created);
     sqlite3_bind_int(st, 7, max_attempts);
+    sqlite3_bind_int(st, 8, batch_seq == 0);
+    if (batch_seq)
+        sqlite3_bind_int64(st, 9, batch_seq);
+    else
+        sqlite3_bind_null(st, 9);
     int rc = sqlite3_step(st);
     sqlite3_reset(st);
     return rc == SQLITE_DONE ? 0 : -1;

@@ -16,9 +16,14 @@
 #include "faultpt.h"
 #include "sqlite_store.h"
 
+/* fair share: the group (batch, or single job) with the lowest ticket, its oldest job */
 static const char SQL_NEXT[] =
-    "SELECT seq, id, mesh_id, params, cancel_requested, attempts FROM jobs "
-    "WHERE status = 'queued' ORDER BY seq LIMIT 1";
+    "SELECT j.seq, j.id, j.mesh_id, j.params, j.cancel_requested, j.attempts, j.batch_seq "
+    "FROM jobs j LEFT JOIN batches b ON b.seq = j.batch_seq WHERE j.status = 'queued' "
+    "ORDER BY COALESCE(b.turn, j.turn), j.seq LIMIT 1";
+/* a served batch goes to the end of the line: the newest ticket */
+static const char SQL_BATCH_TURN[] =
+    "UPDATE batches SET turn = (SELECT n FROM queue_turns WHERE id = 1) WHERE seq = ?1";
 static const char SQL_START[] =
     "UPDATE jobs SET status = 'running', started = ?2, attempts = attempts + 1, "
     "lease_owner = ?3, lease_expires = ?4, iteration = NULL, cost = NULL, seconds = NULL "
@@ -117,6 +122,7 @@ int sq_queue_claim(srv_t *s, db_conn *c, claimed_job *j)
     j->params = strdup(p ? (const char *)p : "{}");
     j->cancel_requested = sqlite3_column_int(st, 4);
     j->attempt = sqlite3_column_int(st, 5) + 1;
+    int64_t batch_seq = sqlite3_column_int64(st, 6);
     sqlite3_reset(st);
     if (!j->params)
         goto fail;
@@ -130,6 +136,13 @@ int sq_queue_claim(srv_t *s, db_conn *c, claimed_job *j)
     sqlite3_bind_int64(st, 4, lease_end(s));
     if (step_done(st))
         goto fail;
+    if (batch_seq) {
+        if (sq_queue_ticket(c) || !(st = db_prep(c, SQL_BATCH_TURN)))
+            goto fail;
+        sqlite3_bind_int64(st, 1, batch_seq);
+        if (step_done(st))
+            goto fail;
+    }
     if (j->attempt > 1) { /* a re-run starts a new history */
         st = db_prep(c, SQL_CLEAR_HISTORY);
         if (!st)

@@ -32,16 +32,52 @@ void sq_mesh_gc(srv_t *s, db_conn *c);
 
 /* ---- sqlite_jobs.c: rows of the jobs table ---- */
 
+/* The columns of a job row (sq_job_row reads them in this order). */
+#define SQ_JOB_COLS                                                                        \
+    "jobs.seq, jobs.id, jobs.mesh_id, jobs.status, jobs.params, jobs.limits, "            \
+    "jobs.clamped, jobs.result, jobs.error_code, jobs.error_message, jobs.created, "      \
+    "jobs.started, jobs.finished, jobs.cancel_requested, jobs.iteration, jobs.cost, "     \
+    "jobs.seconds, jobs.bvh_file, jobs.image_file, jobs.heatmap_file, jobs.attempts, "    \
+    "jobs.max_attempts, (SELECT b.id FROM batches b WHERE b.seq = jobs.batch_seq)"
+
+
 int sq_job_get(db_conn *c, const char *id, job_row *j);
 int64_t sq_job_seq(db_conn *c, const char *id);
 int sq_job_list(db_conn *c, const char *status, const char *mesh_id, int64_t after_seq,
                 int limit, job_each_fn fn, void *ctx, int *more);
+/* batch_seq 0: a single job (the current fair-share ticket); else its batch's. */
 int sq_job_insert(db_conn *c, const char *id, const char *mesh_id, const char *params,
-                  const char *limits, const char *clamped, int max_attempts, int64_t created);
+                  const char *limits, const char *clamped, int max_attempts, int64_t created,
+                  int64_t batch_seq);
+/* Hands out the next fair-share ticket (queue_turns.n + 1). 0 or -1. */
+int sq_queue_ticket(db_conn *c);
+/* A job row from a statement whose first columns are JOB_COLS (sqlite_jobs.c). */
+void sq_job_row(sqlite3_stmt *st, job_row *j);
 int64_t sq_job_count_status(db_conn *c, const char *status);
 /* 1 if queued or running jobs use the mesh, 0 if none, -1 on error. */
 int sq_job_mesh_in_use(db_conn *c, const char *mesh_id);
 int sq_job_counts(db_conn *c, int64_t counts[JOB_STATE_COUNT]);
+
+/* ---- sqlite_batches.c: batches, members, idempotency keys ---- */
+
+/* Idempotency key of kind ("job" / "batch"): 0 unknown, 1 known with this
+ * fingerprint (target = its job / batch id), 2 known with another (target
+ * set), -1 error. */
+int sq_idem_check(db_conn *c, const char *kind, const char *key, const char *fp,
+                  char target[ID_BUF]);
+int sq_idem_put(db_conn *c, const char *kind, const char *key, const char *fp,
+                const char *target);
+/* store_ops.batch_submit in its own transaction; -1 with e->status 0 is a
+ * database failure (db_fail). */
+int sq_batch_submit(db_conn *c, const batch_new *n, char id[ID_BUF], int *replayed,
+                    store_err *e);
+int sq_batch_get(db_conn *c, const char *id, batch_row *b);
+int64_t sq_batch_seq(db_conn *c, const char *id);
+int sq_batch_list(db_conn *c, int64_t after_seq, int limit, batch_each_fn fn, void *ctx,
+                  int *more);
+int sq_batch_members(db_conn *c, int64_t seq, member_fn fn, void *ctx);
+int sq_batch_cancel(db_conn *c, int64_t seq, int64_t *cancelled, int64_t *flagged);
+int sq_queued_groups(db_conn *c, int limit, queued_fn fn, void *ctx);
 
 /* ---- sqlite_queue.c: claims, leases, history, final states ---- */
 

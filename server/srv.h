@@ -26,6 +26,7 @@ typedef struct srv_limits {
     uint32_t max_queue;        /* --max-queue: queued jobs before 429 */
     uint32_t max_connections;  /* --max-connections: open HTTP connections */
     uint32_t conn_timeout_s;   /* --conn-timeout: idle timeout, header deadline, body rate window */
+    uint32_t max_batch_jobs;   /* --max-batch-jobs: meshes in one POST /v1/batches */
 } srv_limits;
 
 typedef struct srv_config {

@@ -60,6 +60,7 @@ typedef struct job_row {
     double cost, seconds;
     int bvh_file, image_file, heatmap_file;   /* the job has that result blob */
     int attempts, max_attempts;               /* runs started so far, and allowed */
+    char batch_id[ID_BUF];                    /* the batch that created it, "" none */
 } job_row;
 
 void job_row_free(job_row *j);
@@ -71,7 +72,53 @@ typedef struct job_new {
     const char *limits, *clamped;
     uint32_t max_queue;    /* 429 when this many are queued */
     int max_attempts;
+    /* Idempotency-Key (NULL: none) and the request's fingerprint: a key seen
+     * before with the same fingerprint makes job_submit store nothing, copy
+     * the earlier job's id and set *replayed; with another fingerprint it is
+     * 422 idempotency_key_reused. */
+    const char *idem_key, *fingerprint;
+    int *replayed;
 } job_new;
+
+/* ---- batches (POST /v1/batches) ---- */
+
+/* One member of a new batch. */
+typedef struct batch_item {
+    const char *mesh_id;
+    const char *params;    /* effective parameters (JSON text with mesh_id) */
+    const char *clamped;   /* JSON array text */
+} batch_item;
+
+typedef struct batch_new {
+    const char *request;   /* what the batch row keeps: {"params","overrides","skip_done"} */
+    const char *limits;
+    const batch_item *items;
+    size_t n;
+    int skip_done;         /* reuse a done job with the same mesh and parameters */
+    uint32_t max_queue;    /* 429 when the new jobs would not fit */
+    int max_attempts;
+    const char *idem_key, *fingerprint; /* as job_new */
+} batch_new;
+
+typedef struct batch_row {
+    int64_t seq;
+    char id[ID_BUF];
+    char *request, *limits;            /* JSON text (malloc'd) */
+    int64_t total, created;            /* members; ms */
+    int cancel_requested;
+    int64_t counts[JOB_STATE_COUNT];   /* members by state (job_state_name order) */
+    int64_t first_started, last_finished; /* ms over the members, 0 none */
+    int64_t ran;                       /* final members that ran (started) */
+    double run_seconds;                /* their summed run time (finished - started) */
+} batch_row;
+
+void batch_row_free(batch_row *b);
+
+typedef void (*batch_each_fn)(void *ctx, const batch_row *b);
+/* A member of a batch in order, with its mesh's name ("" none). */
+typedef int (*member_fn)(void *ctx, const job_row *j, const char *mesh_name);
+/* Queued jobs of one fair-share group: batch id, or NULL for single jobs. */
+typedef void (*queued_fn)(void *ctx, const char *batch_id, int64_t queued);
 
 /* A job a worker claimed: it holds the lease (seq, attempt) until it
  * finishes, unclaims, or the lease expires (then every write of it is
@@ -191,8 +238,31 @@ typedef struct store_ops {
     /* A result blob of job id (RES_*): 1 opened, 0 none, -1 error. */
     int (*blob_open)(srv_t *s, const char *id, int kind, store_blob **out);
 
+    /* ---- batches ---- */
+    /* One transaction: the Idempotency-Key (as job_submit: *replayed, id of
+     * the earlier batch), every mesh exists (else 422 mesh_not_found naming
+     * mesh_ids[i]), with skip_done the reusable done jobs, the queue length
+     * (429 when the new jobs do not fit), then the batch, its queued jobs and
+     * its members. 0, or -1 with e. */
+    int (*batch_submit)(srv_t *s, const batch_new *n, char id[ID_BUF], int *replayed,
+                        store_err *e);
+    int (*batch_get)(srv_t *s, const char *id, batch_row *b); /* 1, 0, -1 */
+    int64_t (*batch_seq)(srv_t *s, const char *id);
+    /* Oldest first, seq > after_seq. 0 or -1. */
+    int (*batch_list)(srv_t *s, int64_t after_seq, int limit, batch_each_fn fn, void *ctx,
+                      int *more);
+    /* The members in order (fn non-zero stops: -1). 0 or -1. */
+    int (*batch_members)(srv_t *s, int64_t seq, member_fn fn, void *ctx);
+    /* Flags the batch cancelled, cancels its queued jobs and flags its running
+     * ones (their daemons stop them). Counts into *cancelled / *flagged. 0, -1. */
+    int (*batch_cancel)(srv_t *s, int64_t seq, int64_t *cancelled, int64_t *flagged);
+    /* Queued jobs per fair-share group, in claim order, at most limit groups. 0, -1. */
+    int (*queued_groups)(srv_t *s, int limit, queued_fn fn, void *ctx);
+
     /* ---- the queue (workers) ---- */
-    /* Claims the oldest queued job under a new lease. 1, 0 none, -1. */
+    /* Claims the next queued job under a new lease: fair share (the group
+     * served least recently, its oldest job; store.h, server/README.md).
+     * 1, 0 none, -1. */
     int (*claim)(srv_t *s, claimed_job *j);
     /* Puts a claimed job back (shutdown began before it started). */
     int (*unclaim)(srv_t *s, const claimed_job *j);

@@ -16,11 +16,7 @@
 #define MESH_COLS                                                                            \
     "id, sha256, format, name, bytes, triangles, vertices, degenerate, lo_x, lo_y, lo_z, " \
     "hi_x, hi_y, hi_z, created"
-#define JOB_COLS                                                                          \
-    "seq, id, mesh_id, status, params, limits, clamped, result, error_code, "           \
-    "error_message, created, started, finished, cancel_requested, iteration, cost, "    \
-    "seconds, bvh_blob IS NOT NULL, image_blob IS NOT NULL, heatmap_blob IS NOT NULL, " \
-    "attempts, max_attempts"
+#define JOB_COLS PG_JOB_COLS
 
 static const char SQL_MESH_BY_ID[] = "SELECT " MESH_COLS " FROM meshes WHERE id = $1";
 static const char SQL_MESH_BY_SHA[] = "SELECT " MESH_COLS " FROM meshes WHERE sha256 = $1";
@@ -39,11 +35,12 @@ static const char SQL_BLOB_DELETE[] = "DELETE FROM blobs WHERE id = $1";
 static const char SQL_MESH_BLOB[] = "SELECT blob_id FROM meshes WHERE id = $1";
 static const char SQL_IN_USE[] =
     "SELECT 1 FROM jobs WHERE mesh_id = $1 AND status IN ('queued', 'running') LIMIT 1";
-static const char SQL_JOB_GET[] = "SELECT " JOB_COLS " FROM jobs WHERE id = $1";
+static const char SQL_JOB_GET[] = "SELECT " JOB_COLS " FROM jobs WHERE jobs.id = $1";
 static const char SQL_JOB_SEQ[] = "SELECT seq FROM jobs WHERE id = $1";
 static const char SQL_JOB_INSERT[] =
-    "INSERT INTO jobs (id, mesh_id, status, params, limits, clamped, created, max_attempts) "
-    "VALUES ($1, $2, 'queued', $3, $4, $5, " PG_NOW_MS ", $6)";
+    "INSERT INTO jobs (id, mesh_id, status, params, limits, clamped, created, max_attempts, "
+    "turn) VALUES ($1, $2, 'queued', $3, $4, $5, " PG_NOW_MS ", $6, "
+    "(SELECT last_value FROM queue_turns))";
 static const char SQL_QUEUED[] = "SELECT count(*) FROM jobs WHERE status = 'queued'";
 static const char SQL_COUNTS[] = "SELECT status, count(*) FROM jobs GROUP BY status";
 /* every parameter is used: filters first, then the cursor and the limit */
@@ -107,7 +104,7 @@ static void row_to_mesh(const PGresult *r, int row, mesh_info *mi)
     mi->created = i64(r, row, 14);
 }
 
-static void row_to_job(const PGresult *r, int row, job_row *j)
+void pg_row_to_job(const PGresult *r, int row, job_row *j)
 {
     memset(j, 0, sizeof *j);
     j->seq = i64(r, row, 0);
@@ -133,6 +130,7 @@ static void row_to_job(const PGresult *r, int row, job_row *j)
     j->heatmap_file = !strcmp(PQgetvalue(r, row, 19), "t");
     j->attempts = (int)i64(r, row, 20);
     j->max_attempts = (int)i64(r, row, 21);
+    copy(j->batch_id, sizeof j->batch_id, r, row, 22);
 }
 
 /* ---- start-up and failures ---- */
@@ -189,6 +187,8 @@ static int db_fail(store_err *e)
         return store_seterr(e, 500, "database", NULL, "database error");
     }
 }
+
+int pg_store_fail(store_err *e) { return db_fail(e); }
 
 /* ---- meshes ---- */
 
@@ -401,11 +401,32 @@ static int p_job_submit(srv_t *s, upload_t *u, mesh_info *mi, const job_new *n,
                         char id[ID_BUF], int *existed, store_err *e)
 {
     *existed = 1;
+    if (n->replayed)
+        *n->replayed = 0;
     pg_conn *c = pg_get(s);
     if (!c || pg_begin(c))
         return db_fail(e);
     char *params = NULL;
     int rc = -1;
+    if (n->idem_key) {
+        int k = pg_idem_check(c, "job", n->idem_key, n->fingerprint, id);
+        if (k < 0) {
+            db_fail(e);
+            goto out;
+        }
+        if (k == 2) {
+            store_seterr(e, 422, "idempotency_key_reused", "Idempotency-Key",
+                         "this Idempotency-Key was used for another request (job %s)", id);
+            goto out;
+        }
+        if (k == 1) {
+            pg_rollback(c);
+            *n->replayed = 1;
+            if (u)
+                upload_discard(u);
+            return 0;
+        }
+    }
     if (u) {
         if (mesh_commit(c, u, mi, existed, e))
             goto out;
@@ -449,7 +470,8 @@ static int p_job_submit(srv_t *s, upload_t *u, mesh_info *mi, const job_new *n,
         goto out;
     }
     const char *v[6] = {id, mi->id, params, n->limits, n->clamped, pg_i64(ma, n->max_attempts)};
-    if (pg_cmd(c, SQL_JOB_INSERT, 6, v) != 1 || pg_commit(c)) {
+    if (pg_cmd(c, SQL_JOB_INSERT, 6, v) != 1 ||
+        (n->idem_key && pg_idem_put(c, "job", n->idem_key, n->fingerprint, id)) || pg_commit(c)) {
         db_fail(e);
         goto out;
     }
@@ -475,7 +497,7 @@ static int p_job_get(srv_t *s, const char *id, job_row *j)
         return -1;
     int found = PQntuples(r) > 0;
     if (found)
-        row_to_job(r, 0, j);
+        pg_row_to_job(r, 0, j);
     PQclear(r);
     return found;
 }
@@ -508,7 +530,7 @@ static int p_job_list(srv_t *s, const char *status, const char *mesh_id, int64_t
     *more = n > limit;
     for (int i = 0; i < n && i < limit; i++) {
         job_row j;
-        row_to_job(r, i, &j);
+        pg_row_to_job(r, i, &j);
         fn(ctx, &j);
         job_row_free(&j);
     }
@@ -577,6 +599,13 @@ const store_ops store_pg_ops = {
     .job_cancel = pgq_cancel,
     .history = pgq_history,
     .blob_open = p_blob_open,
+    .batch_submit = pgb_submit,
+    .batch_get = pgb_get,
+    .batch_seq = pgb_seq,
+    .batch_list = pgb_list,
+    .batch_members = pgb_members,
+    .batch_cancel = pgb_cancel,
+    .queued_groups = pgb_queued_groups,
     .claim = pgq_claim,
     .unclaim = pgq_unclaim,
     .renew = pgq_renew,

@@ -59,6 +59,34 @@ int pgq_cancel(srv_t *s, const char *id);
 int pgq_history(srv_t *s, int64_t seq, uint64_t from, uint64_t limit, hist_each_fn fn,
                 void *ctx, uint64_t *got);
 
+/* ---- store_pg_batch.c: batches, members, idempotency keys ---- */
+
+/* The columns of a job row, in the order pg_row_to_job reads them. */
+#define PG_JOB_COLS                                                                        \
+    "jobs.seq, jobs.id, jobs.mesh_id, jobs.status, jobs.params, jobs.limits, "            \
+    "jobs.clamped, jobs.result, jobs.error_code, jobs.error_message, jobs.created, "      \
+    "jobs.started, jobs.finished, jobs.cancel_requested, jobs.iteration, jobs.cost, "     \
+    "jobs.seconds, jobs.bvh_blob IS NOT NULL, jobs.image_blob IS NOT NULL, "              \
+    "jobs.heatmap_blob IS NOT NULL, jobs.attempts, jobs.max_attempts, "                   \
+    "(SELECT b.id FROM batches b WHERE b.seq = jobs.batch_seq)"
+void pg_row_to_job(const PGresult *r, int row, job_row *j); /* store_pg.c */
+
+/* Inside the caller's transaction, under an advisory lock on the key (so
+ * concurrent retries wait for the first): as sq_idem_check (sqlite_store.h). */
+int pg_idem_check(pg_conn *c, const char *kind, const char *key, const char *fp,
+                  char target[ID_BUF]);
+int pg_idem_put(pg_conn *c, const char *kind, const char *key, const char *fp,
+                const char *target);
+int pgb_submit(srv_t *s, const batch_new *n, char id[ID_BUF], int *replayed, store_err *e);
+int pgb_get(srv_t *s, const char *id, batch_row *b);
+int64_t pgb_seq(srv_t *s, const char *id);
+int pgb_list(srv_t *s, int64_t after_seq, int limit, batch_each_fn fn, void *ctx, int *more);
+int pgb_members(srv_t *s, int64_t seq, member_fn fn, void *ctx);
+int pgb_cancel(srv_t *s, int64_t seq, int64_t *cancelled, int64_t *flagged);
+int pgb_queued_groups(srv_t *s, int limit, queued_fn fn, void *ctx);
+/* Fills e from this thread's last failure (as store_pg.c's answers); -1. */
+int pg_store_fail(store_err *e);
+
 /* Formats v as decimal text for a parameter (buf >= 24). */
 const char *pg_i64(char *buf, long long v);
 

@@ -12,16 +12,21 @@
 #include "store_pg.h"
 #include "util.h"
 
-/* One statement, one round trip, its own transaction: the oldest queued job
- * no other claim holds (SKIP LOCKED), its lease, its run row, and a re-run's
- * old history gone. */
+/* One statement, one round trip, its own transaction: the next queued job
+ * no other claim holds (SKIP LOCKED) by fair share (the group - batch or
+ * single job - with the lowest ticket, its oldest job; a served batch takes
+ * a new ticket), its lease, its run row, and a re-run's old history gone. */
 static const char SQL_CLAIM[] =
-    "WITH next AS (SELECT seq FROM jobs WHERE status = 'queued' ORDER BY seq LIMIT 1 "
-    "FOR UPDATE SKIP LOCKED), "
+    "WITH next AS (SELECT j.seq FROM jobs j LEFT JOIN batches b ON b.seq = j.batch_seq "
+    "WHERE j.status = 'queued' ORDER BY COALESCE(b.turn, j.turn), j.seq LIMIT 1 "
+    "FOR UPDATE OF j SKIP LOCKED), "
     "claimed AS (UPDATE jobs j SET status = 'running', started = " PG_NOW_MS ", "
     "attempts = j.attempts + 1, lease_owner = $1, lease_expires = " PG_NOW_MS " + $2::bigint, "
     "iteration = NULL, cost = NULL, seconds = NULL FROM next WHERE j.seq = next.seq "
-    "RETURNING j.seq, j.id, j.mesh_id, j.params, j.cancel_requested, j.attempts), "
+    "RETURNING j.seq, j.id, j.mesh_id, j.params, j.cancel_requested, j.attempts, "
+    "j.batch_seq), "
+    "turn AS (UPDATE batches b SET turn = nextval('queue_turns') FROM claimed "
+    "WHERE b.seq = claimed.batch_seq), "
     "run AS (INSERT INTO job_runs (job_seq, attempt, owner, started) "
     "SELECT seq, attempts, $1, " PG_NOW_MS " FROM claimed), "
     "old AS (DELETE FROM history h USING claimed WHERE h.job_seq = claimed.seq "

@@ -159,9 +159,27 @@ static int sq_job_submit(srv_t *s, upload_t *u, mesh_info *mi, const job_new *n,
                          char id[ID_BUF], int *existed, store_err *e)
 {
     *existed = 1;
+    if (n->replayed)
+        *n->replayed = 0;
     db_conn *c = conn(s);
     if (!c || db_begin(c))
         return db_fail(s, e);
+    if (n->idem_key) {
+        int k = sq_idem_check(c, "job", n->idem_key, n->fingerprint, id);
+        if (k == 1 || k == 2) {
+            db_rollback(c);
+            if (k == 2)
+                return store_seterr(e, 422, "idempotency_key_reused", "Idempotency-Key",
+                                    "this Idempotency-Key was used for another request "
+                                    "(job %s)", id);
+            *n->replayed = 1;
+            return 0;
+        }
+        if (k < 0) {
+            db_rollback(c);
+            return db_fail(s, e);
+        }
+    }
     if (u) {
         if (sq_mesh_commit(s, c, u, mi, existed, e)) {
             db_rollback(c);
@@ -190,7 +208,8 @@ static int sq_job_submit(srv_t *s, upload_t *u, mesh_info *mi, const job_new *n,
     params = cJSON_PrintUnformatted(n->effective);
     if (queued < 0 || !params || util_new_id('j', id) ||
         sq_job_insert(c, id, mi->id, params, n->limits, n->clamped, n->max_attempts,
-                      util_now_ms()) ||
+                      util_now_ms(), 0) ||
+        (n->idem_key && sq_idem_put(c, "job", n->idem_key, n->fingerprint, id)) ||
         db_commit(c))
         goto dbfail;
     rc = 0;
@@ -248,6 +267,60 @@ static int sq_history_op(srv_t *s, int64_t seq, uint64_t from, uint64_t limit, h
 {
     db_conn *c = conn(s);
     return c ? sq_history(c, seq, from, limit, fn, ctx, got) : -1;
+}
+
+/* ---- batches ---- */
+
+static int sq_batch_submit_op(srv_t *s, const batch_new *n, char id[ID_BUF], int *replayed,
+                              store_err *e)
+{
+    db_conn *c = conn(s);
+    if (!c)
+        return db_fail(s, e);
+    if (sq_batch_submit(c, n, id, replayed, e) == 0)
+        return 0;
+    return e->status ? -1 : db_fail(s, e);
+}
+
+static int sq_batch_get_op(srv_t *s, const char *id, batch_row *b)
+{
+    db_conn *c = conn(s);
+    if (!c) {
+        memset(b, 0, sizeof *b);
+        return -1;
+    }
+    return sq_batch_get(c, id, b);
+}
+
+static int64_t sq_batch_seq_op(srv_t *s, const char *id)
+{
+    db_conn *c = conn(s);
+    return c ? sq_batch_seq(c, id) : -1;
+}
+
+static int sq_batch_list_op(srv_t *s, int64_t after, int limit, batch_each_fn fn, void *ctx,
+                            int *more)
+{
+    db_conn *c = conn(s);
+    return c ? sq_batch_list(c, after, limit, fn, ctx, more) : -1;
+}
+
+static int sq_batch_members_op(srv_t *s, int64_t seq, member_fn fn, void *ctx)
+{
+    db_conn *c = conn(s);
+    return c ? sq_batch_members(c, seq, fn, ctx) : -1;
+}
+
+static int sq_batch_cancel_op(srv_t *s, int64_t seq, int64_t *cancelled, int64_t *flagged)
+{
+    db_conn *c = conn(s);
+    return c ? sq_batch_cancel(c, seq, cancelled, flagged) : -1;
+}
+
+static int sq_queued_groups_op(srv_t *s, int limit, queued_fn fn, void *ctx)
+{
+    db_conn *c = conn(s);
+    return c ? sq_queued_groups(c, limit, fn, ctx) : -1;
 }
 
 /* ---- result blobs: files ---- */
@@ -393,6 +466,13 @@ const store_ops store_sqlite_ops = {
     .job_cancel = sq_job_cancel,
     .history = sq_history_op,
     .blob_open = sq_blob_open,
+    .batch_submit = sq_batch_submit_op,
+    .batch_get = sq_batch_get_op,
+    .batch_seq = sq_batch_seq_op,
+    .batch_list = sq_batch_list_op,
+    .batch_members = sq_batch_members_op,
+    .batch_cancel = sq_batch_cancel_op,
+    .queued_groups = sq_queued_groups_op,
     .claim = sq_claim,
     .unclaim = sq_unclaim,
     .renew = sq_renew,

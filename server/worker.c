@@ -107,7 +107,7 @@ static int record_final(srv_t *s, uint32_t k, const claimed_job *cj, job_final *
 }
 
 /* Limits that clamp nothing: stored parameters already had the caps applied. */
-static const srv_limits NO_CAPS = {0, 0, 0, 0, 0, RENDER_MAX_SIDE, 0, 0, 0, 0};
+static const srv_limits NO_CAPS = {0, 0, 0, 0, 0, RENDER_MAX_SIDE, 0, 0, 0, 0, 0};
 
 /* Loads the job's mesh from the store. 0, or -1 with ecode and err. */
 static int load_mesh(srv_t *s, const claimed_job *cj, mesh_t *m, const char **ecode, char *err,

@@ -211,7 +211,7 @@ c = sqlite3.connect(sys.argv[1])
 print(c.execute("PRAGMA integrity_check").fetchone()[0], c.execute("PRAGMA user_version").fetchone()[0],
       c.execute("PRAGMA journal_mode").fetchone()[0])
 PYEOF
-[ "$(cat "$T/integrity")" = "ok 2 wal" ] && pass life_db_clean || fail life_db_clean "$(cat "$T/integrity")"
+[ "$(cat "$T/integrity")" = "ok 3 wal" ] && pass life_db_clean || fail life_db_clean "$(cat "$T/integrity")"
 
 # a database from a newer schema version is refused, not touched
 "$PY" -c 'import sqlite3, sys; c = sqlite3.connect(sys.argv[1]); c.execute("PRAGMA user_version = 99"); c.commit()' "$T/life/bvhopt.db"
@@ -219,7 +219,7 @@ if srv_start life --workers 1 2>/dev/null; then
     fail life_newer_schema_refused "the daemon started"
     srv_stop
 else
-    grep -q 'schema version 99, this bvhoptd needs version 2' "$T/life.log" && pass life_newer_schema_refused ||
+    grep -q 'schema version 99, this bvhoptd needs version 3' "$T/life.log" && pass life_newer_schema_refused ||
         fail life_newer_schema_refused "$(tail -2 "$T/life.log")"
 fi
 

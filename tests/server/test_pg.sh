@@ -13,7 +13,7 @@
 #  3. (test_pg_cluster.sh) several daemons on one database.
 # the scripts' own declared cases (tests/run.sh) and the 7 below
 n=7
-for t in flow bad_input lifecycle security; do
+for t in flow bad_input lifecycle security batches; do
     n=$((n + $(sed -n 's/^echo "CASES \([0-9]*\)".*/\1/p' "$(dirname "$0")/test_$t.sh")))
 done
 echo "CASES $n"
@@ -25,7 +25,7 @@ pg_start server_pg || exit 0
 # --- 1. the API suite, bad input, lifecycle and security scripts, each on a
 # database of its own (the Python ones: one per daemon, faultlib.pg_db_for)
 export PGBIN PGSOCK PGPORT
-for t in flow bad_input lifecycle security; do
+for t in flow bad_input lifecycle security batches; do
     as_pg "$PGBIN/createdb" -h "$PGSOCK" -p "$PGPORT" -U bvhopt "$t"
     PGDB=$t BVHOPT_TEST_DB="postgresql://bvhopt@/$t?host=$PGSOCK&port=$PGPORT" TEST_PREFIX=pg_ \
         sh "$(dirname "$0")/test_$t.sh" > "$T/$t.out" 2>&1
@@ -56,9 +56,9 @@ as_pg "$PGBIN/createdb" -h "$PGSOCK" -p "$PGPORT" -U bvhopt newer
 NEWER="postgresql://bvhopt@/newer?host=$PGSOCK&port=$PGPORT"
 srv_start newer --db "$NEWER" && srv_stop
 psql_db() { as_pg "$PGBIN/psql" -h "$PGSOCK" -p "$PGPORT" -U bvhopt -d "$1" -XAtq -c "$2"; }
-[ "$(psql_db newer 'SELECT version FROM bvhopt_schema')" = 2 ] && pass pg_schema_version_2 ||
-    fail pg_schema_version_2 "$(psql_db newer 'SELECT * FROM bvhopt_schema')"
+[ "$(psql_db newer 'SELECT version FROM bvhopt_schema')" = 3 ] && pass pg_schema_version_3 ||
+    fail pg_schema_version_3 "$(psql_db newer 'SELECT * FROM bvhopt_schema')"
 psql_db newer 'UPDATE bvhopt_schema SET version = 99'
-start_fails pg_newer_schema_refused "$NEWER" "schema version 99, this bvhoptd needs version 2"
+start_fails pg_newer_schema_refused "$NEWER" "schema version 99, this bvhoptd needs version 3"
 
 [ "$FAILS" -eq 0 ]

@@ -285,6 +285,8 @@ static int request_once(hc_conn *c, const char *method, const char *path, const 
         snprintf(line, sizeof line, "Content-Type: %s", ctype);
         own = curl_slist_append(own, line);
     }
+    if (c->extra_header)
+        own = curl_slist_append(own, c->extra_header);
     /* no "Expect: 100-continue" round trip for small bodies */
     own = curl_slist_append(own, "Expect:");
     hdrs = own;

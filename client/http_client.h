@@ -15,6 +15,7 @@
 typedef struct hc_conn {
     void *curl;              /* CURL * */
     void *headers;           /* struct curl_slist *: Authorization (or NULL) */
+    const char *extra_header; /* one more header line for hc_request ("Name: value"), or NULL */
     char base[1024];         /* "http://host:port", no trailing '/' */
     long connect_timeout_s;  /* default 10 */
     long stall_timeout_s;    /* abort when no byte moved for this long; default 60 */

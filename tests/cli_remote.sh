@@ -8,7 +8,7 @@
 # statuses (server down 3, bad token 3 with the server's message, bad mesh 2,
 # unknown job 3, bad usage 2, a job that did not finish 'done' 1).
 # Prints PASS / FAIL / SKIP lines.
-echo "CASES 57" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
+echo "CASES 63" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 . "$(dirname "$0")/server/lib.sh"
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BVHOPTD="$ROOT/$BUILD/bvhoptd"
@@ -244,29 +244,69 @@ DETAIL="rc $RC $(od -An -tx1 -N8 "$T/i.png" 2>/dev/null)"
 run image "$J1"
 [ "$RC" -eq 2 ]; res image_needs_o_exit2 $?
 
-# ---- batch ----
+# ---- batch: one server-side batch, its table; --resume, --skip-done ----
 mkdir -p "$T/scenes"
 cp "$T/a.obj" "$T/b.obj" "$T/bad.obj" "$T/scenes/"
 echo "not a mesh" > "$T/scenes/notes.txt"
-run batch "$T/scenes" --max-iters 20 --parallel 2 --json
+run batch "$T/scenes" --max-iters 20 --json
 cp "$T/out" "$T/batch.json"
+cp "$T/err" "$T/batch.err"
 DETAIL="rc $RC $(head -c 300 "$T/err")"
-[ "$RC" -eq 1 ]; res batch_bad_mesh_exit1 $?
+[ "$RC" -eq 1 ] && grep -q "bad.obj: .*line 3" "$T/err"; res batch_bad_mesh_exit1 $?
 DETAIL="$(head -c 600 "$T/batch.json")"
-[ "$(py '[(s["scene"], s["status"]) for s in d["scenes"]]' "$T/batch.json")" = '[["a.obj", "done"], ["b.obj", "done"], ["bad.obj", "rejected"]]' ]; res batch_json_rows $?
-[ "$(py 'all(s["cost_before"] >= s["cost_after"] > 0 and s["iterations"] == 20 and s["triangles"] > 500 and s["wall_seconds"] > 0 for s in d["scenes"][:2]) and "line 3" in d["scenes"][2]["error"] and d["summary"]["done"] == 2' "$T/batch.json")" = true ]; res batch_json_numbers $?
+[ "$(py '[(s["scene"], s["status"]) for s in d["rows"]]' "$T/batch.json")" = '[["a.obj", "done"], ["b.obj", "done"]]' ]; res batch_json_rows $?
+[ "$(py 'all(s["cost_before"] >= s["cost_after"] > 0 and s["iterations"] == 20 and s["triangles"] > 500 and s["change_pct"] <= 0 for s in d["rows"]) and d["status"] == "done"' "$T/batch.json")" = true ]; res batch_json_numbers $?
+BID=$(sed -n 's/.*batch \(b_[a-z2-7]*\): .*/\1/p' "$T/batch.err" | head -1)
+run batch --resume "$BID" --json --quiet
+DETAIL="rc $RC id '$BID' $(head -c 300 "$T/err")"
+[ "$RC" -eq 0 ] && cmp -s "$T/out" "$T/batch.json"; res batch_resume_same_table $?
+run batch --resume j_aaaaaaaaaaaaaaaaaaaa
+DETAIL="rc $RC $(cat "$T/err")"
+[ "$RC" -eq 2 ] && grep -q "not a batch id" "$T/err"; res batch_resume_bad_id_exit2 $?
+run batch "$T/scenes" --resume "$BID"
+[ "$RC" -eq 2 ]; res batch_resume_with_dir_exit2 $?
 printf 'a.obj\n# a comment\n\nb.obj\n' > "$T/scenes/list.txt"
-run batch "$T/scenes/list.txt" --max-iters 10 --parallel 1 --render 16x16 --repeats 1
+run batch "$T/scenes/list.txt" --max-iters 10 --render 16x16 --repeats 1
 DETAIL="rc $RC $(cat "$T/out" "$T/err" | head -c 500)"
-[ "$RC" -eq 0 ] && grep -q "^SCENE" "$T/out" && grep -q "2 scene(s): 2 done" "$T/out" &&
+[ "$RC" -eq 0 ] && grep -q "^SCENE" "$T/out" && grep -q "2 scene(s), 2 done" "$T/out" &&
     grep -q "^a.obj .* done " "$T/out"; res batch_list_text $?
 run batch "$T/scenes/list.txt" --max-iters 10 --csv --quiet
+cp "$T/out" "$T/batch.csv"
 DETAIL="rc $RC $(head -c 400 "$T/out")"
 [ "$RC" -eq 0 ] && [ "$(wc -l < "$T/out")" -eq 3 ] &&
-    head -1 "$T/out" | grep -q "^scene,path,job_id,status,triangles,cost_before,cost_after,reduction_pct" &&
-    grep -q "^b.obj,.*,j_[a-z2-7]*,done,[0-9]" "$T/out"; res batch_csv $?
-run batch "$T/scenes" --parallel 0
+    head -1 "$T/out" | grep -q "^scene,mesh_id,job_id,status,triangles,cost_before,cost_after,change_pct" &&
+    grep -q "^b.obj,m_[a-z2-7]*,j_[a-z2-7]*,done,[0-9]" "$T/out"; res batch_csv $?
+# the same meshes and options again with --skip-done: the done jobs are reused, nothing runs
+run batch "$T/scenes/list.txt" --max-iters 10 --csv --quiet --skip-done
+DETAIL="rc $RC $(cat "$T/out" "$T/batch.csv" | head -c 600)"
+[ "$RC" -eq 0 ] && [ "$(cut -d, -f3 "$T/out")" = "$(cut -d, -f3 "$T/batch.csv")" ]; res batch_skip_done_reuses $?
+run batch "$T/scenes" --parallel 2
 [ "$RC" -eq 2 ]; res batch_bad_parallel_exit2 $?
+# Ctrl-C without a terminal: the batch keeps running, the message says how to reattach
+"$CLI" batch "$T/scenes/list.txt" --time-limit 30 --max-iters 0 --converge 1,0 > "$T/bi.out" 2> "$T/bi.err" < /dev/null &
+BPID=$!
+PIDS="$PIDS $BPID"
+i=0
+while ! grep -q "reattach" "$T/bi.err" && [ $i -lt 400 ]; do i=$((i + 1)); sleep 0.05; done
+BI=$(sed -n 's/.*batch \(b_[a-z2-7]*\): .*/\1/p' "$T/bi.err" | head -1)
+sleep 0.3
+kill -INT "$BPID"
+wait "$BPID"
+rc=$?
+DETAIL="rc $rc '$BI' $(tail -3 "$T/bi.err")"
+[ "$rc" -eq 130 ] && [ -n "$BI" ] && grep -q "bvhopt batch --resume $BI" "$T/bi.err"; res batch_interrupt_130_hint $?
+# ... and --resume follows it to its end (here: cancelled over HTTP) and prints its table
+"$CLI" batch --resume "$BI" --csv --quiet > "$T/br.out" 2> "$T/br.err" < /dev/null &
+RPID=$!
+PIDS="$PIDS $RPID"
+sleep 0.5
+"$PY" -c 'import sys, urllib.request
+o = urllib.request.build_opener(urllib.request.ProxyHandler({}))
+o.open(urllib.request.Request(sys.argv[1] + "/v1/batches/" + sys.argv[2], method="DELETE"), timeout=10)' "$U" "$BI"
+wait "$RPID"
+rc=$?
+DETAIL="rc $rc $(cat "$T/br.out" "$T/br.err" | head -c 400)"
+[ "$rc" -eq 1 ] && [ "$(grep -c ',cancelled,' "$T/br.out")" -eq 2 ]; res batch_resume_after_interrupt $?
 
 # ---- cancel: a waiting submit sees the job end 'cancelled' and exits 1 ----
 "$CLI" submit "$T/a.obj" --time-limit 30 --max-iters 0 --converge 1,0 --wait > "$T/w.ids" 2> "$T/w.err" < /dev/null &

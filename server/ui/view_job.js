@@ -109,6 +109,9 @@
     var head = h('p.jobhead', {}, 'Status: ', statusEl, ' · mesh ',
                  h('a', { href: '#/jobs?mesh_id=' + j.mesh_id, text: BV.meshLabel(mesh) }),
                  ' · created ' + (j.created || ''));
+    if (j.batch_id)
+      head.appendChild(h('span', {}, ' · batch ',
+                         h('a#job-batch', { href: '#/compare?batch=' + j.batch_id, text: j.batch_id })));
     main.appendChild(head);
 
     var prog = h('progress#job-progress', { max: 1, value: 0, 'aria-labelledby': 'job-progress-label' });

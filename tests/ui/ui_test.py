@@ -430,6 +430,37 @@ def flow_main(d, dl):
     check("status filter changes the URL and the list", got, d.current_url)
     logs(d, "jobs list")
 
+    # 7b. a batch opened directly in the compare view: every number as GET .../table
+    b = api_post(URL, "/v1/batches", {"mesh_ids": [mesh], "params": {
+        "seed": 5, "termination": {"max_iterations": 30}, "render": {"width": 32, "height": 24}}})
+    bid, bjob = b["id"], b["jobs"][0]
+    wait_done(URL, bjob)
+    goto(d, URL, "#/compare")
+    link = wait(lambda: d.find_elements(By.CSS_SELECTOR, "#batch-list a[data-batch='%s']" % bid), 15)
+    if link:
+        link[0].click()
+    got = wait(lambda: "batch=" + bid in d.current_url and
+               len(d.find_elements(By.CSS_SELECTOR, "#compare-table tbody tr")) == 1, 15)
+    table = api(URL, "/v1/batches/%s/table" % bid)[1]
+    mism, checked = [], 0
+    for tr in d.find_elements(By.CSS_SELECTOR, "#compare-table tbody tr"):
+        row = [r for r in table["rows"] if r["job_id"] == tr.get_attribute("data-job")]
+        for td in tr.find_elements(By.CSS_SELECTOR, "td[data-value]"):
+            key = td.get_attribute("data-key")
+            want = row[0][key] if row else None
+            val = td.get_attribute("data-value")
+            checked += 1
+            if want is None and val != "" or want is not None and float(val) != want:
+                mism.append("%s: data %s, table %r" % (key, val, want))
+    check("compare view opens a batch from the picker: %d numbers equal GET /v1/batches/{id}/table"
+          % checked, got and checked >= 12 and not mism, "; ".join(mism) or d.current_url)
+    goto(d, URL, "#/jobs/" + bjob)
+    got = wait(lambda: d.find_elements(By.CSS_SELECTOR, "#job-batch"), 15)
+    check("a batch's job links to its batch", got and
+          d.find_element(By.ID, "job-batch").get_attribute("href").endswith("#/compare?batch=" + bid))
+    shot(d, "compare-batch")
+    logs(d, "compare batch")
+
     # 8. not found
     goto(d, URL, "#/jobs/j_aaaaaaaaaaaaaaaaaaaa")
     check("unknown job id: not-found view", wait(lambda: "no job" in text(d, ".notfound"), 10))

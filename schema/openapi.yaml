@@ -742,14 +742,34 @@ paths:
         at most once (duplicate_mesh names `mesh_ids[i]`), 1 to `limits.max_batch_jobs`
         (`--max-batch-jobs`, default 1000) meshes. One transaction: every job of the batch is
         queued, or none. The queue serves batches and single jobs round-robin (fair share,
-        server/README.md). Meshes are uploaded first with POST /v1/meshes.
+        server/README.md). The meshes are uploaded first with POST /v1/meshes, or come in the
+        same request as multipart/form-data: one `mesh` part per mesh (stored as by POST
+        /v1/meshes, deduplicated, even when the batch is then refused; their ids become
+        mesh_ids in part order, so `mesh_ids[i]` in an error is the i-th part; `?format=`
+        applies to every part) and an optional `batch` part holding the rest of the body
+        (`{"params", "overrides", "skip_done"}`, overrides keyed by mesh id or by the part's
+        file name): `curl -F mesh=@a.obj -F mesh=@b.ply -F 'batch={"params":{...}}' .../v1/batches`.
       parameters:
         - {$ref: "#/components/parameters/idempotency_key"}
+        - name: format
+          in: query
+          description: multipart only - the format of every mesh part
+          schema: {enum: [obj, ply, stl, off, auto]}
       requestBody:
         required: true
         content:
           application/json:
             schema: {$ref: "./batch_request.schema.json"}
+          multipart/form-data:
+            schema:
+              type: object
+              required: [mesh]
+              properties:
+                mesh: {type: array, items: {type: string, format: binary}}
+                batch:
+                  allOf:
+                    - {$ref: "./batch_request.schema.json"}
+                    - {not: {required: [mesh_ids]}}
       responses:
         "202":
           description: queued (Location /v1/batches/{id}), with the member job ids in `jobs`; or the first batch of a replayed Idempotency-Key
@@ -767,12 +787,12 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "413":
-          description: body over --max-json-bytes
+          description: body over --max-json-bytes (multipart - --max-upload-bytes), or a mesh part over --max-triangles
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
         "415":
-          description: not application/json (multipart batches are not taken; upload the meshes first)
+          description: neither JSON nor multipart, or a mesh part of an unknown format (unsupported_format)
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
@@ -782,7 +802,9 @@ paths:
             (duplicate_mesh, `mesh_ids[i]`), an unknown mesh (mesh_not_found, `mesh_ids[i]`,
             the message names the id), an override for a mesh not in mesh_ids (unknown_mesh),
             bad parameters (the job checks: `params.*`, `overrides.<m>.*`), an Idempotency-Key
-            used for another request (idempotency_key_reused)
+            used for another request (idempotency_key_reused); multipart: no mesh part
+            (missing_part), an invalid mesh part (invalid_mesh, field `mesh[i]`), mesh_ids in
+            the batch part (unknown_field)
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}

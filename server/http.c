@@ -332,6 +332,43 @@ static void upload_state_error(req_t *r, int st, const char *field)
                   strerror(r->up.err));
 }
 
+/* A further `mesh` part of a batch: a new upload (at most --max-batch-jobs in all). */
+static enum MHD_Result batch_part(req_t *r, const char *filename, const char *content_type,
+                                  const char *data, size_t size)
+{
+    if ((uint64_t)r->nmore + 1 >= r->s->lim.max_batch_jobs) {
+        set_error(r, 422, "too_many_meshes", "mesh",
+                  "more than %u mesh parts; a batch holds at most %u (--max-batch-jobs)",
+                  r->s->lim.max_batch_jobs, r->s->lim.max_batch_jobs);
+        return MHD_NO;
+    }
+    if (r->nmore == r->more_cap) {
+        int cap = r->more_cap ? 2 * r->more_cap : 8;
+        upload_t *p = realloc(r->more_ups, (size_t)cap * sizeof *p);
+        if (!p) {
+            set_error(r, 500, "internal", NULL, "out of memory");
+            return MHD_NO;
+        }
+        r->more_ups = p;
+        r->more_cap = cap;
+    }
+    upload_t *u = &r->more_ups[r->nmore++];
+    upload_init(u, r->up.cap);
+    u->fd = -1;
+    if (filename) {
+        snprintf(u->filename, sizeof u->filename, "%s", filename);
+        util_utf8_clean(u->filename);
+    }
+    if (content_type)
+        snprintf(u->ctype, sizeof u->ctype, "%s", content_type);
+    int st = upload_write(u, r->s->tmp_dir, data, size);
+    if (st != UP_OK) {
+        upload_state_error(r, st, "mesh");
+        return MHD_NO;
+    }
+    return MHD_YES;
+}
+
 static enum MHD_Result post_iter(void *cls, enum MHD_ValueKind kind, const char *key,
                                  const char *filename, const char *content_type,
                                  const char *transfer_encoding, const char *data, uint64_t off,
@@ -341,6 +378,17 @@ static enum MHD_Result post_iter(void *cls, enum MHD_ValueKind kind, const char 
     req_t *r = cls;
     if (r->err_status)
         return MHD_NO;
+    if (!strcmp(key, "mesh") && r->route->body == BODY_BATCH && off == 0 && r->have_mesh)
+        return batch_part(r, filename, content_type, data, size);
+    if (!strcmp(key, "mesh") && r->route->body == BODY_BATCH && off > 0 && r->nmore) {
+        upload_t *u = &r->more_ups[r->nmore - 1];
+        int st = upload_write(u, r->s->tmp_dir, data, size);
+        if (st != UP_OK) {
+            upload_state_error(r, st, "mesh");
+            return MHD_NO;
+        }
+        return MHD_YES;
+    }
     if (!strcmp(key, "mesh")) {
         if (off == 0 && r->have_mesh && r->up.bytes > 0) {
             set_error(r, 422, "invalid_multipart", "mesh",
@@ -363,7 +411,8 @@ static enum MHD_Result post_iter(void *cls, enum MHD_ValueKind kind, const char 
         }
         return MHD_YES;
     }
-    if (!strcmp(key, "params") && r->route->body == BODY_JSON) {
+    if ((!strcmp(key, "params") && r->route->body == BODY_JSON) ||
+        (!strcmp(key, "batch") && r->route->body == BODY_BATCH)) {
         if (off == 0 && r->have_params && r->json.len > 0) {
             set_error(r, 422, "invalid_multipart", "params",
                       "more than one params part");
@@ -381,7 +430,9 @@ static enum MHD_Result post_iter(void *cls, enum MHD_ValueKind kind, const char 
     }
     set_error(r, 422, "invalid_multipart", key,
               "unknown multipart part '%.64s' (expected %s)", key,
-              r->route->body == BODY_JSON ? "mesh and params" : "mesh");
+              r->route->body == BODY_JSON    ? "mesh and params"
+              : r->route->body == BODY_BATCH ? "mesh (one or more) and batch"
+                                             : "mesh");
     return MHD_NO;
 }
 
@@ -437,7 +488,7 @@ static void body_begin(req_t *r)
             return;
         }
         cap = L->max_upload_bytes; /* the whole body: mesh part, params part, boundaries */
-    } else if (r->route->body == BODY_JSON) {
+    } else if (r->route->body == BODY_JSON || r->route->body == BODY_BATCH) {
         const char *ct = http_header(r, "Content-Type");
         if (strcmp(mt, "application/json") || !json_charset_ok(ct)) {
             set_error(r, 415, "unsupported_media_type", NULL,
@@ -737,6 +788,9 @@ static void completed(void *cls, struct MHD_Connection *c, void **req_cls,
     if (r->pp)
         MHD_destroy_post_processor(r->pp);
     upload_discard(&r->up);
+    for (int k = 0; k < r->nmore; k++)
+        upload_discard(&r->more_ups[k]);
+    free(r->more_ups);
     metrics_request(r->route_index, r->status, ms * 1e-3);
     if (!r->begun && !s->cfg.quiet) /* libmicrohttpd refused it (its own HTML answer) */
         util_log("- %.200s (refused by libmicrohttpd before the handler) %.1fms",

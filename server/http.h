@@ -21,7 +21,8 @@ typedef struct req req_t;
 enum {
     BODY_NONE = 0,
     BODY_JSON, /* JSON parameters, or multipart with `mesh` and `params` parts */
-    BODY_MESH  /* a mesh: raw body, or multipart with a `mesh` part */
+    BODY_MESH, /* a mesh: raw body, or multipart with a `mesh` part */
+    BODY_BATCH /* JSON, or multipart with `mesh` parts (several) and a `batch` part */
 };
 
 /* How the body actually arrived. */
@@ -61,6 +62,9 @@ struct req {
     /* Mesh body or the `mesh` part. */
     upload_t up;
     int have_mesh;
+    /* BODY_BATCH multipart: the second and later `mesh` parts (the first is up). */
+    upload_t *more_ups;
+    int nmore, more_cap;
     struct MHD_PostProcessor *pp;
     /* An error found while reading the body, answered at its end. */
     unsigned err_status;

@@ -24,7 +24,7 @@ const route_t srv_routes[] = {
     {"GET", "/v1/jobs/{id}/image.png", "", BODY_NONE, h_job_image},
     {"GET", "/v1/jobs/{id}/heatmap.png", "", BODY_NONE, h_job_heatmap},
     {"GET", "/v1/jobs/{id}/events", "", BODY_NONE, h_job_events},
-    {"POST", "/v1/batches", "", BODY_JSON, h_batch_submit},
+    {"POST", "/v1/batches", "format", BODY_BATCH, h_batch_submit},
     {"GET", "/v1/batches", "limit,after", BODY_NONE, h_batch_list},
     {"GET", "/v1/batches/{id}", "", BODY_NONE, h_batch_get},
     {"DELETE", "/v1/batches/{id}", "", BODY_NONE, h_batch_cancel},

@@ -7,6 +7,7 @@
 #include "batch_params.h"
 #include "batchstore.h"
 #include "job_params.h"
+#include "json_util.h"
 #include "meshstore.h"
 #include "routes.h"
 #include "running.h"
@@ -112,21 +113,93 @@ static void send_bp_error(req_t *r, const jp_error *e)
     http_error_extra(r, e->status, e->code, e->field[0] ? e->field : NULL, extra, e->msg);
 }
 
+/* Multipart: stores mesh part k (as POST /v1/meshes does) and adds its id to
+ * ids; an override keyed by the part's file name is re-keyed by its id. 0,
+ * or -1 after answering. */
+static int store_part(req_t *r, upload_t *u, int k, cJSON *ids, cJSON *ov)
+{
+    mesh_info mi;
+    store_err se;
+    int existed;
+    char f[32];
+    snprintf(f, sizeof f, "mesh[%d]", k);
+    if (meshstore_stage(r->s, u, http_query(r, "format"), &mi, &se) ||
+        r->s->st->mesh_put(r->s, u, &mi, &existed, &se)) {
+        char msg[sizeof se.msg];
+        snprintf(msg, sizeof msg, "part %d '%.80s': %.280s", k, u->filename, se.msg);
+        memcpy(se.msg, msg, sizeof msg);
+        if (se.status < 500)
+            snprintf(se.field, sizeof se.field, "%s", f);
+        route_store_err(r, &se);
+        return -1;
+    }
+    if (!existed)
+        util_log("mesh %s stored: %s, %u triangles (batch part %d)", mi.id, mi.format,
+                 mi.triangles, k);
+    cJSON_AddItemToArray(ids, cJSON_CreateString(mi.id));
+    cJSON *o = ov && u->filename[0] ? cJSON_DetachItemFromObjectCaseSensitive(ov, u->filename)
+                                    : NULL;
+    if (o)
+        cJSON_AddItemToObject(ov, mi.id, o);
+    return 0;
+}
+
+/* Multipart: the meshes stored, the `batch` part with mesh_ids added, as
+ * JSON text (malloc'd); NULL after answering. */
+static char *multipart_body(req_t *r)
+{
+    if (!r->have_mesh) {
+        http_error(r, 422, "missing_part", "mesh",
+                   "a multipart batch needs 'mesh' parts (and optionally a 'batch' part)");
+        return NULL;
+    }
+    size_t pos;
+    int line, col;
+    cJSON *root = r->have_params ? json_parse(membuf_text(&r->json), r->json.len, &pos, &line,
+                                              &col)
+                                 : cJSON_CreateObject();
+    if (!root || !cJSON_IsObject(root)) {
+        cJSON_Delete(root);
+        http_error(r, root ? 422 : 400, root ? "invalid_type" : "invalid_json", "batch",
+                   "the 'batch' part must be a JSON object: {\"params\", \"overrides\", "
+                   "\"skip_done\"}");
+        return NULL;
+    }
+    if (cJSON_GetObjectItemCaseSensitive(root, "mesh_ids")) {
+        cJSON_Delete(root);
+        http_error(r, 422, "unknown_field", "mesh_ids",
+                   "'mesh_ids' is not allowed in a multipart batch: the mesh parts are the meshes");
+        return NULL;
+    }
+    cJSON *ids = cJSON_AddArrayToObject(root, "mesh_ids");
+    cJSON *ov = cJSON_GetObjectItemCaseSensitive(root, "overrides");
+    if (!cJSON_IsObject(ov))
+        ov = NULL;
+    int rc = ids ? store_part(r, &r->up, 0, ids, ov) : -1;
+    for (int k = 0; rc == 0 && k < r->nmore; k++)
+        rc = store_part(r, &r->more_ups[k], k + 1, ids, ov);
+    char *text = rc ? NULL : cJSON_PrintUnformatted(root);
+    cJSON_Delete(root);
+    if (!rc && !text)
+        http_error(r, 500, "internal", NULL, "out of memory");
+    return text;
+}
+
 void h_batch_submit(req_t *r)
 {
     srv_t *s = r->s;
-    if (r->in == IN_MULTIPART) {
-        http_error(r, 415, "unsupported_media_type", NULL,
-                   "POST /v1/batches takes application/json: upload the meshes with "
-                   "POST /v1/meshes, then send their mesh_ids");
-        return;
-    }
     const char *key;
     if (route_idem_key(r, &key))
         return;
+    char *mp = NULL;
+    if (r->in == IN_MULTIPART && (route_store(r) || !(mp = multipart_body(r))))
+        return;
     bp_result bp;
     jp_error je;
-    if (bp_parse(membuf_text(&r->json), r->json.len, &s->lim, &bp, &je)) {
+    int bad = mp ? bp_parse(mp, strlen(mp), &s->lim, &bp, &je)
+                 : bp_parse(membuf_text(&r->json), r->json.len, &s->lim, &bp, &je);
+    free(mp);
+    if (bad) {
         send_bp_error(r, &je);
         return;
     }

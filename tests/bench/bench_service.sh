@@ -18,7 +18,12 @@
 #     seed) through `bvhopt run` and through the daemon (POST -> seen done,
 #     polling every 20 ms; workers at --worker-nice 0 like the CLI), alternating,
 #     median of SERVICE_RUNS runs each; also the optimizer's own seconds of
-#     both (the rest of the daemon's time is storing history and results).
+#     both (the rest of the daemon's time is storing history and results);
+#  5. batches: the time of POST /v1/batches with SERVICE_BATCH_JOBS (1,000)
+#     meshes (median of 3 batches, each into a queue already holding the
+#     previous ones), then wrk on GET /v1/batches/{id} of the first batch
+#     (p50 / p99) while its jobs run on both workers; the claim time p99
+#     (bvhoptd_claim_seconds_p99, the fair-share claim over every queued job).
 #
 # Writes tests/bench/out/service.md (and service.txt, the raw lines). Timing
 # figures depend on the machine and its load (2 shared cores here); they are
@@ -196,6 +201,24 @@ elif cmd == "busy":  # two long jobs on the given mesh; waits until both run
         if F.request(port, "GET", "/healthz").json()["workers_busy"] == 2: break
         time.sleep(0.05)
     print(" ".join(ids))
+elif cmd == "batchmeshes":  # N distinct small meshes; prints their ids, one line
+    n = int(sys.argv[4]); ids = []
+    for k in range(n):
+        st, mid = upload("batch-%d" % k, 100)
+        if st not in (200, 201): sys.exit("upload %d: HTTP %s" % (k, st))
+        ids.append(mid)
+    print(" ".join(ids))
+elif cmd == "batches":  # 3 batches of the given meshes; prints the times and the ids
+    ids = open(sys.argv[4]).read().split(); times = []; bids = []
+    body = json.dumps({"mesh_ids": ids, "params": {"termination": {"max_iterations": 20}}}).encode()
+    for k in range(3):
+        t0 = time.monotonic()
+        r = F.request(port, "POST", "/v1/batches", body, J, timeout=120)
+        times.append(time.monotonic() - t0)
+        if r.status != 202: sys.exit("batch %d: HTTP %s %s" % (k, r.status, r.body[:200]))
+        bids.append(r.json()["id"])
+    print("BATCH jobs=%d submit_s=%.3f submit_all=%s ids=%s" % (
+        len(ids), sorted(times)[1], ",".join("%.3f" % x for x in times), ",".join(bids)))
 elif cmd == "overhead":  # alternating CLI / daemon runs of the same job
     cli, scene, runs, iters = sys.argv[4], sys.argv[5], int(sys.argv[6]), int(sys.argv[7])
     r = F.request(port, "POST", "/v1/meshes", open(scene, "rb").read(), {"Content-Type": "model/obj"})
@@ -297,6 +320,21 @@ OV=$(svc overhead "$PORT" "$CLI" "$SCENE" "$RUNS" "$ITERS")
 echo "overhead $OV" >> "$RAW"
 stop_daemon
 
+# ---------- 5. batches ----------
+BJOBS=${SERVICE_BATCH_JOBS:-1000}
+log "batches: POST /v1/batches with $BJOBS meshes (3 times), GET /v1/batches/{id} p99 while it runs"
+daemon batch --workers 2 --max-queue $((3 * BJOBS)) --max-batch-jobs "$BJOBS"
+svc batchmeshes "$PORT" "$BJOBS" > "$W/batch.ids"
+BL=$(svc batches "$PORT" "$W/batch.ids")
+B1=$(field "$BL" ids | cut -d, -f1)
+[ -n "$B1" ] || { log "the batches were not submitted: $BL"; exit 1; }
+WB=$(wrk_mix "$DUR" 4 "/v1/batches/$B1")
+BSTATE=$(curl -s "$U/v1/batches/$B1" | sed -n 's/.*"counts":\({[^}]*}\).*/\1/p')
+CLAIM99=$(curl -s "$U/metrics" | sed -n 's/^bvhoptd_claim_seconds_p99 //p')
+echo "batch $BL" >> "$RAW"
+echo "batch_status $WB counts=$BSTATE claim_p99_s=$CLAIM99" >> "$RAW"
+stop_daemon
+
 # ---------- report ----------
 ms() { echo "$1" | tr ' ' '\n' | sed -n "s/^$2=//p"; }
 bad_status() { # statuses other than 2xx / 429 / 503 in a status=... list
@@ -323,6 +361,9 @@ LGBAD=$(echo "$LOADGEN" | tr ' ' '\n' | grep -vE ':(200|201|202|429|503)=' | tr 
     echo "| memory: after another $MEM_JOBS jobs + $N2 requests | $R2 kB (round 2 growth $((R2 - R1)) kB) |"
     echo "| all workers busy: GET /v1/jobs/{id} of a running job | $(ms "$WJ" rps) req/s, p50 $(ms "$WJ" p50_ms) ms, p99 $(ms "$WJ" p99_ms) ms |"
     echo "| all workers busy: GET /healthz | $(ms "$WH" rps) req/s, p50 $(ms "$WH" p50_ms) ms, p99 $(ms "$WH" p99_ms) ms |"
+    echo "| batches: POST /v1/batches with $(ms "$BL" jobs) meshes (median of 3; into a queue of 0, 1 and 2 such batches) | $(ms "$BL" submit_s) s (all: $(ms "$BL" submit_all)) |"
+    echo "| batches: GET /v1/batches/{id} of the first batch while its jobs run, 4 connections, ${DUR} s | $(ms "$WB" rps) req/s, p50 $(ms "$WB" p50_ms) ms, p99 $(ms "$WB" p99_ms) ms; statuses $(ms "$WB" status); counts at the end $BSTATE |"
+    echo "| batches: claim transaction p99 with up to $((3 * BJOBS)) queued (fair share) | $CLAIM99 s |"
     echo "| overhead: \`bvhopt run\` vs daemon, sphere 100k, $ITERS iterations, seed 1 (median of $(ms "$OV" runs)) | CLI $(ms "$OV" cli_s) s (process start to exit), daemon $(ms "$OV" daemon_s) s (POST to seen done, polled every 20 ms; the job itself $(ms "$OV" daemon_job_s) s): +$(ms "$OV" overhead_s) s ($(ms "$OV" overhead_pct) %); optimizer alone $(ms "$OV" cli_opt_s) s vs $(ms "$OV" daemon_opt_s) s; same final cost: $(ms "$OV" same_cost) |"
     echo
     echo "Memory bounds (what round 1 may fill): SQLite page cache up to 2 MiB per connection"

@@ -6,8 +6,9 @@
 # share with one worker (a single job submitted after a 20-job batch starts
 # before the batch's 3rd job, judged from the jobs' start times); cancelling
 # a running batch (queued jobs cancelled, the running one stopped, done ones
-# kept); queued per batch in /metrics; skip_done; listing with cursors.
-echo "CASES 42" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
+# kept); queued per batch in /metrics; skip_done; listing with cursors;
+# multipart batches (several mesh parts and a batch part).
+echo "CASES 46" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 . "$(dirname "$0")/lib.sh"
 [ -n "${BVHOPT_TEST_DB:-}" ] && . "$(dirname "$0")/pglib.sh"
 need_tools server_batches
@@ -120,6 +121,20 @@ print(n)
 PYEOF
 ); then pass "batches_table_equals_jobs ($out numbers)"; else fail batches_table_equals_jobs "$out"; fi
 
+# multipart: the meshes and the batch in one request (overrides keyed by file name)
+req POST /v1/batches -F "mesh=@$T/s3.obj" -F "mesh=@$T/s4.obj" \
+    -F 'batch={"params":{"termination":{"max_iterations":5}},"overrides":{"s4.obj":{"seed":11}}}'
+expect batches_multipart 202 batch.schema.json
+BMP=$(jget 'd["id"]')
+MPJ=$(jget 'd["jobs"][1]')
+[ "$(jget 'len(d["jobs"])')" = 2 ] && pass batches_multipart_two_jobs || fail batches_multipart_two_jobs "$(head -c 300 "$T/body")"
+req GET "/v1/jobs/$MPJ"
+[ "$(jget 'd["params"]["seed"]')" = 11 ] && [ "$(jget 'd["mesh_id"]')" = "$(echo $IDS | cut -d' ' -f2)" ] &&
+    pass batches_multipart_override_by_name || fail batches_multipart_override_by_name "$(head -c 300 "$T/body")"
+printf 'v 0 0 0\nv 1 0 0\nv 0 nan 0\nf 1 2 3\n' > "$T/bad.obj"
+req POST /v1/batches -F "mesh=@$T/s3.obj" -F "mesh=@$T/bad.obj"
+expect batches_multipart_bad_part 422 error.schema.json invalid_mesh 'mesh[1]'
+
 # --- 2. POST /v1/jobs with an Idempotency-Key -----------------------------------
 M1=$(echo $IDS | cut -d' ' -f1)
 JB="{\"mesh_id\":\"$M1\",\"termination\":{\"max_iterations\":5}}"
@@ -226,10 +241,10 @@ sys.exit(0 if [x == y for x, y in zip(a, b)] == [True, False, True, True, True] 
 wait_batch "$B3" 60 && [ "$BSTATUS" = done ] && pass batches_skip_done_done || fail batches_skip_done_done "$BSTATUS"
 req GET '/v1/batches?limit=2'
 expect batches_list 200 batch_list.schema.json
-[ "$(jget '[b["id"] for b in d["batches"]]')" = "[\"$B1\", \"$B2\"]" ] && [ "$(jget 'd["next"]')" = "$B2" ] &&
+[ "$(jget '[b["id"] for b in d["batches"]]')" = "[\"$B1\", \"$BMP\"]" ] && [ "$(jget 'd["next"]')" = "$BMP" ] &&
     pass batches_list_cursor || fail batches_list_cursor "$(head -c 300 "$T/body")"
-req GET "/v1/batches?after=$B2"
-[ "$(jget '[b["id"] for b in d["batches"]]')" = "[\"$B3\"]" ] && [ "$(jget 'd["next"]')" = null ] &&
+req GET "/v1/batches?after=$BMP"
+[ "$(jget '[b["id"] for b in d["batches"]]')" = "[\"$B2\", \"$B3\"]" ] && [ "$(jget 'd["next"]')" = null ] &&
     pass batches_list_last || fail batches_list_last "$(head -c 300 "$T/body")"
 req GET /v1/batches/b_aaaaaaaaaaaaaaaaaaaa
 expect batches_get_unknown 404 error.schema.json not_found

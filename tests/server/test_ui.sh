@@ -4,7 +4,7 @@
 # one without a token (and a small upload cap, for the oversized-file case),
 # one with --token. The mesh is ../shared/scenes/bunny.obj when present, else
 # a generated sphere. Screenshots go to tests/ui/out/.
-echo "CASES 74" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
+echo "CASES 77" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 . "$(dirname "$0")/lib.sh"
 need_tools ui
 for t in chromium chromedriver; do

@@ -58,7 +58,8 @@ int rbatch_submit(remote *r, const cJSON *body, cJSON **batch)
     for (int attempt = 1; attempt <= 3; attempt++) {
         rc = hc_request(&r->http, "POST", "/v1/batches", "application/json", text, strlen(text),
                         &resp);
-        int again = (rc && resp.status == 0) || resp.status == 503;
+        /* no answer at all (429 and 503 are retried inside hc_request) */
+        int again = rc && resp.status == 0 && strcmp(resp.err, "aborted");
         if (!again || attempt == 3)
             break;
         hc_resp_free(&resp);

@@ -14,8 +14,8 @@
 int rbatch_id_ok(const char *id);
 
 /* POST /v1/batches with body under a fresh random Idempotency-Key; a request
- * that got no answer (network) or 503 is sent again with the same key, up to
- * 3 times. *batch is the server's batch object (caller deletes). 0 or the
+ * that got no answer (network) is sent again with the same key, up to 3
+ * times (429 / 503 are retried by hc_request, --retries). *batch is the server's batch object (caller deletes). 0 or the
  * exit status after a message. */
 int rbatch_submit(remote *r, const cJSON *body, cJSON **batch);
 

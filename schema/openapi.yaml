@@ -808,6 +808,8 @@ paths:
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
         "429":
           description: the batch's new jobs do not fit under --max-queue (queue_full; nothing queued); retry after Retry-After seconds
           headers:
@@ -825,6 +827,7 @@ paths:
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
         "507":
           description: the database's disk is full (insufficient_storage); nothing was stored
           content:
@@ -841,11 +844,16 @@ paths:
           content:
             application/json:
               schema: {$ref: "./batch_list.schema.json"}
-        "400": {$ref: "#/components/responses/Error"}
+        "400": {$ref: "#/components/responses/BadRequest"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
-        "500": {$ref: "#/components/responses/Error"}
-        "503": {$ref: "#/components/responses/Error"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
   /v1/batches/{id}:
     parameters:
       - {$ref: "#/components/parameters/id"}
@@ -857,12 +865,17 @@ paths:
           content:
             application/json:
               schema: {$ref: "./batch.schema.json"}
-        "400": {$ref: "#/components/responses/Error"}
+        "400": {$ref: "#/components/responses/BadRequest"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
-        "500": {$ref: "#/components/responses/Error"}
-        "503": {$ref: "#/components/responses/Error"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
     delete:
       summary: cancel what has not finished
       description: |
@@ -880,17 +893,22 @@ paths:
           content:
             application/json:
               schema: {$ref: "./batch.schema.json"}
-        "400": {$ref: "#/components/responses/Error"}
+        "400": {$ref: "#/components/responses/BadRequest"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
         "409":
           description: every member is already final (batch_finished)
           content:
             application/json:
               schema: {$ref: "./error.schema.json"}
-        "500": {$ref: "#/components/responses/Error"}
-        "503": {$ref: "#/components/responses/Error"}
+        "500": {$ref: "#/components/responses/Internal"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
   /v1/batches/{id}/table:
     parameters:
       - {$ref: "#/components/parameters/id"}
@@ -908,12 +926,17 @@ paths:
               schema: {$ref: "./batch_table.schema.json"}
             text/csv:
               schema: {type: string}
-        "400": {$ref: "#/components/responses/Error"}
+        "400": {$ref: "#/components/responses/BadRequest"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
-        "500": {$ref: "#/components/responses/Error"}
-        "503": {$ref: "#/components/responses/Error"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
   /v1/schema/{id}:
     parameters:
       - name: id

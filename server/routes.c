@@ -67,6 +67,18 @@ void route_db_error(req_t *r)
     }
 }
 
+void send_jp_error(req_t *r, const jp_error *e)
+{
+    cJSON *extra = NULL;
+    if (e->position >= 0) {
+        extra = cJSON_CreateObject();
+        cJSON_AddNumberToObject(extra, "position", (double)e->position);
+        cJSON_AddNumberToObject(extra, "line", e->line);
+        cJSON_AddNumberToObject(extra, "column", e->col);
+    }
+    http_error_extra(r, e->status, e->code, e->field[0] ? e->field : NULL, extra, e->msg);
+}
+
 void route_store_err(req_t *r, const store_err *e)
 {
     if (e->status == 429 || e->status == 503)

@@ -5,6 +5,7 @@
 #include <stdint.h>
 
 #include "http.h"
+#include "job_params.h"
 #include "store.h"
 
 /* routes_misc.c */
@@ -72,6 +73,10 @@ int route_u64(req_t *r, const char *key, uint64_t def, uint64_t *out);
 /* Answers the store's last failure (store_ops.take_failure): 507 full, 503 +
  * Retry-After busy or unreachable, 500 storage (read-only, I/O error), else 500. */
 void route_db_error(req_t *r);
+
+/* Answers a job-parameter error (job_params.h, batch_params.h): its status,
+ * code and field, and the position of malformed JSON. */
+void send_jp_error(req_t *r, const jp_error *e);
 
 /* Answers a store_err (upload and submission failures). */
 void route_store_err(req_t *r, const store_err *e);

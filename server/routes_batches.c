@@ -76,41 +76,56 @@ static int batch_exists(req_t *r, batch_row *b)
     return rc == 1;
 }
 
-static void send_batch(req_t *r, const char *id, unsigned status, int created, int replayed)
+/* The batch object as an answer (with Location when created, and the
+ * replay header); NULL after answering the error. *final: every member is
+ * final. */
+static struct MHD_Response *batch_response(req_t *r, const char *id, int created, int replayed,
+                                           int *final)
 {
     batch_row b;
     int rc = r->s->st->batch_get(r->s, id, &b);
     if (rc != 1) {
         route_db_error(r);
-        return;
+        return NULL;
     }
     cJSON *o = batch_full(r, &b);
-    if (o && status == 0)
-        status = batch_final(&b) ? 200 : 202;
+    *final = batch_final(&b);
     batch_row_free(&b);
     if (!o)
-        return;
+        return NULL;
     struct MHD_Response *resp = http_json_response(o);
-    if (resp && created) {
+    if (!resp) {
+        http_error(r, 500, "internal", NULL, "out of memory");
+        return NULL;
+    }
+    if (created) {
         char loc[64];
         snprintf(loc, sizeof loc, "/v1/batches/%s", id);
         MHD_add_response_header(resp, "Location", loc);
     }
-    if (resp && replayed)
+    if (replayed)
         MHD_add_response_header(resp, "Idempotent-Replayed", "true");
-    http_send(r, status, resp);
+    return resp;
 }
 
-static void send_bp_error(req_t *r, const jp_error *e)
+/* POST: 202 (also for a replayed Idempotency-Key). */
+static void send_batch_created(req_t *r, const char *id, int replayed)
 {
-    cJSON *extra = NULL;
-    if (e->position >= 0) {
-        extra = cJSON_CreateObject();
-        cJSON_AddNumberToObject(extra, "position", (double)e->position);
-        cJSON_AddNumberToObject(extra, "line", e->line);
-        cJSON_AddNumberToObject(extra, "column", e->col);
-    }
-    http_error_extra(r, e->status, e->code, e->field[0] ? e->field : NULL, extra, e->msg);
+    int final;
+    struct MHD_Response *resp = batch_response(r, id, 1, replayed, &final);
+    if (resp)
+        http_send(r, 202, resp);
+}
+
+/* DELETE: 200 once every member is final, 202 while some still stop. */
+static void send_batch_state(req_t *r, const char *id)
+{
+    int final;
+    struct MHD_Response *resp = batch_response(r, id, 0, 0, &final);
+    if (resp && final)
+        http_send(r, 200, resp);
+    else if (resp)
+        http_send(r, 202, resp);
 }
 
 /* Multipart: stores mesh part k (as POST /v1/meshes does) and adds its id to
@@ -200,7 +215,7 @@ void h_batch_submit(req_t *r)
                  : bp_parse(membuf_text(&r->json), r->json.len, &s->lim, &bp, &je);
     free(mp);
     if (bad) {
-        send_bp_error(r, &je);
+        send_jp_error(r, &je);
         return;
     }
     if (route_store(r)) {
@@ -238,7 +253,7 @@ void h_batch_submit(req_t *r)
         util_log("batch %s queued (%zu meshes)", id, n);
         worker_notify(s);
     }
-    send_batch(r, id, 202, 1, replayed);
+    send_batch_created(r, id, replayed);
 }
 
 typedef struct list_ctx {
@@ -345,7 +360,7 @@ void h_batch_cancel(req_t *r)
         }
         free(sc.ids);
     }
-    send_batch(r, id, 0, 0, 0);
+    send_batch_state(r, id);
 }
 
 /* ---- the table ---- */

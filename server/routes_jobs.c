@@ -18,18 +18,6 @@
 /* How long DELETE waits for a running job to stop before answering 202. */
 #define CANCEL_WAIT_S 2.0
 
-static void send_jp_error(req_t *r, const jp_error *e)
-{
-    cJSON *extra = NULL;
-    if (e->position >= 0) {
-        extra = cJSON_CreateObject();
-        cJSON_AddNumberToObject(extra, "position", (double)e->position);
-        cJSON_AddNumberToObject(extra, "line", e->line);
-        cJSON_AddNumberToObject(extra, "column", e->col);
-    }
-    http_error_extra(r, e->status, e->code, e->field[0] ? e->field : NULL, extra, e->msg);
-}
-
 /* status 0: 200 when the job is final, 202 while it still runs. */
 static void send_job(req_t *r, const char *id, unsigned status, int location, int replayed)
 {

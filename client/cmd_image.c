@@ -1,5 +1,8 @@
-/* cmd_image.c - `bvhopt image JOB -o out.png [--heatmap]`: the shaded image
- * (or the heat map) of a job's final render. */
+/* cmd_image.c - `bvhopt image JOB -o out.png [--heatmap | --heatmap-before]`:
+ * the shaded image of a job's final render, or its heat map after or before
+ * optimization. */
+#include <string.h>
+
 #include <stdio.h>
 
 #include "commands.h"
@@ -7,11 +10,13 @@
 
 static void image_usage(FILE *f)
 {
-    fprintf(f, "usage: bvhopt image JOB -o out.png [--heatmap]\n"
+    fprintf(f, "usage: bvhopt image JOB -o out.png [--heatmap | --heatmap-before]\n"
                "Downloads the shaded image of the job's final render (jobs submitted with\n"
-               "--render WxH).\n"
-               "  --heatmap          the nodes-visited heat map instead (submitted with\n"
-               "                     --keep-heatmap)\n");
+               "--render WxH; the image is the same for every tree).\n"
+               "  --heatmap          the nodes-visited heat map of the final tree instead\n"
+               "                     (submitted with --keep-heatmap)\n"
+               "  --heatmap-before   the heat map of the built tree, before optimization,\n"
+               "                     on the same colour scale\n");
     remote_usage(f);
 }
 
@@ -19,12 +24,18 @@ int cmd_image(int argc, char **argv)
 {
     remote_opts ro = {0};
     const char *id, *out = NULL;
-    int heat = 0;
+    int heat = 0, before = 0;
+    for (int i = 1; i < argc; i++) /* the same flag, for the other tree */
+        if (!strcmp(argv[i], "--heatmap-before")) {
+            before = 1;
+            argv[i] = "--heatmap";
+        }
     int ex = remote_fetch_args(argc, argv, "image", image_usage, &ro, &id, &out, NULL, "--heatmap",
                                &heat);
     if (ex)
         return ex < 0 ? 0 : ex;
     char path[96];
-    snprintf(path, sizeof path, "/v1/jobs/%s/%s.png", id, heat ? "heatmap" : "image");
+    snprintf(path, sizeof path, "/v1/jobs/%s/%s.png", id,
+             before ? "heatmap_before" : heat ? "heatmap" : "image");
     return remote_download("image", &ro, id, path, out);
 }

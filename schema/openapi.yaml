@@ -679,6 +679,28 @@ paths:
         "503": {$ref: "#/components/responses/Unavailable"}
         "505": {$ref: "#/components/responses/VersionNotSupported"}
         "507": {$ref: "#/components/responses/InsufficientStorage"}
+  /v1/jobs/{id}/heatmap_before.png:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    get:
+      summary: the same for the render of the built tree, before optimization, on one colour scale with the final map (the built tree's largest count tops both)
+      responses:
+        "200":
+          description: PNG
+          content:
+            image/png: {schema: {type: string, format: binary}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "409": {$ref: "#/components/responses/Error"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeadersTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+        "505": {$ref: "#/components/responses/VersionNotSupported"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
   /v1/jobs/{id}/events:
     parameters:
       - {$ref: "#/components/parameters/id"}

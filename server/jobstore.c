@@ -101,6 +101,8 @@ cJSON *jobstore_json(srv_t *s, const job_row *j)
         add_link(l, "image", j->id, "/image.png");
     if (j->heatmap_file)
         add_link(l, "heatmap", j->id, "/heatmap.png");
+    if (j->heatmap0_file)
+        add_link(l, "heatmap_before", j->id, "/heatmap_before.png");
     return o;
 }
 

@@ -23,6 +23,7 @@ const route_t srv_routes[] = {
     {"GET", "/v1/jobs/{id}/render", "", BODY_NONE, h_job_render},
     {"GET", "/v1/jobs/{id}/image.png", "", BODY_NONE, h_job_image},
     {"GET", "/v1/jobs/{id}/heatmap.png", "", BODY_NONE, h_job_heatmap},
+    {"GET", "/v1/jobs/{id}/heatmap_before.png", "", BODY_NONE, h_job_heatmap_before},
     {"GET", "/v1/jobs/{id}/events", "", BODY_NONE, h_job_events},
     {"POST", "/v1/batches", "format", BODY_BATCH, h_batch_submit},
     {"GET", "/v1/batches", "limit,after", BODY_NONE, h_batch_list},

@@ -41,6 +41,7 @@ void h_job_bvh(req_t *r);
 void h_job_render(req_t *r);
 void h_job_image(req_t *r);
 void h_job_heatmap(req_t *r);
+void h_job_heatmap_before(req_t *r);
 
 /* routes_events.c: Server-Sent Events of a job */
 void h_job_events(req_t *r);

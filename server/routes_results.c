@@ -1,7 +1,7 @@
 /* routes_results.c - a job's outputs: /history (streamed JSON or CSV),
  * /bvh (the stored binary BVH streamed as is, or turned into the JSON form
  * node by node while it streams: constant memory whatever the tree's size),
- * /render, /image.png, /heatmap.png. Blobs come from the store (store.h). */
+ * /render, /image.png, /heatmap.png, /heatmap_before.png. Blobs come from the store (store.h). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -438,3 +438,4 @@ static void send_png(req_t *r, int kind)
 
 void h_job_image(req_t *r) { send_png(r, RES_PNG); }
 void h_job_heatmap(req_t *r) { send_png(r, RES_HEAT); }
+void h_job_heatmap_before(req_t *r) { send_png(r, RES_HEAT0); }

@@ -14,6 +14,9 @@ static const char SQLITE_2[] =
 static const char SQLITE_3[] =
 #include "sqlite_003.inc"
     ;
+static const char SQLITE_4[] =
+#include "sqlite_004.inc"
+    ;
 static const char PG_1[] =
 #include "pg_001.inc"
     ;
@@ -23,8 +26,11 @@ static const char PG_2[] =
 static const char PG_3[] =
 #include "pg_003.inc"
     ;
+static const char PG_4[] =
+#include "pg_004.inc"
+    ;
 
-const char *const srv_migrations[] = {SQLITE_1, SQLITE_2, SQLITE_3};
+const char *const srv_migrations[] = {SQLITE_1, SQLITE_2, SQLITE_3, SQLITE_4};
 const int srv_nmigrations = (int)(sizeof srv_migrations / sizeof srv_migrations[0]);
-const char *const pg_migrations[] = {PG_1, PG_2, PG_3};
+const char *const pg_migrations[] = {PG_1, PG_2, PG_3, PG_4};
 const int pg_nmigrations = (int)(sizeof pg_migrations / sizeof pg_migrations[0]);

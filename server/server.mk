@@ -28,13 +28,16 @@ $(BUILD)/server/%.o: server/%.c | $(PUBLIC_INC)
 # each is compiled in as a C string.
 SCHEMA_INC := $(BUILD)/server/schema_sql.inc $(BUILD)/server/sqlite_002.inc \
               $(BUILD)/server/sqlite_003.inc $(BUILD)/server/pg_001.inc \
-              $(BUILD)/server/pg_002.inc $(BUILD)/server/pg_003.inc
+              $(BUILD)/server/pg_002.inc $(BUILD)/server/pg_003.inc \
+              $(BUILD)/server/sqlite_004.inc $(BUILD)/server/pg_004.inc
 $(BUILD)/server/schema_sql.inc: schema/schema.sql
 $(BUILD)/server/sqlite_002.inc: schema/migrations/002_leases.sql
 $(BUILD)/server/pg_001.inc: schema/pg/001_schema.sql
 $(BUILD)/server/pg_002.inc: schema/pg/002_leases.sql
 $(BUILD)/server/sqlite_003.inc: schema/migrations/003_batches.sql
 $(BUILD)/server/pg_003.inc: schema/pg/003_batches.sql
+$(BUILD)/server/sqlite_004.inc: schema/migrations/004_heatmap_before.sql
+$(BUILD)/server/pg_004.inc: schema/pg/004_heatmap_before.sql
 $(SCHEMA_INC):
 	@mkdir -p $(@D)
 	sed -e 's/\\/\\\\/g' -e 's/"/\\"/g' -e 's/^/"/' -e 's/$$/\\n"/' $< > $@

@@ -352,7 +352,7 @@ int sq_batch_members(db_conn *c, int64_t seq, member_fn fn, void *ctx)
     while (!stop && (rc = sqlite3_step(st)) == SQLITE_ROW) {
         job_row j;
         sq_job_row(st, &j);
-        const unsigned char *name = sqlite3_column_text(st, 23);
+        const unsigned char *name = sqlite3_column_text(st, SQ_JOB_NCOLS);
         stop = fn(ctx, &j, name ? (const char *)name : "");
         job_row_free(&j);
     }

@@ -56,6 +56,7 @@ static void row_from_stmt(sqlite3_stmt *st, job_row *j)
     j->attempts = sqlite3_column_int(st, 20);
     j->max_attempts = sqlite3_column_int(st, 21);
     copy_col(j->batch_id, sizeof j->batch_id, st, 22);
+    j->heatmap0_file = sqlite3_column_int(st, 23);
 }
 
 void sq_job_row(sqlite3_stmt *st, job_row *j) { row_from_stmt(st, j); }

@@ -51,7 +51,7 @@ static const char SQL_PROGRESS[] =
 static const char SQL_FINISH[] =
     "UPDATE jobs SET status = ?3, finished = ?4, result = ?5, error_code = ?6, "
     "error_message = ?7, bvh_file = ?8, image_file = ?9, heatmap_file = ?10, "
-    "lease_owner = NULL, lease_expires = NULL "
+    "heatmap0_file = ?11, lease_owner = NULL, lease_expires = NULL "
     "WHERE seq = ?1 AND attempts = ?2 AND status = 'running'";
 static const char SQL_CANCEL_QUEUED[] =
     "UPDATE jobs SET status = 'cancelled', finished = ?2, cancel_requested = 1, "
@@ -322,7 +322,7 @@ static void bind_text_or_null(sqlite3_stmt *st, int i, const char *v)
 }
 
 int sq_queue_finish(db_conn *c, const claimed_job *j, const job_final *f, int bvh, int image,
-                    int heatmap)
+                    int heatmap, int heatmap0)
 {
     if (db_begin(c))
         return -1;
@@ -339,6 +339,7 @@ int sq_queue_finish(db_conn *c, const claimed_job *j, const job_final *f, int bv
     sqlite3_bind_int(st, 8, bvh);
     sqlite3_bind_int(st, 9, image);
     sqlite3_bind_int(st, 10, heatmap);
+    sqlite3_bind_int(st, 11, heatmap0);
     if (step_done(st))
         goto fail;
     if (sqlite3_changes(db_handle(c)) == 0) { /* the lease expired: discard */

@@ -1,5 +1,5 @@
 /* sqlite_results.c - the SQLite back end's result blobs: files under
- * results/ named <job id>.bvh (binary BVH), .png, .heat.png. Each is written
+ * results/ named <job id>.bvh (binary BVH), .png, .heat.png, .heat0.png. Each is written
  * to tmp/, fsynced and renamed into place, and results/ fsynced, before the
  * row that says the file exists is committed; so a committed `done` job
  * always has its files, whatever moment a kill -9 hits. Files no row claims
@@ -18,11 +18,11 @@
 #include "png_out.h"
 #include "util.h"
 
-static const char *const EXT[] = {".bvh", ".png", ".heat.png"};
+static const char *const EXT[] = {".bvh", ".png", ".heat.png", ".heat0.png"};
 
 int sq_results_path(const srv_t *s, const char *id, int kind, char *buf, size_t len)
 {
-    if (kind < 0 || kind > RES_HEAT || !util_id_valid('j', id))
+    if (kind < 0 || kind > RES_HEAT0 || !util_id_valid('j', id))
         return -1;
     return snprintf(buf, len, "%s/%s%s", s->result_dir, id, EXT[kind]) >= (int)len ? -1 : 0;
 }
@@ -116,7 +116,7 @@ int sq_results_sync(srv_t *s) { return util_fsync_dir(s->result_dir); }
 void sq_results_unlink(srv_t *s, const char *id)
 {
     char p[SRV_PATH_MAX];
-    for (int k = RES_BVH; k <= RES_HEAT; k++)
+    for (int k = RES_BVH; k <= RES_HEAT0; k++)
         if (!sq_results_path(s, id, k, p, sizeof p))
             unlink(p);
 }
@@ -139,7 +139,8 @@ static int claimed(db_conn *c, const char *name)
     const char *ext = name + ID_LEN;
     int ok = (!strcmp(ext, EXT[RES_BVH]) && j.bvh_file) ||
              (!strcmp(ext, EXT[RES_PNG]) && j.image_file) ||
-             (!strcmp(ext, EXT[RES_HEAT]) && j.heatmap_file);
+             (!strcmp(ext, EXT[RES_HEAT]) && j.heatmap_file) ||
+             (!strcmp(ext, EXT[RES_HEAT0]) && j.heatmap0_file);
     job_row_free(&j);
     return ok;
 }

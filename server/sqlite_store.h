@@ -38,7 +38,9 @@ void sq_mesh_gc(srv_t *s, db_conn *c);
     "jobs.clamped, jobs.result, jobs.error_code, jobs.error_message, jobs.created, "      \
     "jobs.started, jobs.finished, jobs.cancel_requested, jobs.iteration, jobs.cost, "     \
     "jobs.seconds, jobs.bvh_file, jobs.image_file, jobs.heatmap_file, jobs.attempts, "    \
-    "jobs.max_attempts, (SELECT b.id FROM batches b WHERE b.seq = jobs.batch_seq)"
+    "jobs.max_attempts, (SELECT b.id FROM batches b WHERE b.seq = jobs.batch_seq), "       \
+    "jobs.heatmap0_file"
+#define SQ_JOB_NCOLS 24 /* columns in SQ_JOB_COLS */
 
 
 int sq_job_get(db_conn *c, const char *id, job_row *j);
@@ -90,7 +92,7 @@ int sq_queue_write_history(db_conn *c, const claimed_job *j, const opt_progress 
                            size_t n);
 /* The final state with the result flags; 0, 1 lease lost, -1 error. */
 int sq_queue_finish(db_conn *c, const claimed_job *j, const job_final *f, int bvh,
-                    int image, int heatmap);
+                    int image, int heatmap, int heatmap0);
 int sq_queue_cancel(db_conn *c, const char *id);
 int sq_history(db_conn *c, int64_t seq, uint64_t from, uint64_t limit, hist_each_fn fn,
                void *ctx, uint64_t *got);

@@ -59,6 +59,7 @@ typedef struct job_row {
     int64_t iteration;
     double cost, seconds;
     int bvh_file, image_file, heatmap_file;   /* the job has that result blob */
+    int heatmap0_file;                        /* ... the built tree's heat map */
     int attempts, max_attempts;               /* runs started so far, and allowed */
     char batch_id[ID_BUF];                    /* the batch that created it, "" none */
 } job_row;
@@ -147,10 +148,10 @@ typedef struct job_final {
 typedef struct job_outputs {
     const bvh_t *tree;
     const double *offset;
-    const image_rgb *image, *heatmap;
+    const image_rgb *image, *heatmap, *heatmap_before;
 } job_outputs;
 
-enum { RES_BVH = 0, RES_PNG, RES_HEAT };
+enum { RES_BVH = 0, RES_PNG, RES_HEAT, RES_HEAT0 }; /* RES_HEAT0: the built tree's heat map */
 
 /* Kinds of failure (store_take_failure). */
 enum {

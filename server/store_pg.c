@@ -55,7 +55,8 @@ static const char SQL_LIST_BOTH[] = "SELECT " JOB_COLS
                                     "ORDER BY seq LIMIT $4";
 static const char SQL_RESULT_BLOB[] =
     "SELECT b.id, b.bytes FROM jobs j JOIN blobs b ON b.id = CASE $2::int WHEN 0 THEN j.bvh_blob "
-    "WHEN 1 THEN j.image_blob ELSE j.heatmap_blob END WHERE j.id = $1";
+    "WHEN 1 THEN j.image_blob WHEN 2 THEN j.heatmap_blob ELSE j.heatmap0_blob END "
+    "WHERE j.id = $1";
 
 static const char *val(const PGresult *r, int row, int col)
 {
@@ -131,6 +132,7 @@ void pg_row_to_job(const PGresult *r, int row, job_row *j)
     j->attempts = (int)i64(r, row, 20);
     j->max_attempts = (int)i64(r, row, 21);
     copy(j->batch_id, sizeof j->batch_id, r, row, 22);
+    j->heatmap0_file = !strcmp(PQgetvalue(r, row, 23), "t");
 }
 
 /* ---- start-up and failures ---- */

@@ -68,7 +68,9 @@ int pgq_history(srv_t *s, int64_t seq, uint64_t from, uint64_t limit, hist_each_
     "jobs.started, jobs.finished, jobs.cancel_requested, jobs.iteration, jobs.cost, "     \
     "jobs.seconds, jobs.bvh_blob IS NOT NULL, jobs.image_blob IS NOT NULL, "              \
     "jobs.heatmap_blob IS NOT NULL, jobs.attempts, jobs.max_attempts, "                   \
-    "(SELECT b.id FROM batches b WHERE b.seq = jobs.batch_seq)"
+    "(SELECT b.id FROM batches b WHERE b.seq = jobs.batch_seq), "                         \
+    "jobs.heatmap0_blob IS NOT NULL"
+#define PG_JOB_NCOLS 24 /* columns in PG_JOB_COLS */
 void pg_row_to_job(const PGresult *r, int row, job_row *j); /* store_pg.c */
 
 /* Inside the caller's transaction, under an advisory lock on the key (so

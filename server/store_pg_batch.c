@@ -318,7 +318,7 @@ int pgb_members(srv_t *s, int64_t seq, member_fn fn, void *ctx)
     for (int i = 0; i < PQntuples(r) && !stop; i++) {
         job_row j;
         pg_row_to_job(r, i, &j);
-        const char *name = val(r, i, 23);
+        const char *name = val(r, i, PG_JOB_NCOLS);
         stop = fn(ctx, &j, name ? name : "");
         job_row_free(&j);
     }

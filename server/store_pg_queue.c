@@ -66,7 +66,7 @@ static const char SQL_HIST[] =
 static const char SQL_FINISH[] =
     "UPDATE jobs SET status = $3, finished = " PG_NOW_MS ", result = $4, error_code = $5, "
     "error_message = $6, bvh_blob = $7, image_blob = $8, heatmap_blob = $9, "
-    "lease_owner = NULL, lease_expires = NULL "
+    "heatmap0_blob = $10, lease_owner = NULL, lease_expires = NULL "
     "WHERE seq = $1 AND attempts = $2 AND status = 'running'";
 static const char SQL_LAST[] =
     "UPDATE jobs SET iteration = $2, cost = $3, seconds = $4 WHERE seq = $1";
@@ -284,7 +284,7 @@ int pgq_finish(srv_t *s, const claimed_job *j, const job_final *f, const job_out
     pg_conn *c = pg_get(s);
     if (!c || pg_begin(c))
         return -1;
-    char a[24], b[24], ids[3][24];
+    char a[24], b[24], ids[4][24];
     const char *key[2] = {pg_i64(a, j->seq), pg_i64(b, j->attempt)};
     PGresult *r = pg_exec(c, SQL_HELD, 2, key, NULL, NULL, 0);
     if (!r)
@@ -295,14 +295,16 @@ int pgq_finish(srv_t *s, const claimed_job *j, const job_final *f, const job_out
         pg_rollback(c);
         return 1;
     }
-    const char *blob[3] = {NULL, NULL, NULL};
+    const char *blob[4] = {NULL, NULL, NULL, NULL};
     if (o && o->tree) {
-        long long id[3] = {put_bvh(c, o, err, errlen), 0, 0};
+        long long id[4] = {put_bvh(c, o, err, errlen), 0, 0, 0};
         if (id[0] >= 0 && o->image)
             id[1] = put_png(c, o->image, err, errlen);
         if (id[0] >= 0 && id[1] >= 0 && o->heatmap)
             id[2] = put_png(c, o->heatmap, err, errlen);
-        for (int k = 0; k < 3; k++) {
+        if (id[0] >= 0 && id[1] >= 0 && id[2] >= 0 && o->heatmap_before)
+            id[3] = put_png(c, o->heatmap_before, err, errlen);
+        for (int k = 0; k < 4; k++) {
             if (id[k] == -2) { /* not a database failure: the job fails */
                 pg_rollback(c);
                 return -2;
@@ -313,9 +315,9 @@ int pgq_finish(srv_t *s, const claimed_job *j, const job_final *f, const job_out
                 blob[k] = pg_i64(ids[k], id[k]);
         }
     }
-    const char *v[9] = {key[0], key[1], f->status, f->result, f->error_code, f->error_message,
-                        blob[0], blob[1], blob[2]};
-    if (pg_cmd(c, SQL_FINISH, 9, v) != 1 || insert_rows(c, j->seq, f->rows, f->nrows))
+    const char *v[10] = {key[0], key[1], f->status, f->result, f->error_code, f->error_message,
+                         blob[0], blob[1], blob[2], blob[3]};
+    if (pg_cmd(c, SQL_FINISH, 10, v) != 1 || insert_rows(c, j->seq, f->rows, f->nrows))
         goto fail;
     if (f->has_progress) {
         char pv[3][32];

@@ -354,7 +354,10 @@ static int sq_blob_open(srv_t *s, const char *id, int kind, store_blob **out)
     int rc = sq_job_get_op(s, id, &j);
     if (rc != 1)
         return rc;
-    int have = kind == RES_BVH ? j.bvh_file : kind == RES_PNG ? j.image_file : j.heatmap_file;
+    int have = kind == RES_BVH    ? j.bvh_file
+               : kind == RES_PNG  ? j.image_file
+               : kind == RES_HEAT ? j.heatmap_file
+                                  : j.heatmap0_file;
     job_row_free(&j);
     char path[SRV_PATH_MAX];
     if (!have || sq_results_path(s, id, kind, path, sizeof path))
@@ -423,7 +426,7 @@ static int sq_finish(srv_t *s, const claimed_job *j, const job_final *f, const j
     db_conn *c = conn(s);
     if (!c)
         return -1;
-    int bvh = 0, image = 0, heat = 0;
+    int bvh = 0, image = 0, heat = 0, heat0 = 0;
     if (o && o->tree) {
         int ok = sq_results_write_bvh(s, j->id, o->tree, o->offset, err, errlen) == 0;
         bvh = ok;
@@ -431,6 +434,9 @@ static int sq_finish(srv_t *s, const claimed_job *j, const job_final *f, const j
             ok = image = sq_results_write_png(s, j->id, RES_PNG, o->image, err, errlen) == 0;
         if (ok && o->heatmap)
             ok = heat = sq_results_write_png(s, j->id, RES_HEAT, o->heatmap, err, errlen) == 0;
+        if (ok && o->heatmap_before)
+            ok = heat0 = sq_results_write_png(s, j->id, RES_HEAT0, o->heatmap_before, err,
+                                              errlen) == 0;
         if (ok && sq_results_sync(s))
             ok = 0, snprintf(err, errlen, "fsync of the results directory failed");
         if (!ok) {
@@ -438,8 +444,8 @@ static int sq_finish(srv_t *s, const claimed_job *j, const job_final *f, const j
             return -2;
         }
     }
-    int rc = sq_queue_finish(c, j, f, bvh, image, heat);
-    if (rc && (bvh || image || heat))
+    int rc = sq_queue_finish(c, j, f, bvh, image, heat, heat0);
+    if (rc && (bvh || image || heat || heat0))
         sq_results_unlink(s, j->id);
     return rc;
 }

@@ -214,12 +214,14 @@ finish:;
         out.offset = m.offset;
         out.image = r.image.px ? &r.image : NULL;
         out.heatmap = r.heatmap.px ? &r.heatmap : NULL;
+        /* the pair or neither (a cancelled job has no final render) */
+        out.heatmap_before = out.heatmap && r.heatmap_before.px ? &r.heatmap_before : NULL;
         json_out j;
         json_init(&j, membuf_write_fn, &res, 0);
         job_write_json(&j, &m, &jp.p, &r, 0);
         if (json_finish(&j)) {
             out.tree = NULL;
-            out.image = out.heatmap = NULL;
+            out.image = out.heatmap = out.heatmap_before = NULL;
             status = f.status = "failed";
             ecode = "storage";
             snprintf(err, sizeof err, "storing the result: out of memory for the result summary");

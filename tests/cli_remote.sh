@@ -8,7 +8,7 @@
 # statuses (server down 3, bad token 3 with the server's message, bad mesh 2,
 # unknown job 3, bad usage 2, a job that did not finish 'done' 1).
 # Prints PASS / FAIL / SKIP lines.
-echo "CASES 63" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
+echo "CASES 64" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 . "$(dirname "$0")/server/lib.sh"
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BVHOPTD="$ROOT/$BUILD/bvhoptd"
@@ -243,6 +243,9 @@ DETAIL="rc $RC $(od -An -tx1 -N8 "$T/i.png" 2>/dev/null)"
 [ "$RC" -eq 0 ] && [ "$(od -An -tx1 -N8 "$T/i.png" | tr -d ' ')" = 89504e470d0a1a0a ]; res image_png $?
 run image "$J1"
 [ "$RC" -eq 2 ]; res image_needs_o_exit2 $?
+run image "$J1" --heatmap-before -o "$T/h0.png" # submitted without --keep-heatmap
+DETAIL="rc $RC $(cat "$T/err")"
+[ "$RC" -eq 3 ] && grep -q "no_image" "$T/err" && grep -q "heat map" "$T/err"; res image_heatmap_before_absent_exit3 $?
 
 # ---- batch: one server-side batch, its table; --resume, --skip-done ----
 mkdir -p "$T/scenes"

@@ -175,9 +175,13 @@
       results.appendChild(summary(job));
       var links = job.links || {};
       var imgs = h('div.images');
-      results.appendChild(h('h2', { text: 'Images (after optimization)' }));
+      results.appendChild(h('h2', { text: 'Images' }));
+      results.appendChild(h('p.muted', { text: 'The shaded render is the same for every tree (the rays hit the same triangles); ' +
+        'the heat maps show the inner nodes visited per pixel before and after optimization, on one colour scale.' }));
       results.appendChild(imgs);
-      var kinds = [['image', 'Shaded render', 'image.png'], ['heatmap', 'Heat map: inner nodes visited per pixel', 'heatmap.png']];
+      var kinds = [['image', 'Shaded render', 'image.png'],
+                   ['heatmap_before', 'Heat map before optimization (built tree)', 'heatmap_before.png'],
+                   ['heatmap', 'Heat map after optimization', 'heatmap.png']];
       kinds.forEach(function (k) {
         if (!links[k[0]]) return;
         var img = h('img', { alt: k[1] + ' of job ' + job.id, id: 'img-' + k[0] });
@@ -208,7 +212,8 @@
       }
       item('Cost history (CSV)', '/v1/jobs/' + job.id + '/history?format=csv', job.id + '.history.csv');
       if (links.image) item('Image (PNG)', links.image, job.id + '.png');
-      if (links.heatmap) item('Heat map (PNG)', links.heatmap, job.id + '.heat.png');
+      if (links.heatmap_before) item('Heat map before (PNG)', links.heatmap_before, job.id + '.heat0.png');
+      if (links.heatmap) item('Heat map after (PNG)', links.heatmap, job.id + '.heat.png');
       results.appendChild(h('h2', { text: 'Downloads' }));
       results.appendChild(dl);
     }

@@ -266,7 +266,7 @@ def checkstore(data, scratch, clean):
         return probs, {"jobs": {}, "meshes": {}}
     meshes = sql_json(db, "SELECT id, sha256, format, bytes FROM meshes")
     jobs = sql_json(db, "SELECT id, status, result IS NOT NULL AS has_result, bvh_file, "
-                        "image_file, heatmap_file FROM jobs")
+                        "image_file, heatmap_file, heatmap0_file FROM jobs")
     mdir, rdir, tdir = (os.path.join(data, d) for d in ("meshes", "results", "tmp"))
     names = set(os.listdir(mdir)) if os.path.isdir(mdir) else set()
     for m in meshes:
@@ -291,6 +291,8 @@ def checkstore(data, scratch, clean):
             claimed.append(j["id"] + ".png")
         if j["heatmap_file"]:
             claimed.append(j["id"] + ".heat.png")
+        if j["heatmap0_file"]:
+            claimed.append(j["id"] + ".heat0.png")
         if j["status"] == "done":
             if not j["has_result"] or not j["bvh_file"]:
                 probs.append("job %s: done without result or BVH file" % j["id"])
@@ -357,9 +359,10 @@ def checkstore_pg(data, scratch, clean):
         elif m["content"] != m["sha256"]:
             probs.append("mesh %s: blob content differs from its sha256" % m["id"])
     jobs = pg_rows("SELECT id, status, result IS NOT NULL AS has_result, bvh_blob, image_blob, "
-                   "heatmap_blob FROM jobs", db)
+                   "heatmap_blob, heatmap0_blob FROM jobs", db)
     for j in jobs:
-        blobs = [j[k] for k in ("bvh_blob", "image_blob", "heatmap_blob") if j[k]]
+        blobs = [j[k] for k in ("bvh_blob", "image_blob", "heatmap_blob", "heatmap0_blob")
+                 if j[k]]
         if j["status"] == "done":
             if not j["has_result"] or not j["bvh_blob"]:
                 probs.append("job %s: done without result or BVH blob" % j["id"])
@@ -374,7 +377,8 @@ def checkstore_pg(data, scratch, clean):
               (b["id"], b["bytes"], b["chunks"], b["n"], b["last"]) for b in bad]
     orphans = pg_rows("SELECT b.id FROM blobs b WHERE NOT EXISTS (SELECT 1 FROM meshes m "
                       "WHERE m.blob_id = b.id) AND NOT EXISTS (SELECT 1 FROM jobs j "
-                      "WHERE b.id IN (j.bvh_blob, j.image_blob, j.heatmap_blob))", db)
+                      "WHERE b.id IN (j.bvh_blob, j.image_blob, j.heatmap_blob, "
+                      "j.heatmap0_blob))", db)
     if orphans:
         probs.append("blobs nothing refers to: %s" % [o["id"] for o in orphans][:5])
     tdir = os.path.join(data, "tmp")

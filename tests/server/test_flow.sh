@@ -4,7 +4,7 @@
 # (JSON, since, CSV), BVH (streamed JSON, binary), render, image, metrics,
 # delete; the result equals `bvhopt run` for the same mesh, parameters and
 # seed; every JSON answer is checked against schema/.
-echo "CASES 51" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
+echo "CASES 53" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 . "$(dirname "$0")/lib.sh"
 [ -n "${BVHOPT_TEST_DB:-}" ] && . "$(dirname "$0")/pglib.sh"
 need_tools server_flow
@@ -30,7 +30,7 @@ expect flow_upload_dedup 200 mesh.schema.json
 stored_meshes() { # mesh files (SQLite) or mesh blobs (PostgreSQL)
     if [ -n "${BVHOPT_TEST_DB:-}" ]; then
         psql_q "SELECT count(*) FROM blobs b WHERE NOT EXISTS (SELECT 1 FROM jobs j WHERE
-                b.id IN (j.bvh_blob, j.image_blob, j.heatmap_blob))"
+                b.id IN (j.bvh_blob, j.image_blob, j.heatmap_blob, j.heatmap0_blob))"
     else
         ls "$T/flow/meshes" | wc -l
     fi
@@ -111,14 +111,22 @@ expect flow_render 200 render.schema.json
 [ "$(jget 'd["render"]["width"]')" = 48 ] &&
     [ "$(jget 'd["render"]["before"]["primary_rays"]')" = "$(jget '1536 * len(d["render"]["before"]["views"])')" ] &&
     pass flow_render_stats || fail flow_render_stats "$(head -c 300 "$T/body")"
-for img in image heatmap; do
+for img in image heatmap heatmap_before; do
     req GET "/v1/jobs/$J1/$img.png"
     if [ "$CODE" = 200 ] && [ "$(od -An -tx1 -N8 "$T/body" | tr -d ' ')" = 89504e470d0a1a0a ]; then
         pass "flow_$img"
+        cp "$T/body" "$T/$img.png"
     else
         fail "flow_$img" "status $CODE"
     fi
 done
+
+# the heat maps of the built and the final tree differ (40 iterations move
+# nodes; core/render.h puts both on one scale, tests/test_trace_render.c)
+req GET "/v1/jobs/$J1"
+[ "$(jget 'd["links"]["heatmap_before"]')" = "/v1/jobs/$J1/heatmap_before.png" ] &&
+    ! cmp -s "$T/heatmap.png" "$T/heatmap_before.png" &&
+    pass flow_heatmap_before_differs || fail flow_heatmap_before_differs "$(head -c 300 "$T/body")"
 
 # one curl call from a file to a job
 req POST /v1/jobs -F "mesh=@$T/b.obj" -F 'params={"termination":{"max_iterations":5},"seed":3};type=application/json'

@@ -211,7 +211,9 @@ c = sqlite3.connect(sys.argv[1])
 print(c.execute("PRAGMA integrity_check").fetchone()[0], c.execute("PRAGMA user_version").fetchone()[0],
       c.execute("PRAGMA journal_mode").fetchone()[0])
 PYEOF
-[ "$(cat "$T/integrity")" = "ok 3 wal" ] && pass life_db_clean || fail life_db_clean "$(cat "$T/integrity")"
+# the schema version: 1 (schema.sql) plus one per migration under schema/migrations
+SQLITE_VERSION=$(( $(ls "$(dirname "$0")/../../schema/migrations/"*.sql | wc -l) + 1 ))
+[ "$(cat "$T/integrity")" = "ok $SQLITE_VERSION wal" ] && pass life_db_clean || fail life_db_clean "$(cat "$T/integrity")"
 
 # a database from a newer schema version is refused, not touched
 "$PY" -c 'import sqlite3, sys; c = sqlite3.connect(sys.argv[1]); c.execute("PRAGMA user_version = 99"); c.commit()' "$T/life/bvhopt.db"
@@ -219,7 +221,7 @@ if srv_start life --workers 1 2>/dev/null; then
     fail life_newer_schema_refused "the daemon started"
     srv_stop
 else
-    grep -q 'schema version 99, this bvhoptd needs version 3' "$T/life.log" && pass life_newer_schema_refused ||
+    grep -q "schema version 99, this bvhoptd needs version $SQLITE_VERSION" "$T/life.log" && pass life_newer_schema_refused ||
         fail life_newer_schema_refused "$(tail -2 "$T/life.log")"
 fi
 

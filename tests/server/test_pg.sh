@@ -56,9 +56,11 @@ as_pg "$PGBIN/createdb" -h "$PGSOCK" -p "$PGPORT" -U bvhopt newer
 NEWER="postgresql://bvhopt@/newer?host=$PGSOCK&port=$PGPORT"
 srv_start newer --db "$NEWER" && srv_stop
 psql_db() { as_pg "$PGBIN/psql" -h "$PGSOCK" -p "$PGPORT" -U bvhopt -d "$1" -XAtq -c "$2"; }
-[ "$(psql_db newer 'SELECT version FROM bvhopt_schema')" = 3 ] && pass pg_schema_version_3 ||
-    fail pg_schema_version_3 "$(psql_db newer 'SELECT * FROM bvhopt_schema')"
+PG_VERSION=$(ls "$(dirname "$0")/../../schema/pg/"*.sql | wc -l) # one per file under schema/pg
+[ "$(psql_db newer 'SELECT version FROM bvhopt_schema')" = "$PG_VERSION" ] &&
+    pass pg_schema_version_current ||
+    fail pg_schema_version_current "$(psql_db newer 'SELECT * FROM bvhopt_schema') (want $PG_VERSION)"
 psql_db newer 'UPDATE bvhopt_schema SET version = 99'
-start_fails pg_newer_schema_refused "$NEWER" "schema version 99, this bvhoptd needs version 3"
+start_fails pg_newer_schema_refused "$NEWER" "schema version 99, this bvhoptd needs version $PG_VERSION"
 
 [ "$FAILS" -eq 0 ]

@@ -332,9 +332,11 @@ def flow_main(d, dl):
     stop = job["result"]["optimize"]["stop_reason"]
     check("stop reason shown (%s)" % stop, wait(lambda: stop in text(d, "#stop-reason"), 10), text(d, "#stop-reason"))
     imgs = wait(lambda: d.execute_script(
-        "var a = document.getElementById('img-image'), b = document.getElementById('img-heatmap');"
-        "return a && b && a.complete && b.complete && a.naturalWidth === 160 && b.naturalWidth === 160"), 15)
-    check("final image and heat map shown", imgs)
+        "var a = document.getElementById('img-image'), b = document.getElementById('img-heatmap'),"
+        " c = document.getElementById('img-heatmap_before');"
+        "return a && b && c && a.complete && b.complete && c.complete && a.naturalWidth === 160 &&"
+        " b.naturalWidth === 160 && c.naturalWidth === 160"), 15)
+    check("image and heat maps before and after shown", imgs)
     rows = d.find_elements(By.CSS_SELECTOR, "#render-table tbody tr")
     check("render statistics table (%d rows)" % len(rows), len(rows) >= 10)
     shot(d, "job")

@@ -95,7 +95,7 @@ static void t_json_errors(void)
     CHECK(!json_parse("{\"a\": Infinity}", 15, &pos, &line, &col));
 }
 
-static const srv_limits LIM = {1 << 20, 1 << 16, 1000000, 60, 1000000, 1024, 4, 10, 10, 10};
+static const srv_limits LIM = {1 << 20, 1 << 16, 1000000, 60, 1000000, 1024, 4, 10, 10, 10, 1000};
 
 static int parse(const char *txt, jp_result *r, jp_error *e)
 {

@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "batch_params.h"
 #include "job_params.h"
 #include "json_util.h"
 #include "meshfmt.h"
@@ -296,6 +297,113 @@ static void t_meshfmt(void)
     CHECK(!meshfmt_from_filename("bunny", &f) && !meshfmt_from_filename("a.gltf", &f));
 }
 
+/* ---- POST /v1/batches bodies ---- */
+
+#define MA "m_aaaaaaaaaaaaaaaaaaaa"
+#define MB "m_bbbbbbbbbbbbbbbbbbbb"
+
+/* A member's effective value at a dotted path, as a number (NAN when absent). */
+static double eff_num(const bp_result *r, size_t k, const char *path)
+{
+    cJSON *o = json_parse_trusted(r->params[k]), *v = o;
+    char key[64];
+    while (v && *path) {
+        size_t n = strcspn(path, ".");
+        snprintf(key, sizeof key, "%.*s", (int)n, path);
+        v = cJSON_GetObjectItemCaseSensitive(v, key);
+        path += n + (path[n] == '.');
+    }
+    double x = cJSON_IsNumber(v) ? v->valuedouble : NAN;
+    cJSON_Delete(o);
+    return x;
+}
+
+static int bp(const char *t, bp_result *r, jp_error *e)
+{
+    return bp_parse(t, strlen(t), &LIM, r, e);
+}
+
+static void t_batch_params_merge(void)
+{
+    bp_result r;
+    jp_error e;
+    const char *t = "{\"mesh_ids\": [\"" MA "\", \"" MB "\"], \"params\": {\"termination\": "
+                    "{\"max_iterations\": 5, \"time_limit_s\": 2}, \"render\": {\"width\": 32}}, "
+                    "\"overrides\": {\"" MB "\": {\"termination\": {\"max_iterations\": 7}, "
+                    "\"render\": null}}}";
+    CHECKF(bp(t, &r, &e) == 0, "%s: %s", e.field, e.msg);
+    if (r.n != 2)
+        return;
+    /* objects merge member by member; null replaces (no render) */
+    CHECK(eff_num(&r, 0, "termination.max_iterations") == 5);
+    CHECK(eff_num(&r, 1, "termination.max_iterations") == 7);
+    CHECK(eff_num(&r, 1, "termination.time_limit_s") == 2);
+    CHECK(eff_num(&r, 0, "render.width") == 32 && isnan(eff_num(&r, 1, "render.width")));
+    CHECK(strstr(r.params[1], MB) != NULL && !r.skip_done);
+    char fp[65];
+    memcpy(fp, r.fingerprint, sizeof fp);
+    bp_free(&r);
+    /* the fingerprint is of what runs: member order of objects does not change it */
+    const char *t2 = "{\"overrides\": {\"" MB "\": {\"render\": null, \"termination\": "
+                     "{\"max_iterations\": 7}}}, \"params\": {\"render\": {\"width\": 32}, "
+                     "\"termination\": {\"time_limit_s\": 2, \"max_iterations\": 5}}, "
+                     "\"mesh_ids\": [\"" MA "\", \"" MB "\"]}";
+    CHECK(bp(t2, &r, &e) == 0 && !strcmp(fp, r.fingerprint));
+    bp_free(&r);
+    const char *t3 = "{\"mesh_ids\": [\"" MA "\", \"" MB "\"], \"skip_done\": true}";
+    const char *t4 = "{\"mesh_ids\": [\"" MA "\", \"" MB "\"]}";
+    char fp3[65];
+    CHECK(bp(t3, &r, &e) == 0 && r.skip_done);
+    memcpy(fp3, r.fingerprint, sizeof fp3);
+    bp_free(&r);
+    CHECK(bp(t4, &r, &e) == 0 && strcmp(fp3, r.fingerprint) && strcmp(fp, r.fingerprint));
+    bp_free(&r);
+}
+
+static void t_batch_params_rejections(void)
+{
+    static const struct {
+        const char *body, *code, *field;
+    } bad[] = {
+        {"{\"mesh_ids\": []}", "invalid_value", "mesh_ids"},
+        {"{}", "missing_field", "mesh_ids"},
+        {"{\"mesh_ids\": \"" MA "\"}", "invalid_type", "mesh_ids"},
+        {"{\"mesh_ids\": [\"" MA "\", \"m_x\"]}", "invalid_value", "mesh_ids[1]"},
+        {"{\"mesh_ids\": [\"" MA "\", \"" MB "\", \"" MA "\"]}", "duplicate_mesh", "mesh_ids[2]"},
+        {"{\"mesh_ids\": [\"" MA "\"], \"params\": {" MID "}}", "unknown_field", "params.mesh_id"},
+        {"{\"mesh_ids\": [\"" MA "\"], \"params\": {\"builder\": \"MEDIAN\"}}", "invalid_value",
+         "params.builder"},
+        {"{\"mesh_ids\": [\"" MA "\"], \"overrides\": {\"" MB "\": {}}}", "unknown_mesh",
+         "overrides." MB},
+        {"{\"mesh_ids\": [\"" MA "\"], \"overrides\": {\"" MA "\": {\"seed\": -1}}}", "out_of_range",
+         "overrides." MA ".seed"},
+        {"{\"mesh_ids\": [\"" MA "\"], \"overrides\": {\"" MA "\": 3}}", "invalid_type",
+         "overrides." MA},
+        {"{\"mesh_ids\": [\"" MA "\"], \"skip_done\": 1}", "invalid_type", "skip_done"},
+        {"{\"mesh_ids\": [\"" MA "\"], \"mesh_ids\": [\"" MA "\"]}", "duplicate_field", "mesh_ids"},
+        {"{\"mesh_ids\": [\"" MA "\"], \"meshes\": 1}", "unknown_field", "meshes"},
+        {"[]", "invalid_type", ""},
+    };
+    for (size_t k = 0; k < sizeof bad / sizeof bad[0]; k++) {
+        bp_result r;
+        jp_error e;
+        int rc = bp(bad[k].body, &r, &e);
+        CHECKF(rc != 0 && e.status == 422 && !strcmp(e.code, bad[k].code) &&
+                   !strcmp(e.field, bad[k].field),
+               "%s: got %d %s '%s'", bad[k].body, e.status, e.code, e.field);
+        if (rc == 0)
+            bp_free(&r);
+    }
+    /* over the cap */
+    srv_limits two = LIM;
+    two.max_batch_jobs = 2;
+    bp_result r;
+    jp_error e;
+    const char *t = "{\"mesh_ids\": [\"" MA "\", \"" MB "\", \"m_cccccccccccccccccccc\"]}";
+    CHECK(bp_parse(t, strlen(t), &two, &r, &e) != 0 && !strcmp(e.code, "too_many_meshes"));
+    CHECK(bp("{\"mesh_ids\": [", &r, &e) != 0 && e.status == 400 && e.position >= 0);
+}
+
 static const test_case TESTS[] = {
     {"server_sha256_vectors", t_sha256_vectors},
     {"server_sha256_incremental", t_sha256_incremental},
@@ -310,6 +418,8 @@ static const test_case TESTS[] = {
     {"server_params_null_default", t_params_null_is_default},
     {"server_params_multipart", t_params_multipart_mode},
     {"server_meshfmt", t_meshfmt},
+    {"server_batch_params_merge", t_batch_params_merge},
+    {"server_batch_params_rejections", t_batch_params_rejections},
     {NULL, NULL},
 };
 

@@ -44,7 +44,7 @@ static void fz_check_rejection(const jp_result *r, const jp_error *e)
 
 static void fz_one(const uint8_t *data, size_t size, const srv_limits *lim, int need_mesh_id)
 {
-    static const srv_limits no_caps = {0, 0, 0, 0, 0, 16384, 0, 0, 0, 0};
+    static const srv_limits no_caps = {.max_image_side = 16384};
     jp_result r;
     jp_error e;
     if (jp_parse((const char *)data, size, lim, need_mesh_id, &r, &e)) {

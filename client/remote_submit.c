@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include "commands.h"
+#include "mesh.h"
 
 /* Ctrl-C during an upload: the first press says how to abort (and is passed
  * on to the handler that was there, e.g. the batch's wait, which acts on it
@@ -35,6 +36,9 @@ int remote_upload(remote *r, const char *file, const char *format, cJSON **mesh,
         why[0] = 0;
     char path[96] = "/v1/meshes";
     *mesh = NULL;
+    mesh_format mf; /* the CLI takes any case, the API its lower-case names */
+    if (format && mesh_format_parse(format, &mf) == 0)
+        format = mesh_format_name(mf);
     if (format && strcmp(format, "auto")) {
         char esc[32];
         if (hc_escape(format, esc, sizeof esc)) {

@@ -5,13 +5,15 @@
 # waited for) or an exponential backoff with jitter, each retry noted; the
 # last answer stands when retries run out. And Ctrl-C during an upload: the
 # first press only says how to abort, the second aborts it with exit 130.
+# And enum names in any case on the command line reach the API in lower case.
 # Timing checks are lower bounds of the waits the client must make (read from
 # the fake server's arrival times), never upper bounds.
-echo "CASES 12" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
+echo "CASES 13" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 . "$(dirname "$0")/server/lib.sh"
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
-CLI="$ROOT/$BUILD/bvhopt"
-case "$BUILD" in /*) CLI="$BUILD/bvhopt" ;; esac
+BVHOPTD="$ROOT/$BUILD/bvhoptd"
+case "$BUILD" in /*) BVHOPTD="$BUILD/bvhoptd" ;; esac
+CLI="$(dirname "$BVHOPTD")/bvhopt"
 unset BVHOPT_SERVER BVHOPT_TOKEN http_proxy https_proxy HTTP_PROXY HTTPS_PROXY all_proxy ALL_PROXY
 NO_PROXY=127.0.0.1,localhost
 no_proxy=$NO_PROXY
@@ -120,4 +122,14 @@ else
     grep -q 'upload aborted' "$T/err" && pass upload_abort_message || fail upload_abort_message "$(cat "$T/err")"
 fi
 stop_fake
+
+# the CLI takes enum names in any case; it sends the API's lower-case ones
+if [ -x "$BVHOPTD" ] && srv_start fmt --workers 1; then
+    run submit "$T/m.obj" --server "$U" --format OBJ --builder MEDIAN --max-iters 5
+    [ $RC -eq 0 ] && grep -q '^j_' "$T/out" && pass client_enum_any_case ||
+        fail client_enum_any_case "rc $RC: $(cat "$T/err")"
+    srv_stop
+else
+    fail client_enum_any_case "daemon did not start"
+fi
 [ "$FAILS" -eq 0 ]

@@ -208,7 +208,10 @@ def input_tests(exe, work):
     ]
     bad = []
     for name, raw, want in cases:
-        st, out = F.raw_exchange(port, raw, timeout=10)
+        for _ in range(3):  # libmicrohttpd's own HTML answer when the connection is not certain
+            st, out = F.raw_exchange(port, raw, timeout=10)
+            if st is None or b"\r\nContent-Type: " in out.split(b"\r\n\r\n")[0]:
+                break
         total += 1
         if st not in want:
             bad.append("%s: %s %r" % (name, st, out[:60]))

@@ -51,12 +51,22 @@ def main():
 
     not_json = []  # bad inputs whose answer was not a well-formed JSON error
 
-    def raw(name, data, status, code=None, field=None, close=True):
+    mhd_sent = [0]  # requests libmicrohttpd refuses itself (counted in /metrics)
+
+    def raw(name, data, status, code=None, field=None, close=True, mhd=False):
         """Sends one bad request; checks status, error code/field, a JSON
-        error in a well-formed message and (close) Connection: close."""
+        error in a well-formed message and (close) Connection: close. mhd:
+        libmicrohttpd refuses it itself; its HTML answer is left alone when
+        the connection cannot be told for certain (another connection of
+        the same pool thread still open - server/README.md), so an HTML
+        answer is tried again, up to 3 times."""
         global BAD
         BAD += 1
-        a = H.exchange(port, data)
+        for _ in range(3 if mhd else 1):
+            a = H.exchange(port, data)
+            mhd_sent[0] += mhd
+            if a.json_error_ok() or a.header("Content-Type") or a.status is None:
+                break
         why = []
         if a.status != status:
             why.append("status %s, want %s" % (a.status, status))
@@ -122,9 +132,10 @@ def main():
     for name, cl in (("cl_negative", "-1"), ("cl_letters", "abc"), ("cl_list", "66, 66"),
                      ("cl_plus", "+5")):
         raw(name, R("POST", "/v1/jobs", [AUTH, ("Content-Type", "application/json"),
-            ("Content-Length", cl)], b"{}"), 400, "bad_request", "Content-Length")
+            ("Content-Length", cl)], b"{}"), 400, "bad_request", "Content-Length", mhd=True)
     raw("cl_over_2p64", R("POST", "/v1/jobs", [AUTH, ("Content-Type", "application/json"),
-        ("Content-Length", "9" * 25)], b"{}"), 413, "payload_too_large", "Content-Length")
+        ("Content-Length", "9" * 25)], b"{}"), 413, "payload_too_large", "Content-Length",
+        mhd=True)
     # ---- the request line and target
     raw("nul_in_path", R("GET", b"/v1/meshes/" + M + b"\x00junk", [AUTH]), 400, "bad_request",
         "path")
@@ -136,14 +147,16 @@ def main():
         "bad_request", "path")
     raw("bad_escape", R("GET", "/v1/meshes/%zz", [AUTH]), 400, "bad_request", "path")
     raw("not_absolute", R("GET", "v1/meshes", [AUTH]), 400, "bad_request", "path")
-    raw("http_2", R("GET", "/healthz", version="HTTP/2.0"), 505, "http_version_not_supported")
-    raw("http_0_9", R("GET", "/healthz", version="HTTP/0.9"), 505)
-    raw("header_no_colon", R("GET", "/healthz", [b"NoColonHere"]), 400, "bad_request")
+    raw("http_2", R("GET", "/healthz", version="HTTP/2.0"), 505, "http_version_not_supported",
+        mhd=True)
+    raw("http_0_9", R("GET", "/healthz", version="HTTP/0.9"), 505, mhd=True)
+    raw("header_no_colon", R("GET", "/healthz", [b"NoColonHere"]), 400, "bad_request", mhd=True)
     raw("bad_chunk", R("POST", "/v1/jobs", [AUTH, ("Content-Type", "application/json"),
-        ("Transfer-Encoding", "chunked")], b"zz\r\n{}\r\n0\r\n\r\n"), 400, "bad_request")
+        ("Transfer-Encoding", "chunked")], b"zz\r\n{}\r\n0\r\n\r\n"), 400, "bad_request", mhd=True)
     raw("huge_header", R("GET", "/healthz", [b"X-Big: " + b"a" * 200000]), 431,
-        "headers_too_large")
-    raw("huge_target", R("GET", "/v1/jobs/" + "a" * 200000, [AUTH]), 414, "uri_too_long")
+        "headers_too_large", mhd=True)
+    raw("huge_target", R("GET", "/v1/jobs/" + "a" * 200000, [AUTH]), 414, "uri_too_long",
+        mhd=True)
 
     # ---- routing on the raw path: %2F is not '/'
     def api(name, method, path, status, code=None, field=None, body=None, headers=None):
@@ -214,9 +227,10 @@ def main():
     got = {k: int(v) for k, v in re.findall(
         r'^bvhoptd_http_layer_refusals_total\{answer="(\w+)"\} (\d+)$', m, re.M)}
     # the 11 requests above that libmicrohttpd refuses itself (Content-Length x5, version x2,
-    # header line, chunk, header and target size)
-    F.check("strict_layer_refusals_counted", got.get("json") == 11 and got.get("html") == 0,
-            got)
+    # header line, chunk, header and target size): each answered once as JSON, any try
+    # before that as HTML
+    F.check("strict_layer_refusals_counted", got.get("json") == 11 and
+            got.get("json", 0) + got.get("html", 0) == mhd_sent[0], "%s, %d sent" % (got, mhd_sent[0]))
     # ---- afterwards: alive, nothing created, earlier results byte-identical
     r = F.try_request(port, "GET", "/healthz")
     F.check("strict_alive_after", r is not None and r.status == 200, r.status if r else None)

@@ -704,6 +704,7 @@ static int framing_ok(req_t *r, const char *method, const char *url, const char 
     if (reqcheck_target(r->raw, wire, field, sizeof field, msg, sizeof msg) == 0 &&
         reqcheck_headers(r->conn, http11, method, version, field, sizeof field, msg,
                          sizeof msg) == 0) {
+        reqcheck_origin_form(r->raw);     /* "http://host/p" is "/p" */
         r->raw[strcspn(r->raw, "?")] = 0; /* routing needs the path only */
         return 0;
     }

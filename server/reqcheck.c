@@ -39,9 +39,11 @@ int reqcheck_target(const char *raw, size_t wire_len, char *field, size_t flen, 
     if (wire_len && n != wire_len)
         return fail(field, flen, "path", msg, mlen,
                     "the request target holds a NUL byte (at byte %zu)", n);
-    if (raw[0] != '/')
+    size_t a = reqcheck_authority(raw);
+    if (raw[a] != '/' && !(a && (raw[a] == '?' || raw[a] == 0)))
         return fail(field, flen, "path", msg, mlen,
-                    "the request target must be an absolute path starting with '/'");
+                    "the request target must be an absolute path starting with '/' "
+                    "(or an absolute URI)");
     for (size_t i = 0; i < n; i++) {
         unsigned char b = (unsigned char)raw[i];
         if (b < 0x21 || b > 0x7e)
@@ -53,6 +55,26 @@ int reqcheck_target(const char *raw, size_t wire_len, char *field, size_t flen, 
                         "malformed %%-escape at byte %zu of the request target", i);
     }
     return 0;
+}
+
+size_t reqcheck_authority(const char *raw)
+{
+    size_t n = !strncasecmp(raw, "http://", 7) ? 7 : !strncasecmp(raw, "https://", 8) ? 8 : 0;
+    return n ? n + strcspn(raw + n, "/?") : 0;
+}
+
+void reqcheck_origin_form(char *raw)
+{
+    size_t a = reqcheck_authority(raw);
+    if (!a)
+        return;
+    size_t n = strlen(raw + a);
+    if (raw[a] == '/') {
+        memmove(raw, raw + a, n + 1);
+    } else { /* "http://host" or "http://host?q": the path is "/" */
+        memmove(raw + 1, raw + a, n + 1);
+        raw[0] = '/';
+    }
 }
 
 int reqcheck_segment(const char *seg, size_t len, char *out, size_t outlen)

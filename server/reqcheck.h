@@ -19,7 +19,8 @@
  * wire_len, the length it really had (the distance from the target to the
  * HTTP version; 0 when unknown). Refuses a NUL byte (strlen(raw) !=
  * wire_len), bytes below 0x21 or above 0x7e, a malformed %-escape, and a
- * target that is not an absolute path ("/..."). */
+ * target that is neither an absolute path ("/...") nor an absolute URI
+ * ("http://host/..."). */
 int reqcheck_target(const char *raw, size_t wire_len, char *field, size_t flen, char *msg,
                     size_t mlen);
 
@@ -34,6 +35,14 @@ int reqcheck_target(const char *raw, size_t wire_len, char *field, size_t flen, 
  * Content-Length (RFC 9112 §6.3). http11: the request is HTTP/1.1. */
 int reqcheck_headers(struct MHD_Connection *c, int http11, const char *head, const char *version,
                      char *field, size_t flen, char *msg, size_t mlen);
+
+/* RFC 9112 §3.2.2: a server must accept the absolute form of a target
+ * ("http://host:8080/v1/jobs?x=1"). reqcheck_authority: the length of its
+ * "scheme://authority" part (http or https, any case), 0 for any other
+ * target. reqcheck_origin_form: rewrites such a target in place to its path
+ * and query ("/v1/jobs?x=1"; "/" when it has no path); other targets stay. */
+size_t reqcheck_authority(const char *raw);
+void reqcheck_origin_form(char *raw);
 
 /* Percent-decodes one path segment of len bytes into out (outlen > 0, always
  * NUL-terminated). Returns the decoded length, or -1 when the segment holds a

@@ -176,6 +176,9 @@ def main():
     api("escaped_slash_in_id", "GET", "/v1/jobs/%s%%2Fbvh" % jid, 404, "not_found")
     api("escaped_slash_in_id_lower", "GET", "/v1/jobs/%s%%2fhistory" % jid, 404, "not_found")
     api("escaped_slash_in_route", "GET", "/v1/meshes%%2F%s" % mid, 404, "not_found")
+    a = H.exchange(port, H.request("GET", "http://127.0.0.1:%d/v1/meshes/%s" % (port, mid), [AUTH]))
+    F.check("strict_absolute_form_target", a.status == 200 and (a.json() or {}).get("id") == mid,
+            repr(a))
     r = F.request(port, "GET", "/v1/m%%65shes/%s" % mid, headers=ok_h)
     F.check("strict_escaped_letter_is_the_letter", r.status == 200 and r.json()["id"] == mid,
             r.status)

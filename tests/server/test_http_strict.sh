@@ -6,7 +6,7 @@
 # %2F never a path separator, case-sensitive enums, JSON only as
 # application/json, known query parameters without a value 400; then the
 # daemon still answers and serves the earlier results byte for byte.
-echo "CASES 69" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
+echo "CASES 70" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 . "$(dirname "$0")/lib.sh"
 need_tools server_http_strict
 "$PY" "$ROOT/tests/server/strict.py" "$BVHOPTD" "$T/strict"

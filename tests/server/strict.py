@@ -44,7 +44,10 @@ def main():
         {"mesh_id": mid, "termination": {"max_iterations": 3},
          "render": {"width": 16, "height": 16, "repeats": 1}}).encode(), J)
     jid = r.json()["id"]
-    F.wait_jobs_final(port, [jid], 60)
+    t0 = time.time()  # (F.wait_jobs_final polls without the token)
+    while time.time() - t0 < 60 and F.request(port, "GET", "/v1/jobs/" + jid, headers=ok_h).json()[
+            "status"] not in ("done", "failed", "cancelled", "interrupted"):
+        time.sleep(0.05)
     before = {p: F.request(port, "GET", p, headers=ok_h).body
               for p in ("/v1/meshes/" + mid, "/v1/jobs/" + jid + "/bvh",
                         "/v1/jobs/" + jid + "/history", "/v1/jobs/" + jid + "/render")}

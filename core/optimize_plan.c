@@ -33,7 +33,7 @@
 
 #include "optimize_internal.h"
 
-#define PLAN_CHUNK 16 /* picks per thread and chunk */
+#define PLAN_CHUNK 32 /* picks per thread and chunk */
 
 /* ---- views ---- */
 

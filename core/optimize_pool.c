@@ -18,7 +18,7 @@
 
 #include "optimize_internal.h"
 
-#define POOL_SPIN 0 /* polls of the phase counter before blocking (~ tens of us) */
+#define POOL_SPIN 256 /* polls of the phase counter before blocking (a few us) */
 
 typedef struct pool_thread {
     struct opt_pool *pool;

@@ -181,10 +181,11 @@ uint64_t opt_insert_batch(opt_ctx *c, uint64_t iteration)
     }
     uint64_t moved = 0;
     size_t chunk_end = 0, chunk = (size_t)opt_plan_chunk_size(c);
+    int planned = 0; /* this chunk's picks have plans */
     for (size_t j = 0; j < ns; j++) {
         if (c->pool && j == chunk_end) { /* plan the next picks on the pool */
             chunk_end = j + chunk < ns ? j + chunk : ns;
-            opt_plan_chunk(c, j, chunk_end);
+            planned = opt_plan_chunk(c, j, chunk_end);
         }
         if (opt_check_stop(c))
             break;
@@ -197,7 +198,7 @@ uint64_t opt_insert_batch(opt_ctx *c, uint64_t iteration)
         size_t mark = c->nlog;
         double before = c->inner, cbefore = p->reject_worse ? opt_inc_cost(c) : 0;
         uint32_t P;
-        if (!c->pool || !opt_plan_take(c, j, &P))
+        if (!planned || !opt_plan_take(c, j, &P))
             P = move_node(c, x);
         if (p->reject_worse && opt_inc_cost(c) > cbefore && !c->oom) {
             opt_undo_to(c, mark); /* the tree and its sums exactly as before */
@@ -205,7 +206,7 @@ uint64_t opt_insert_batch(opt_ctx *c, uint64_t iteration)
             opt_step_done(c);
             continue;
         }
-        if (c->pool)
+        if (planned)
             opt_plan_mark(c, mark); /* for the plans of later picks */
         h = opt_set_find(&c->sel, P);
         if (h != SIZE_MAX)

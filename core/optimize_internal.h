@@ -117,6 +117,7 @@ typedef struct opt_ctx {
     uint32_t *chg_list;  /* the nodes whose bit is set */
     size_t nchg, capchg;
     int root_chg;        /* the root moved in this chunk */
+    uint32_t plan_skip, plan_backoff; /* chunks left without plans; the next pause */
     uint64_t plans_made, plans_used; /* statistics */
 
     /* insertion state that lives across batches */
@@ -340,8 +341,11 @@ static inline const bvh_node *opt_vshape(opt_view *v, const bvh_node *nodes, uin
     return opt_vread(v, nodes, i, OPT_READ_SHAPE);
 }
 /* Plans moves for picks c->sel_list[a .. b) on the pool, all against the tree
- * as it is now. */
-void opt_plan_chunk(opt_ctx *c, size_t a, size_t b);
+ * as it is now, and returns 1; or returns 0 (no plans: the caller moves every
+ * pick of the chunk itself) while the pool's other threads have not been
+ * taking part (a busy machine), so that planning is not paid for nothing;
+ * runs with p->check_every (debug checks) always plan. */
+int opt_plan_chunk(opt_ctx *c, size_t a, size_t b);
 /* Picks per chunk. */
 uint32_t opt_plan_chunk_size(const opt_ctx *c);
 /* Pick j of the chunk (its slot checks passed): when its plan exists and read

@@ -336,10 +336,14 @@ static void chg_clear(opt_ctx *c)
 
 uint32_t opt_plan_chunk_size(const opt_ctx *c) { return PLAN_CHUNK * c->nthreads; }
 
-void opt_plan_chunk(opt_ctx *c, size_t a, size_t b)
+int opt_plan_chunk(opt_ctx *c, size_t a, size_t b)
 {
     size_t n = b - a;
     c->chunk0 = a;
+    if (c->plan_skip) {
+        c->plan_skip--;
+        return 0;
+    }
     if (c->t->nnodes >= OPT_READ_SHAPE)
         goto none; /* node indices would not leave the read tag's bit */
     if (!c->chg) {
@@ -394,12 +398,23 @@ void opt_plan_chunk(opt_ctx *c, size_t a, size_t b)
         opt_pool_run(c->pool, plan_worker, &j2);
         c->plans_made += nredo;
     }
-    return;
+    /* the other threads' share: when they made under an eighth of the plans
+     * (not scheduled in time), the next chunks go without plans, a pause that
+     * doubles up to 64 chunks while it lasts (results do not depend on it) */
+    size_t helped = 0;
+    for (size_t k = 0; k < n; k++)
+        helped += c->plans[k].ok && c->plans[k].tid != 0;
+    if (8 * helped < n && !c->p->check_every) { /* (debug runs always plan) */
+        c->plan_backoff = c->plan_backoff ? 2 * c->plan_backoff : 1;
+        if (c->plan_backoff > 64)
+            c->plan_backoff = 64;
+        c->plan_skip = c->plan_backoff;
+    } else {
+        c->plan_backoff = 0;
+    }
+    return 1;
 none: /* no plans: every pick of the chunk is moved by the caller */
-    if (c->plans)
-        for (size_t i = 0; i < n && i < c->capplans; i++)
-            c->plans[i].ok = 0;
-    c->root_chg = 1;
+    return 0;
 }
 
 int opt_plan_take(opt_ctx *c, size_t j, uint32_t *P)

@@ -12,31 +12,32 @@ void rep_partable(FILE *f, const db *d)
     size_t ns = rep_section(f, d, "Parallel optimizer", "par", "paropt", sc);
     if (!ns)
         return;
-    const rec *any = db_first(d, "par", NULL);
     const rec *anyl = db_first(d, "parlong", NULL);
-    double lim = anyl ? rec_num(anyl, "limit") : NAN, sh = anyl ? rec_num(anyl, "short") : NAN;
+    double sh = anyl ? rec_num(anyl, "short") : NAN;
     fprintf(f,
             "Insertion from binned SAH with the defaults, `threads` = 1, 2, ... (the pool of "
             "core/optimize_par.c). The optimized tree, its cost and its history are the same "
             "for every thread count (checked here on the fixed-work runs: *same tree*), so a "
             "thread count changes only how fast the same sequence of trees is reached. "
-            "*Fixed work*: exactly %.0f batches, no convergence stop: wall ms per batch, the "
+            "*Fixed work*: exactly *batches* batches, no convergence stop: wall ms per batch, the "
             "critical path per batch (the optimizer's span_seconds: CPU time of the calling "
             "thread outside parallel phases plus each phase's longest thread, i.e. the wall "
             "time with a free core per thread and free synchronization), speed-ups against "
             "1 thread on both, and the CPU overhead (all threads' CPU time over 1 thread's). "
             "*Planned*: moves applied from a plan made on the pool (the rest ran on the "
-            "calling thread: conflicts, treelet restructurings). *Same wall time*: %g s runs "
-            "(no convergence stop), best cost at %g s and at %g s, and the wall time until "
-            "the run reached 1 thread's best cost at %g s. The machine's cores are shared "
+            "calling thread: conflicts, treelet restructurings). *Same wall time*: runs of "
+            "*budget* seconds (no convergence stop), best cost at %g s and at the budget, and "
+            "the wall time until the run reached 1 thread's best cost at the budget (and its "
+            "ratio to the budget). The machine's cores are shared "
             "with other jobs (load average in the header), which depresses every wall-clock "
             "speed-up; the critical path is the figure less sensitive to that.\n\n",
-            rec_num(any, "batches"), lim, sh, lim, lim);
-    fprintf(f, "| scene | triangles | threads | same tree | wall ms/batch | critical path "
-               "ms/batch | speed-up wall | speed-up critical path | CPU vs 1 thread | planned %% "
-               "| cost at %g s | cost at %g s | time to 1 thread's %g s cost |\n"
-               "|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
-               sh, lim, lim);
+            sh);
+    fprintf(f, "| scene | triangles | threads | same tree | batches | wall ms/batch | critical "
+               "path ms/batch | speed-up wall | speed-up critical path | CPU vs 1 thread | "
+               "planned %% | budget s | cost at %g s | cost at budget | time to 1 thread's "
+               "cost at budget |\n"
+               "|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+               sh);
     char b[12][64];
     for (size_t i = 0; i < ns; i++) {
         size_t n;
@@ -49,21 +50,26 @@ void rep_partable(FILE *f, const db *d)
                                     NULL);
             double tt = l ? rec_num(l, "time_to_target") : NAN;
             double moved = rec_num(r, "moved");
+            double lim = l ? rec_num(l, "limit") : NAN;
             char tts[96];
             if (l && isfinite(tt))
-                snprintf(tts, sizeof tts, "%.1f s (%.2fx)", tt, tt / rec_num(l, "limit"));
+                snprintf(tts, sizeof tts, "%.1f s (%.2fx)", tt, tt / lim);
+            else if (l)
+                snprintf(tts, sizeof tts, "not within %g s", lim);
             else
-                snprintf(tts, sizeof tts, l ? "not within %g s" : "-", lim);
-            fprintf(f, "| %s | %.0f | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n",
+                snprintf(tts, sizeof tts, "-");
+            fprintf(f,
+                    "| %s | %.0f | %s | %s | %.0f | %s | %s | %s | %s | %s | %s | %s | %s | %s | "
+                    "%s |\n",
                     sc[i], rec_num(r, "tris"), rec_get(r, "threads"),
-                    rec_num(r, "same_tree") == 1 ? "yes" : "**no**",
+                    rec_num(r, "same_tree") == 1 ? "yes" : "**no**", nb,
                     fmt_num(b[0], 64, 1e3 * rec_num(r, "sec") / nb, 1),
                     fmt_num(b[1], 64, 1e3 * rec_num(r, "span_sec") / nb, 1),
                     fmt_ratio(b[2], 64, rec_num(r1, "sec"), rec_num(r, "sec")),
                     fmt_ratio(b[3], 64, rec_num(r1, "span_sec"), rec_num(r, "span_sec")),
                     fmt_ratio(b[4], 64, rec_num(r, "cpu_sec"), rec_num(r1, "cpu_sec")),
                     fmt_num(b[5], 64, moved > 0 ? 100 * rec_num(r, "planned") / moved : NAN, 1),
-                    fmt_num(b[6], 64, l ? rec_num(l, "cost_short") : NAN, 3),
+                    fmt_num(b[8], 64, lim, 0), fmt_num(b[6], 64, l ? rec_num(l, "cost_short") : NAN, 3),
                     fmt_num(b[7], 64, l ? rec_num(l, "cost_long") : NAN, 3), tts);
         }
         free(rs);

@@ -185,6 +185,8 @@ typedef struct trace_bvh {
     uint32_t ntris;      /* stored (non-degenerate) triangles */
     uint32_t degenerate; /* triangles left out */
     float root_box[6];   /* lo xyz, hi xyz of the whole tree */
+    float root_lo4[4], root_hi4[4]; /* root_box as lo xyz -inf and hi xyz +inf (the
+                                       8-wide set-up's four-lane root box test) */
     uint32_t root_ref, root_cnt;   /* binary root (inner index or TRACE_LEAF | first) */
     uint32_t root4_ref, root4_cnt; /* 4-wide root (inner index or TRACE_LEAF | pack) */
     uint32_t root8_ref, root8_cnt; /* 8-wide root (inner index or TRACE_LEAF | p8 pack) */

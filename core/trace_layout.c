@@ -256,6 +256,12 @@ static int build_binary(trace_bvh *tb, const bvh_t *t, const mesh_t *m, uint32_t
         slot_get(&tb->n2[tb->root_ref], 1, cb);
         box_grow(tb->root_box, cb);
     }
+    for (int k = 0; k < 3; k++) {
+        tb->root_lo4[k] = tb->root_box[k];
+        tb->root_hi4[k] = tb->root_box[3 + k];
+    }
+    tb->root_lo4[3] = -INFINITY;
+    tb->root_hi4[3] = INFINITY;
 out:
     free(seen);
     free(st);

@@ -7,6 +7,10 @@
  *   PT_LANES           4 or 8
  *   PT_PACK            the pack type (trace_tri4, trace_tri8)
  *   PT_CONSTS, PT_INIT the names of the per-ray constants type and its set-up
+ *                      (with PT_CONSTS_GIVEN: a type the includer defined, with
+ *                      at least the fields below, and no PT_INIT)
+ *   PT_OWN_BOX         optional: (f, t, k) -> the lanes whose own boxes pass
+ *                      (replaces the generic own-box test below)
  *   PT_LEAF            the name of the leaf test
  *   PT_FN              the functions' storage class and attributes
  *   PT_V, PT_M         the vector and mask types
@@ -15,6 +19,7 @@
  *                      semantics: max(cand, acc) = cand > acc ? cand : acc)
  * and this file #undefs the PT_ names (not V and M) at its end. */
 
+#ifndef PT_CONSTS_GIVEN
 /* Per-ray broadcast constants of the pack test. */
 typedef struct PT_CONSTS {
     PT_V ox, oy, oz, sx, sy, sz;
@@ -33,6 +38,7 @@ PT_FN void PT_INIT(PT_CONSTS *k, const trace_rs *s)
     k->fy = PT_LANES * s->ky;
     k->fz = PT_LANES * s->kz;
 }
+#endif
 
 /* Tests the cnt triangles of the packs from packs[first] (ceil(cnt / lanes)
  * packs); lanes where an edge function is exactly 0 go through
@@ -43,10 +49,9 @@ PT_FN int PT_LEAF(const PT_PACK *packs, const trace_rs *s, const PT_CONSTS *k, u
 {
     const PT_V zero = V(set1)(0.0f), one = V(set1)(1.0f);
     const unsigned vs = 3 * PT_LANES; /* floats per vertex of a pack */
-    for (uint32_t p = 0; p < cnt; p += PT_LANES) {
-        const PT_PACK *q = &packs[first + p / PT_LANES];
+    const PT_PACK *q = packs + first, *const end = q + (cnt + (PT_LANES - 1)) / PT_LANES;
+    for (uint32_t left = cnt; q < end; q++, left -= PT_LANES) {
         const float *f = &q->v[0][0][0];
-        const uint32_t left = cnt - p;
         if (c) {
             c->tris += left < PT_LANES ? left : PT_LANES;
             c->packs++;
@@ -65,13 +70,20 @@ PT_FN int PT_LEAF(const PT_PACK *packs, const trace_rs *s, const PT_CONSTS *k, u
         PT_V eu = V(sub)(V(mul)(cx, by), V(mul)(cy, bx));
         PT_V ev = V(sub)(V(mul)(ax, cy), V(mul)(ay, cx));
         PT_V ew = V(sub)(V(mul)(bx, ay), V(mul)(by, ax));
-        unsigned zbits = (unsigned)M(bits)(
-            M(or)(M(or)(V(eq)(eu, zero), V(eq)(ev, zero)), V(eq)(ew, zero)));
+        /* The early out of most packs: a lane can be accepted only when an
+         * edge function is exactly 0 (it is then retested with all three in
+         * double) or when no two have opposite signs, i.e. min >= 0 or
+         * max <= 0 (fewer operations than the exact masks below, which only
+         * the packs passing here compute). Unused lanes (NaN) fail both; a
+         * NaN lane passing is rejected below (its t is NaN). */
+        PT_M zeq = M(or)(M(or)(V(eq)(eu, zero), V(eq)(ev, zero)), V(eq)(ew, zero));
+        PT_V emin = V(min)(ew, V(min)(eu, ev)), emax = V(max)(ew, V(max)(eu, ev));
+        if (!M(bits)(M(or)(M(or)(V(ge)(emin, zero), V(le)(emax, zero)), zeq)))
+            continue;
+        unsigned zbits = (unsigned)M(bits)(zeq);
         PT_M neg = M(or)(M(or)(V(lt)(eu, zero), V(lt)(ev, zero)), V(lt)(ew, zero));
         PT_M pos = M(or)(M(or)(V(gt)(eu, zero), V(gt)(ev, zero)), V(gt)(ew, zero));
         PT_M inside = M(andnot)(M(and)(neg, pos), M(or)(neg, pos)); /* one sign, not all zero */
-        if (!((unsigned)M(bits)(inside) & ~zbits) && !zbits)
-            continue;
         PT_V det = V(add)(V(add)(eu, ev), ew);
         PT_V T = V(add)(V(add)(V(mul)(eu, V(mul)(k->sz, az0)), V(mul)(ev, V(mul)(k->sz, bz0))),
                         V(mul)(ew, V(mul)(k->sz, cz0)));
@@ -86,7 +98,11 @@ PT_FN int PT_LEAF(const PT_PACK *packs, const trace_rs *s, const PT_CONSTS *k, u
         if (bits) {
             /* The accepted lanes' own boxes, slab-tested at t * TRACE_CULL
              * (trace_common.h) with trace_tri_box_hit's operations lane by
-             * lane: the box's min/max in its order, trace_slab's chains. */
+             * lane: the box's min/max in its order, trace_slab's chains
+             * (or the includer's PT_OWN_BOX(f, t, k), the same values). */
+#ifdef PT_OWN_BOX
+            bits &= PT_OWN_BOX(f, t, k);
+#else
             PT_V lo[3], hi[3];
             for (unsigned a = 0; a < 3; a++) {
                 PT_V q0 = V(load)(f + a * PT_LANES), q1 = V(load)(f + vs + a * PT_LANES);
@@ -104,6 +120,7 @@ PT_FN int PT_LEAF(const PT_PACK *packs, const trace_rs *s, const PT_CONSTS *k, u
                 tf = V(min)(tfa, tf);
             }
             bits &= (unsigned)M(bits)(V(le)(tn, tf));
+#endif
             if (!bits && !zbits)
                 continue;
         }
@@ -120,6 +137,8 @@ PT_FN int PT_LEAF(const PT_PACK *packs, const trace_rs *s, const PT_CONSTS *k, u
 #undef PT_LANES
 #undef PT_PACK
 #undef PT_CONSTS
+#undef PT_CONSTS_GIVEN
+#undef PT_OWN_BOX
 #undef PT_INIT
 #undef PT_LEAF
 #undef PT_FN

@@ -50,10 +50,12 @@
 
 /* Per-ray state shared by every traversal. */
 typedef struct trace_rs {
-    float o[3];        /* origin */
-    float d[3];        /* direction (possibly rescaled, see texp) */
-    float inv[3];      /* 1 / d per axis (+-inf for a zero component): near planes */
-    float invf[3];     /* inv * TRACE_IZE_SCALE: far planes (see above) */
+    /* x, y, z in [0..2]; [3] is room for the 8-wide set-up's four-lane
+     * stores (trace_wide8.c) and is not read as a coordinate */
+    float o[4];        /* origin */
+    float d[4];        /* direction (possibly rescaled, see texp) */
+    float inv[4];      /* 1 / d per axis (+-inf for a zero component): near planes */
+    float invf[4];     /* inv * TRACE_IZE_SCALE: far planes (see above) */
     int neg[3];        /* 1 where d < 0 (or is -0): the near slab plane is hi */
     unsigned kx, ky, kz; /* watertight test: kz the dominant axis of d */
     float okx, oky, okz; /* o[kx], o[ky], o[kz] */
@@ -83,9 +85,36 @@ trace_edges trace_tri_edges_double(float ax, float ay, float bx, float by, float
 #define TRACE_PREFETCH(p) ((void)(p))
 #endif
 
+/* The watertight test's axes and shear constants of s, from its o, d, inv
+ * and neg: kz the dominant axis of d, kx and ky the next two in cyclic order,
+ * swapped when d[kz] < 0 (keeps the winding; d[kz] is not 0, so its sign is
+ * that of inv[kz]). Indexes the arrays rather than selecting among locals:
+ * fewer instructions per ray. */
+TRACE_INLINE void trace_rs_shear(trace_rs *s)
+{
+    const float ax = fabsf(s->d[0]), ay = fabsf(s->d[1]), az = fabsf(s->d[2]);
+    const unsigned kz = ax >= ay ? (ax >= az ? 0 : 2) : (ay >= az ? 1 : 2);
+    unsigned kx = kz == 2 ? 0 : kz + 1;
+    unsigned ky = kx == 2 ? 0 : kx + 1;
+    if (s->neg[kz]) {
+        unsigned tmp = kx;
+        kx = ky;
+        ky = tmp;
+    }
+    s->kx = kx;
+    s->ky = ky;
+    s->kz = kz;
+    s->okx = s->o[kx];
+    s->oky = s->o[ky];
+    s->okz = s->o[kz];
+    s->sz = s->inv[kz];
+    s->sx = s->d[kx] * s->sz;
+    s->sy = s->d[ky] * s->sz;
+}
+
 /* Fills s from r; returns 0 when the ray can hit nothing (NaN/Inf in o or d,
- * zero direction, tmax NaN or negative). Written with locals only (no loops
- * over s) so that the compiler keeps the ray in registers. */
+ * zero direction, tmax NaN or negative). The 8-wide walks fill s with the
+ * same values from SSE lanes (trace_wide8.c, rs8_init). */
 TRACE_INLINE int trace_rs_init(trace_rs *s, const trace_ray *r)
 {
     /* One load per field (volatile keeps the compiler from merging two into
@@ -98,7 +127,7 @@ TRACE_INLINE int trace_rs_init(trace_rs *s, const trace_ray *r)
     float dx = rd[0], dy = rd[1], dz = rd[2], tmax = *(const volatile float *)&r->tmax;
     /* x - x is 0 for finite x and NaN for NaN or +-inf */
     float fin = (ox - ox) + (oy - oy) + (oz - oz) + (dx - dx) + (dy - dy) + (dz - dz);
-    float ax = fabsf(dx), ay = fabsf(dy), az = fabsf(dz);
+    const float ax = fabsf(dx), ay = fabsf(dy), az = fabsf(dz);
     float m = ax > ay ? ax : ay;
     m = az > m ? az : m;
     if (!(fin == 0.0f) || !(m > 0.0f) || !(tmax >= 0.0f))
@@ -114,7 +143,6 @@ TRACE_INLINE int trace_rs_init(trace_rs *s, const trace_ray *r)
         dz = ldexpf(dz, -e);
         tmax = ldexpf(tmax, e);
         texp = -e;
-        ax = fabsf(dx), ay = fabsf(dy), az = fabsf(dz);
     }
     const float ix = 1.0f / dx, iy = 1.0f / dy, iz = 1.0f / dz;
     s->o[0] = ox, s->o[1] = oy, s->o[2] = oz;
@@ -125,29 +153,7 @@ TRACE_INLINE int trace_rs_init(trace_rs *s, const trace_ray *r)
     s->neg[0] = ix < 0.0f, s->neg[1] = iy < 0.0f, s->neg[2] = iz < 0.0f; /* 1 / -0 = -inf */
     s->tmax = tmax;
     s->texp = texp;
-    /* kz: the dominant axis; kx, ky the next two in cyclic order, swapped
-     * when d[kz] < 0 (keeps the winding) */
-    unsigned kz = ax >= ay ? (ax >= az ? 0 : 2) : (ay >= az ? 1 : 2);
-    unsigned kx = kz == 2 ? 0 : kz + 1;
-    unsigned ky = kx == 2 ? 0 : kx + 1;
-    float dkz = kz == 0 ? dx : kz == 1 ? dy : dz;
-    float ikz = kz == 0 ? ix : kz == 1 ? iy : iz;
-    if (dkz < 0.0f) {
-        unsigned tmp = kx;
-        kx = ky;
-        ky = tmp;
-    }
-    float dkx = kx == 0 ? dx : kx == 1 ? dy : dz;
-    float dky = ky == 0 ? dx : ky == 1 ? dy : dz;
-    s->kx = kx;
-    s->ky = ky;
-    s->kz = kz;
-    s->okx = kx == 0 ? ox : kx == 1 ? oy : oz;
-    s->oky = ky == 0 ? ox : ky == 1 ? oy : oz;
-    s->okz = kz == 0 ? ox : kz == 1 ? oy : oz;
-    s->sz = ikz;
-    s->sx = dkx * ikz;
-    s->sy = dky * ikz;
+    trace_rs_shear(s);
     return 1;
 }
 

@@ -65,11 +65,71 @@ T8_INLINE __m256 m8_andnot(__m256 a, __m256 b) { return _mm256_andnot_ps(a, b); 
 T8_INLINE int m8_bits(__m256 a) { return _mm256_movemask_ps(a); }
 T8_INLINE void v8_store(float *p, __m256 a) { _mm256_storeu_ps(p, a); }
 
-/* The pack test on eight lanes: tri_consts8, tri_consts8_init, leaf8. */
+/* The per-ray broadcasts of the 8-wide walks, shared by the slab test and
+ * the pack test: the axes in the watertight test's order kx, ky, kz
+ * (trace_rs), so that o[k*] and sz = inv[kz] serve both. The slab test's
+ * extremes over the axes are NaN-ignoring and start from 0 and tcull
+ * (trace_box.h), so their values, the hit masks and entry distances, do not
+ * depend on the order of the axes. */
+typedef struct ray8 {
+    __m256 ox, oy, oz, sx, sy, sz;   /* o[kx], o[ky], o[kz]; shear; sz = inv[kz] */
+    __m256 ix, iy, jx, jy, jz;       /* inv[kx], inv[ky]; invf[kx], invf[ky], invf[kz] */
+    unsigned fx, fy, fz;             /* float offsets of kx, ky, kz in a pack's vertex */
+    unsigned nx, ny, nz, gx, gy, gz; /* float offsets of kx, ky, kz's near, far planes in a node */
+} ray8;
+
+T8_INLINE void ray8_init(ray8 *k, const trace_rs *s)
+{
+    const unsigned kx = s->kx, ky = s->ky, kz = s->kz, hi = 3 * 8;
+    k->ox = _mm256_set1_ps(s->okx), k->oy = _mm256_set1_ps(s->oky);
+    k->oz = _mm256_set1_ps(s->okz);
+    k->sx = _mm256_set1_ps(s->sx), k->sy = _mm256_set1_ps(s->sy);
+    k->sz = _mm256_set1_ps(s->sz);
+    k->ix = _mm256_set1_ps(s->inv[kx]), k->iy = _mm256_set1_ps(s->inv[ky]);
+    k->jx = _mm256_set1_ps(s->invf[kx]), k->jy = _mm256_set1_ps(s->invf[ky]);
+    k->jz = _mm256_set1_ps(s->invf[kz]);
+    k->fx = 8 * kx, k->fy = 8 * ky, k->fz = 8 * kz;
+    k->nx = (s->neg[kx] ? hi : 0) + 8 * kx, k->gx = (s->neg[kx] ? 0 : hi) + 8 * kx;
+    k->ny = (s->neg[ky] ? hi : 0) + 8 * ky, k->gy = (s->neg[ky] ? 0 : hi) + 8 * ky;
+    k->nz = (s->neg[kz] ? hi : 0) + 8 * kz, k->gz = (s->neg[kz] ? 0 : hi) + 8 * kz;
+}
+
+/* One axis of own_box8: the triangles' extent on the axis whose vertex rows
+ * start at f + fa, then trace_slab's near and far distances, accumulated. */
+T8_INLINE void own_axis8(const float *f, unsigned fa, __m256 o, __m256 inv, __m256 invf,
+                         __m256 *tn, __m256 *tf)
+{
+    const __m256 q0 = v8_load(f + fa), q1 = v8_load(f + 24 + fa), q2 = v8_load(f + 48 + fa);
+    const __m256 lo = v8_min(q2, v8_min(q0, q1)), hi = v8_max(q2, v8_max(q0, q1));
+    /* near plane hi where d < 0: inv's sign bit (inv is never NaN or -0) */
+    const __m256 np = _mm256_blendv_ps(lo, hi, inv), fp = _mm256_blendv_ps(hi, lo, inv);
+    *tn = v8_max(v8_mul(v8_sub(np, o), inv), *tn);
+    *tf = v8_min(v8_mul(v8_sub(fp, o), invf), *tf);
+}
+
+/* The pack test's own-box test (trace_packtest.h) over the axes kx, ky, kz:
+ * trace_tri_box_hit's operations per lane, the extremes NaN-ignoring from 0
+ * and t * TRACE_CULL (the same values in any order of the axes). */
+T8_INLINE unsigned own_box8(const float *f, __m256 t, const ray8 *k)
+{
+    /* The vertices are loaded again: an empty asm hides that f is the
+     * pointer the pack test loaded from, which otherwise made GCC keep those
+     * nine loads on the stack through every pack's early out. */
+    __asm__("" : "+r"(f));
+    const __m256 zero = _mm256_setzero_ps();
+    __m256 tn = zero, tf = v8_mul(v8_add(t, zero), v8_set1(TRACE_CULL)); /* -0 -> +0, as offered */
+    own_axis8(f, k->fx, k->ox, k->ix, k->jx, &tn, &tf);
+    own_axis8(f, k->fy, k->oy, k->iy, k->jy, &tn, &tf);
+    own_axis8(f, k->fz, k->oz, k->sz, k->jz, &tn, &tf);
+    return (unsigned)m8_bits(v8_le(tn, tf));
+}
+
+/* The pack test on eight lanes: leaf8. */
+#define PT_OWN_BOX own_box8
 #define PT_LANES 8
 #define PT_PACK trace_tri8
-#define PT_CONSTS tri_consts8
-#define PT_INIT tri_consts8_init
+#define PT_CONSTS ray8
+#define PT_CONSTS_GIVEN 1
 #define PT_LEAF leaf8
 #define PT_FN T8_INLINE
 #define PT_V __m256
@@ -80,38 +140,85 @@ T8_INLINE void v8_store(float *p, __m256 a) { _mm256_storeu_ps(p, a); }
 #undef V
 #undef M
 
-/* The per-ray broadcasts of the 8-wide slab test. */
-typedef struct box8_consts {
-    __m256 ox, oy, oz, ix, iy, iz, jx, jy, jz, zero;
-    trace_wide_off off;
-} box8_consts;
+/* The 8-wide walks' ray set-up: fills s with exactly the values
+ * trace_rs_init gives (the same IEEE operations on the SSE lanes x, y, z: a
+ * lane's division or product is the scalar one; lane 3 of o and d is 0) in
+ * fewer instructions, keeping o, inv and invf as vectors for the root box
+ * test (rs8_root_miss). Returns 0 when the ray can hit nothing. */
+typedef struct rs8_vec {
+    __m128 o, inv, invf; /* lane 3: 0, +inf, +inf */
+} rs8_vec;
 
-T8_INLINE void box8_init(box8_consts *k, const trace_rs *s)
+T8_INLINE int rs8_init(trace_rs *s, rs8_vec *v, const trace_ray *r)
 {
-    k->ox = _mm256_set1_ps(s->o[0]), k->oy = _mm256_set1_ps(s->o[1]);
-    k->oz = _mm256_set1_ps(s->o[2]);
-    k->ix = _mm256_set1_ps(s->inv[0]), k->iy = _mm256_set1_ps(s->inv[1]);
-    k->iz = _mm256_set1_ps(s->inv[2]);
-    k->jx = _mm256_set1_ps(s->invf[0]), k->jy = _mm256_set1_ps(s->invf[1]);
-    k->jz = _mm256_set1_ps(s->invf[2]);
-    k->zero = _mm256_setzero_ps();
-    k->off = trace_wide_offsets(s, 8);
+    /* one load per field, as in trace_rs_init (store forwarding) */
+    const volatile float *ro = r->o, *rd = r->d;
+    const __m128 zero = _mm_setzero_ps();
+    const __m128 o = _mm_setr_ps(ro[0], ro[1], ro[2], 0.0f);
+    const __m128 d = _mm_setr_ps(rd[0], rd[1], rd[2], 0.0f);
+    const float tmax = *(const volatile float *)&r->tmax;
+    /* x - x is 0 for finite x and NaN for NaN or +-inf */
+    const __m128 fin = _mm_add_ps(_mm_sub_ps(o, o), _mm_sub_ps(d, d));
+    const __m128 a = _mm_andnot_ps(_mm_set1_ps(-0.0f), d);
+    const __m128 a2 = _mm_max_ps(a, _mm_movehl_ps(a, a)); /* max(ax, az), max(ay, 0) */
+    const float m = _mm_cvtss_f32(_mm_max_ss(a2, _mm_shuffle_ps(a2, a2, 1)));
+    if (_mm_movemask_ps(_mm_cmpneq_ps(fin, zero)) || !(m > 0.0f) || !(tmax >= 0.0f))
+        return 0;
+    if (TRACE_UNLIKELY(m < 1.0f / 65536.0f || m > 65536.0f)) {
+        if (!trace_rs_init(s, r)) /* rescales d (passes: the same checks passed here) */
+            return 0;
+        v->o = _mm_setr_ps(s->o[0], s->o[1], s->o[2], 0.0f);
+        v->inv = _mm_setr_ps(s->inv[0], s->inv[1], s->inv[2], INFINITY);
+        v->invf = _mm_setr_ps(s->invf[0], s->invf[1], s->invf[2], INFINITY);
+        return 1;
+    }
+    const __m128 inv = _mm_div_ps(_mm_set1_ps(1.0f), d); /* 1 / -0 = -inf; lane 3: +inf */
+    const __m128 invf = _mm_mul_ps(inv, _mm_set1_ps(TRACE_IZE_SCALE));
+    const unsigned neg = (unsigned)_mm_movemask_ps(_mm_cmplt_ps(inv, zero));
+    _mm_storeu_ps(s->o, o);
+    _mm_storeu_ps(s->d, d);
+    _mm_storeu_ps(s->inv, inv);
+    _mm_storeu_ps(s->invf, invf);
+    s->neg[0] = (int)(neg & 1u), s->neg[1] = (int)(neg >> 1 & 1u), s->neg[2] = (int)(neg >> 2 & 1u);
+    s->tmax = tmax;
+    s->texp = 0;
+    trace_rs_shear(s);
+    v->o = o, v->inv = inv, v->invf = invf;
+    return 1;
+}
+
+/* trace_root_miss on SSE lanes: the slab test's operations on x, y, z (lane
+ * 3 has planes -inf and +inf: unconstrained) and its NaN-ignoring extremes,
+ * accumulated from 0 and tcull, then over the lanes (the same values). */
+T8_INLINE int rs8_root_miss(const trace_bvh *tb, const rs8_vec *v, float tcull)
+{
+    const __m128 lo = _mm_loadu_ps(tb->root_lo4), hi = _mm_loadu_ps(tb->root_hi4);
+    const __m128 negm = _mm_cmplt_ps(v->inv, _mm_setzero_ps());
+    const __m128 np = _mm_blendv_ps(lo, hi, negm), fp = _mm_blendv_ps(hi, lo, negm);
+    __m128 tn = _mm_max_ps(_mm_mul_ps(_mm_sub_ps(np, v->o), v->inv), _mm_setzero_ps());
+    __m128 tf = _mm_min_ps(_mm_mul_ps(_mm_sub_ps(fp, v->o), v->invf), _mm_set1_ps(tcull));
+    tn = _mm_max_ps(tn, _mm_shuffle_ps(tn, tn, _MM_SHUFFLE(1, 0, 3, 2)));
+    tf = _mm_min_ps(tf, _mm_shuffle_ps(tf, tf, _MM_SHUFFLE(1, 0, 3, 2)));
+    tn = _mm_max_ps(tn, _mm_shuffle_ps(tn, tn, _MM_SHUFFLE(2, 3, 0, 1)));
+    tf = _mm_min_ps(tf, _mm_shuffle_ps(tf, tf, _MM_SHUFFLE(2, 3, 0, 1)));
+    return !(_mm_cvtss_f32(tn) <= _mm_cvtss_f32(tf));
 }
 
 /* The slab tests of the eight children of n at culling distance tc: bit j
  * set when child j is hit, *t0 the entry distances (the operations of
- * node4_hit, trace_wide.c). */
-T8_INLINE unsigned node8_hit(const trace_node8 *n, const box8_consts *k, __m256 tc, __m256 *t0)
+ * trace_slab per axis, the extremes as a pairwise tree like node4_hit,
+ * trace_wide.c). */
+T8_INLINE unsigned node8_hit(const trace_node8 *n, const ray8 *k, __m256 tc, __m256 *t0)
 {
     const float *base = &n->lo[0][0];
-    __m256 tnx = v8_mul(v8_sub(v8_load(base + k->off.nx), k->ox), k->ix);
-    __m256 tfx = v8_mul(v8_sub(v8_load(base + k->off.fx), k->ox), k->jx);
-    __m256 tny = v8_mul(v8_sub(v8_load(base + k->off.ny), k->oy), k->iy);
-    __m256 tfy = v8_mul(v8_sub(v8_load(base + k->off.fy), k->oy), k->jy);
-    __m256 tnz = v8_mul(v8_sub(v8_load(base + k->off.nz), k->oz), k->iz);
-    __m256 tfz = v8_mul(v8_sub(v8_load(base + k->off.fz), k->oz), k->jz);
-    *t0 = _mm256_max_ps(tnz,
-                        _mm256_max_ps(_mm256_max_ps(tnx, k->zero), _mm256_max_ps(tny, k->zero)));
+    const __m256 zero = _mm256_setzero_ps();
+    __m256 tnx = v8_mul(v8_sub(v8_load(base + k->nx), k->ox), k->ix);
+    __m256 tfx = v8_mul(v8_sub(v8_load(base + k->gx), k->ox), k->jx);
+    __m256 tny = v8_mul(v8_sub(v8_load(base + k->ny), k->oy), k->iy);
+    __m256 tfy = v8_mul(v8_sub(v8_load(base + k->gy), k->oy), k->jy);
+    __m256 tnz = v8_mul(v8_sub(v8_load(base + k->nz), k->oz), k->sz);
+    __m256 tfz = v8_mul(v8_sub(v8_load(base + k->gz), k->oz), k->jz);
+    *t0 = _mm256_max_ps(tnz, _mm256_max_ps(_mm256_max_ps(tnx, zero), _mm256_max_ps(tny, zero)));
     __m256 t1 = _mm256_min_ps(tfz, _mm256_min_ps(_mm256_min_ps(tfx, tc), _mm256_min_ps(tfy, tc)));
     return (unsigned)m8_bits(v8_le(*t0, t1));
 }
@@ -120,19 +227,17 @@ T8_INLINE unsigned node8_hit(const trace_node8 *n, const box8_consts *k, __m256 
  * most seven pushes per node on the path). The hit leaf children of a node are tested at the node;
  * its hit inner children that still pass at the culling distance are then
  * visited nearest first, the others pushed farthest first. */
-T8_INLINE void trav8_closest(const trace_bvh *tb, const trace_rs *s, trace_best *b,
-                             trace_counters *c)
+T8_INLINE void trav8_closest(const trace_bvh *tb, const trace_rs *s, const rs8_vec *v,
+                             trace_best *b, trace_counters *c)
 {
-    if (trace_root_miss(tb, s, b))
+    if (rs8_root_miss(tb, v, b->tcull))
         return;
-    tri_consts8 k;
-    tri_consts8_init(&k, s);
+    ray8 k;
+    ray8_init(&k, s);
     if (tb->root8_ref & TRACE_LEAF) {
         leaf8(tb->p8, s, &k, tb->root8_ref & ~TRACE_LEAF, tb->root8_cnt, b, 0, c);
         return;
     }
-    box8_consts bk;
-    box8_init(&bk, s);
     trace_near_ent st[7 * TRACE_STACK8 + 1];
     unsigned sp = 0;
     uint32_t ni = tb->root8_ref;
@@ -141,7 +246,7 @@ T8_INLINE void trav8_closest(const trace_bvh *tb, const trace_rs *s, trace_best 
         if (c)
             c->nodes++;
         __m256 t0;
-        unsigned mask = node8_hit(n, &bk, _mm256_set1_ps(b->tcull), &t0);
+        unsigned mask = node8_hit(n, &k, _mm256_set1_ps(b->tcull), &t0);
         unsigned leaves = (unsigned)_mm256_movemask_ps(
             _mm256_castsi256_ps(_mm256_load_si256((const __m256i *)(const void *)n->ref)));
         unsigned lm = mask & leaves, im = mask & ~leaves;
@@ -188,43 +293,55 @@ T8_INLINE void trav8_closest(const trace_bvh *tb, const trace_rs *s, trace_best 
     }
 }
 
-/* Any-hit traversal without ordering: the stack holds (node, children still
- * to visit) pairs, at most one per level (needs tb->stack8_any <=
- * TRACE_STACK8_ANY). An inner root is tested as a node
- * without the root box test first (its children's boxes lie in the root
- * box: the same rays pass). */
-T8_INLINE int trav8_any(const trace_bvh *tb, const trace_rs *s, trace_best *b, trace_counters *c)
+/* Any-hit traversal without ordering: at each node the hit leaf children
+ * first (a hit ends the walk), then the hit inner children in slot order; the
+ * stack holds (node, inner children still to visit) pairs, at most one per
+ * level (needs tb->stack8_any <= TRACE_STACK8_ANY: trace_layout.c counts an
+ * entry wherever an inner slot is taken and a used slot follows it, a bound
+ * on these). An inner root is tested as a node without the root box test
+ * first (its children's boxes lie in the root box: the same rays pass). */
+T8_INLINE int trav8_any(const trace_bvh *tb, const trace_rs *s, const rs8_vec *v, trace_best *b,
+                        trace_counters *c)
 {
-    tri_consts8 k;
-    tri_consts8_init(&k, s);
+    ray8 k;
+    ray8_init(&k, s);
     if (tb->root8_ref & TRACE_LEAF) {
-        if (trace_root_miss(tb, s, b))
+        if (rs8_root_miss(tb, v, b->tcull))
             return 0;
         return leaf8(tb->p8, s, &k, tb->root8_ref & ~TRACE_LEAF, tb->root8_cnt, b, 1, c);
     }
-    box8_consts bk;
-    box8_init(&bk, s);
     const __m256 tc = _mm256_set1_ps(b->tcull);
     trace_any_ent st[TRACE_STACK8_ANY + 1];
     unsigned sp = 0;
     uint32_t ni = tb->root8_ref;
     for (;;) {
+        const trace_node8 *n = &tb->n8[ni];
         if (c)
             c->nodes++;
         __m256 t0;
-        unsigned mask = node8_hit(&tb->n8[ni], &bk, tc, &t0), j;
-        while (trace_any_next(st, &sp, &ni, &mask, &j)) {
-            const trace_node8 *n = &tb->n8[ni];
-            uint32_t ref = n->ref[j];
-            if (!(ref & TRACE_LEAF)) {
-                trace_any_down(st, &sp, &ni, mask, ref);
-                goto next;
-            }
-            if (leaf8(tb->p8, s, &k, ref & ~TRACE_LEAF, n->cnt[j], b, 1, c))
+        unsigned mask = node8_hit(n, &k, tc, &t0);
+        unsigned leaves = (unsigned)_mm256_movemask_ps(
+            _mm256_castsi256_ps(_mm256_load_si256((const __m256i *)(const void *)n->ref)));
+        for (unsigned lm = mask & leaves; lm; lm &= lm - 1) {
+            int j = __builtin_ctz(lm);
+            if (leaf8(tb->p8, s, &k, n->ref[j] & ~TRACE_LEAF, n->cnt[j], b, 1, c))
                 return 1;
         }
-        return 0;
-    next:;
+        unsigned im = mask & ~leaves;
+        while (!im) {
+            if (!sp)
+                return 0;
+            --sp;
+            ni = st[sp].node;
+            im = st[sp].mask;
+            n = &tb->n8[ni];
+        }
+        int j = __builtin_ctz(im);
+        im &= im - 1;
+        st[sp].node = ni; /* kept while inner children remain (the stack has a spare entry) */
+        st[sp].mask = im;
+        sp += im != 0;
+        ni = n->ref[j];
     }
 }
 
@@ -234,16 +351,17 @@ T8_INLINE int trav8_any(const trace_bvh *tb, const trace_rs *s, trace_best *b, t
                           trace_counters *c)                                                      \
     {                                                                                             \
         trace_rs s;                                                                               \
+        rs8_vec v;                                                                                \
         if (counted)                                                                              \
             c->rays++;                                                                            \
-        if (!trace_rs_init(&s, r))                                                                \
+        if (!rs8_init(&s, &v, r))                                                                 \
             return trace_miss(h);                                                                 \
         trace_best b;                                                                             \
         trace_best_init(&b, &s);                                                                  \
         if (any_hit)                                                                              \
-            trav8_any(tb, &s, &b, counted ? c : NULL);                                            \
+            trav8_any(tb, &s, &v, &b, counted ? c : NULL);                                        \
         else                                                                                      \
-            trav8_closest(tb, &s, &b, counted ? c : NULL);                                        \
+            trav8_closest(tb, &s, &v, &b, counted ? c : NULL);                                    \
         return trace_best_out(&b, &s, h);                                                         \
     }
 WIDE8_ENTRY(closest8_plain, 0, 0)

@@ -65,51 +65,72 @@ T8_INLINE __m256 m8_andnot(__m256 a, __m256 b) { return _mm256_andnot_ps(a, b); 
 T8_INLINE int m8_bits(__m256 a) { return _mm256_movemask_ps(a); }
 T8_INLINE void v8_store(float *p, __m256 a) { _mm256_storeu_ps(p, a); }
 
-/* The per-ray broadcasts of the 8-wide walks, shared by the slab test and
- * the pack test: the axes in the watertight test's order kx, ky, kz
- * (trace_rs), so that o[k*] and sz = inv[kz] serve both. The slab test's
- * extremes over the axes are NaN-ignoring and start from 0 and tcull
- * (trace_box.h), so their values, the hit masks and entry distances, do not
+/* The per-ray broadcasts of the 8-wide walks, shared by the slab tests and
+ * the pack test. The walks are compiled once per dominant axis kz (a
+ * constant in each copy: trav8_closest and trav8_any are inlined with kz =
+ * 0, 1, 2), so that every offset into a node or a pack is a constant and the
+ * axes' broadcasts serve both tests: axes x' = kz + 1, y' = kz + 2 (mod 3),
+ * z' = kz. The pack test's kx, ky are x', y' whatever the sign of d[kz]
+ * (trace_rs swaps them when d[kz] < 0): swapping them negates the three
+ * edge functions, det and T exactly (IEEE negation is exact), so the
+ * accepted lanes and t, u, v are bit for bit those of trace_tri_hit. The
+ * slab test's extremes over the axes are NaN-ignoring and start from 0 and
+ * tcull (trace_box.h), so their values (hit masks, entry distances) do not
  * depend on the order of the axes. */
 typedef struct ray8 {
-    __m256 ox, oy, oz, sx, sy, sz;   /* o[kx], o[ky], o[kz]; shear; sz = inv[kz] */
-    __m256 ix, iy, jx, jy, jz;       /* inv[kx], inv[ky]; invf[kx], invf[ky], invf[kz] */
-    unsigned fx, fy, fz;             /* float offsets of kx, ky, kz in a pack's vertex */
-    unsigned nx, ny, nz, gx, gy, gz; /* float offsets of kx, ky, kz's near, far planes in a node */
+    __m256 ox, oy, oz;   /* o[x'], o[y'], o[z'] */
+    __m256 ix, iy, sz;   /* inv[x'], inv[y'], inv[z'] (sz: the pack test's shear) */
+    __m256 jx, jy, jz;   /* invf[x'], invf[y'], invf[z'] */
+    __m256 nix, niy, niz, njx, njy, njz; /* -inv, -invf (the node test) */
+    __m256 sx, sy;       /* shear: d[x'] / d[z'], d[y'] / d[z'] as trace_rs has them */
+    unsigned fx, fy, fz; /* float offsets of x', y', z' in a pack's vertex (constants) */
 } ray8;
 
-T8_INLINE void ray8_init(ray8 *k, const trace_rs *s)
+#define AX1(kz) ((kz) == 2 ? 0u : (kz) + 1u)
+#define AX2(kz) ((kz) == 0 ? 2u : (kz) - 1u)
+
+T8_INLINE void ray8_init(ray8 *k, const trace_rs *s, const unsigned kz)
 {
-    const unsigned kx = s->kx, ky = s->ky, kz = s->kz, hi = 3 * 8;
-    k->ox = _mm256_set1_ps(s->okx), k->oy = _mm256_set1_ps(s->oky);
-    k->oz = _mm256_set1_ps(s->okz);
-    k->sx = _mm256_set1_ps(s->sx), k->sy = _mm256_set1_ps(s->sy);
-    k->sz = _mm256_set1_ps(s->sz);
-    k->ix = _mm256_set1_ps(s->inv[kx]), k->iy = _mm256_set1_ps(s->inv[ky]);
-    k->jx = _mm256_set1_ps(s->invf[kx]), k->jy = _mm256_set1_ps(s->invf[ky]);
+    const unsigned a1 = AX1(kz), a2 = AX2(kz);
+    k->ox = _mm256_set1_ps(s->o[a1]), k->oy = _mm256_set1_ps(s->o[a2]);
+    k->oz = _mm256_set1_ps(s->o[kz]);
+    k->ix = _mm256_set1_ps(s->inv[a1]), k->iy = _mm256_set1_ps(s->inv[a2]);
+    k->sz = _mm256_set1_ps(s->inv[kz]);
+    k->jx = _mm256_set1_ps(s->invf[a1]), k->jy = _mm256_set1_ps(s->invf[a2]);
     k->jz = _mm256_set1_ps(s->invf[kz]);
-    k->fx = 8 * kx, k->fy = 8 * ky, k->fz = 8 * kz;
-    k->nx = (s->neg[kx] ? hi : 0) + 8 * kx, k->gx = (s->neg[kx] ? 0 : hi) + 8 * kx;
-    k->ny = (s->neg[ky] ? hi : 0) + 8 * ky, k->gy = (s->neg[ky] ? 0 : hi) + 8 * ky;
-    k->nz = (s->neg[kz] ? hi : 0) + 8 * kz, k->gz = (s->neg[kz] ? 0 : hi) + 8 * kz;
+    k->nix = _mm256_set1_ps(-s->inv[a1]), k->niy = _mm256_set1_ps(-s->inv[a2]);
+    k->niz = _mm256_set1_ps(-s->inv[kz]);
+    k->njx = _mm256_set1_ps(-s->invf[a1]), k->njy = _mm256_set1_ps(-s->invf[a2]);
+    k->njz = _mm256_set1_ps(-s->invf[kz]);
+    /* trace_rs_shear's products: sx, sy for kx, ky, or swapped */
+    k->sx = _mm256_set1_ps(s->kx == a1 ? s->sx : s->sy);
+    k->sy = _mm256_set1_ps(s->kx == a1 ? s->sy : s->sx);
+    k->fx = 8 * a1, k->fy = 8 * a2, k->fz = 8 * kz;
+}
+
+/* One axis of a slab test on eight lanes: lo, hi the planes' distances from
+ * the origin; the near plane is hi where d < 0, i.e. where inv's sign bit is
+ * set (inv is never NaN or -0); trace_slab's products. */
+T8_INLINE __m256 slab8_axis(__m256 dlo, __m256 dhi, __m256 inv, __m256 invf, __m256 *tf)
+{
+    *tf = v8_mul(_mm256_blendv_ps(dhi, dlo, inv), invf);
+    return v8_mul(_mm256_blendv_ps(dlo, dhi, inv), inv);
 }
 
 /* One axis of own_box8: the triangles' extent on the axis whose vertex rows
- * start at f + fa, then trace_slab's near and far distances, accumulated. */
+ * start at f + fa, then its slab distances, accumulated. */
 T8_INLINE void own_axis8(const float *f, unsigned fa, __m256 o, __m256 inv, __m256 invf,
                          __m256 *tn, __m256 *tf)
 {
     const __m256 q0 = v8_load(f + fa), q1 = v8_load(f + 24 + fa), q2 = v8_load(f + 48 + fa);
     const __m256 lo = v8_min(q2, v8_min(q0, q1)), hi = v8_max(q2, v8_max(q0, q1));
-    /* near plane hi where d < 0: inv's sign bit (inv is never NaN or -0) */
-    const __m256 np = _mm256_blendv_ps(lo, hi, inv), fp = _mm256_blendv_ps(hi, lo, inv);
-    *tn = v8_max(v8_mul(v8_sub(np, o), inv), *tn);
-    *tf = v8_min(v8_mul(v8_sub(fp, o), invf), *tf);
+    __m256 tfa, tna = slab8_axis(v8_sub(lo, o), v8_sub(hi, o), inv, invf, &tfa);
+    *tn = v8_max(tna, *tn);
+    *tf = v8_min(tfa, *tf);
 }
 
-/* The pack test's own-box test (trace_packtest.h) over the axes kx, ky, kz:
- * trace_tri_box_hit's operations per lane, the extremes NaN-ignoring from 0
- * and t * TRACE_CULL (the same values in any order of the axes). */
+/* The pack test's own-box test (trace_packtest.h): trace_tri_box_hit's
+ * operations per lane, the extremes NaN-ignoring from 0 and t * TRACE_CULL. */
 T8_INLINE unsigned own_box8(const float *f, __m256 t, const ray8 *k)
 {
     /* The vertices are loaded again: an empty asm hides that f is the
@@ -204,36 +225,48 @@ T8_INLINE int rs8_root_miss(const trace_bvh *tb, const rs8_vec *v, float tcull)
     return !(_mm_cvtss_f32(tn) <= _mm_cvtss_f32(tf));
 }
 
-/* The slab tests of the eight children of n at culling distance tc: bit j
- * set when child j is hit, *t0 the entry distances (the operations of
- * trace_slab per axis, the extremes as a pairwise tree like node4_hit,
- * trace_wide.c). */
-T8_INLINE unsigned node8_hit(const trace_node8 *n, const ray8 *k, __m256 tc, __m256 *t0)
+/* One axis of node8_hit: trace_slab's distances (plane - o) * inv computed
+ * as (o - plane) * -inv, which is the same value (IEEE negation is exact; a
+ * zero may change sign, which neither the extremes below nor the hit test
+ * see), so that the plane is the memory operand of the subtraction. The near
+ * plane is hi where d < 0, i.e. where -inv's sign bit is clear. */
+T8_INLINE __m256 node8_axis(const float *lo, const float *hi, __m256 o, __m256 ninv, __m256 ninvf,
+                            __m256 *tf)
 {
-    const float *base = &n->lo[0][0];
+    const __m256 dlo = v8_sub(o, v8_load(lo)), dhi = v8_sub(o, v8_load(hi));
+    *tf = v8_mul(_mm256_blendv_ps(dlo, dhi, ninv), ninvf);
+    return v8_mul(_mm256_blendv_ps(dhi, dlo, ninv), ninv);
+}
+
+/* The slab tests of the eight children of n at culling distance tc: bit j
+ * set when child j is hit, *t0 the entry distances (the extremes as a
+ * pairwise tree like node4_hit, trace_wide.c). Axis a's planes are at the
+ * constant offsets 8a (lo) and 24 + 8a (hi) of the node. */
+T8_INLINE unsigned node8_hit(const trace_node8 *n, const ray8 *k, __m256 tc, __m256 *t0,
+                             const unsigned kz)
+{
+    const float *lo = &n->lo[0][0], *hi = &n->hi[0][0];
+    const unsigned a1 = AX1(kz), a2 = AX2(kz);
     const __m256 zero = _mm256_setzero_ps();
-    __m256 tnx = v8_mul(v8_sub(v8_load(base + k->nx), k->ox), k->ix);
-    __m256 tfx = v8_mul(v8_sub(v8_load(base + k->gx), k->ox), k->jx);
-    __m256 tny = v8_mul(v8_sub(v8_load(base + k->ny), k->oy), k->iy);
-    __m256 tfy = v8_mul(v8_sub(v8_load(base + k->gy), k->oy), k->jy);
-    __m256 tnz = v8_mul(v8_sub(v8_load(base + k->nz), k->oz), k->sz);
-    __m256 tfz = v8_mul(v8_sub(v8_load(base + k->gz), k->oz), k->jz);
+    __m256 tfx, tfy, tfz;
+    __m256 tnx = node8_axis(lo + 8 * a1, hi + 8 * a1, k->ox, k->nix, k->njx, &tfx);
+    __m256 tny = node8_axis(lo + 8 * a2, hi + 8 * a2, k->oy, k->niy, k->njy, &tfy);
+    __m256 tnz = node8_axis(lo + 8 * kz, hi + 8 * kz, k->oz, k->niz, k->njz, &tfz);
     *t0 = _mm256_max_ps(tnz, _mm256_max_ps(_mm256_max_ps(tnx, zero), _mm256_max_ps(tny, zero)));
     __m256 t1 = _mm256_min_ps(tfz, _mm256_min_ps(_mm256_min_ps(tfx, tc), _mm256_min_ps(tfy, tc)));
     return (unsigned)m8_bits(v8_le(*t0, t1));
 }
 
 /* Closest-hit traversal; needs tb->stack8 <= 7 * TRACE_STACK8 (trace.h: at
- * most seven pushes per node on the path). The hit leaf children of a node are tested at the node;
- * its hit inner children that still pass at the culling distance are then
- * visited nearest first, the others pushed farthest first. */
-T8_INLINE void trav8_closest(const trace_bvh *tb, const trace_rs *s, const rs8_vec *v,
-                             trace_best *b, trace_counters *c)
+ * most seven pushes per node on the path). The hit leaf children of a node
+ * are tested at the node; its hit inner children that still pass at the
+ * culling distance are then visited nearest first, the others pushed
+ * farthest first. */
+T8_INLINE void trav8_closest(const trace_bvh *tb, const trace_rs *s, trace_best *b,
+                             trace_counters *c, const unsigned kz)
 {
-    if (rs8_root_miss(tb, v, b->tcull))
-        return;
     ray8 k;
-    ray8_init(&k, s);
+    ray8_init(&k, s, kz);
     if (tb->root8_ref & TRACE_LEAF) {
         leaf8(tb->p8, s, &k, tb->root8_ref & ~TRACE_LEAF, tb->root8_cnt, b, 0, c);
         return;
@@ -246,7 +279,7 @@ T8_INLINE void trav8_closest(const trace_bvh *tb, const trace_rs *s, const rs8_v
         if (c)
             c->nodes++;
         __m256 t0;
-        unsigned mask = node8_hit(n, &k, _mm256_set1_ps(b->tcull), &t0);
+        unsigned mask = node8_hit(n, &k, _mm256_set1_ps(b->tcull), &t0, kz);
         unsigned leaves = (unsigned)_mm256_movemask_ps(
             _mm256_castsi256_ps(_mm256_load_si256((const __m256i *)(const void *)n->ref)));
         unsigned lm = mask & leaves, im = mask & ~leaves;
@@ -300,16 +333,13 @@ T8_INLINE void trav8_closest(const trace_bvh *tb, const trace_rs *s, const rs8_v
  * entry wherever an inner slot is taken and a used slot follows it, a bound
  * on these). An inner root is tested as a node without the root box test
  * first (its children's boxes lie in the root box: the same rays pass). */
-T8_INLINE int trav8_any(const trace_bvh *tb, const trace_rs *s, const rs8_vec *v, trace_best *b,
-                        trace_counters *c)
+T8_INLINE int trav8_any(const trace_bvh *tb, const trace_rs *s, trace_best *b, trace_counters *c,
+                        const unsigned kz)
 {
     ray8 k;
-    ray8_init(&k, s);
-    if (tb->root8_ref & TRACE_LEAF) {
-        if (rs8_root_miss(tb, v, b->tcull))
-            return 0;
+    ray8_init(&k, s, kz);
+    if (tb->root8_ref & TRACE_LEAF)
         return leaf8(tb->p8, s, &k, tb->root8_ref & ~TRACE_LEAF, tb->root8_cnt, b, 1, c);
-    }
     const __m256 tc = _mm256_set1_ps(b->tcull);
     trace_any_ent st[TRACE_STACK8_ANY + 1];
     unsigned sp = 0;
@@ -319,7 +349,7 @@ T8_INLINE int trav8_any(const trace_bvh *tb, const trace_rs *s, const rs8_vec *v
         if (c)
             c->nodes++;
         __m256 t0;
-        unsigned mask = node8_hit(n, &k, tc, &t0);
+        unsigned mask = node8_hit(n, &k, tc, &t0, kz);
         unsigned leaves = (unsigned)_mm256_movemask_ps(
             _mm256_castsi256_ps(_mm256_load_si256((const __m256i *)(const void *)n->ref)));
         for (unsigned lm = mask & leaves; lm; lm &= lm - 1) {
@@ -345,7 +375,17 @@ T8_INLINE int trav8_any(const trace_bvh *tb, const trace_rs *s, const rs8_vec *v
     }
 }
 
-/* Entry points specialized at compile time on any_hit and on counting. */
+/* Entry points specialized at compile time on any_hit and on counting, each
+ * with a copy of the walk per dominant axis. The closest-hit walk starts
+ * with the root box test; the any-hit walk only on a leaf root (see
+ * trav8_any). */
+#define WIDE8_WALK(any_hit, counted, kz)                                                                 \
+    do {                                                                                          \
+        if (any_hit)                                                                              \
+            trav8_any(tb, &s, &b, counted ? c : NULL, kz);                                        \
+        else                                                                                      \
+            trav8_closest(tb, &s, &b, counted ? c : NULL, kz);                                    \
+    } while (0)
 #define WIDE8_ENTRY(name, any_hit, counted)                                                       \
     static T8_FN int name(const trace_bvh *tb, const trace_ray *r, trace_hit *h,                  \
                           trace_counters *c)                                                      \
@@ -358,10 +398,14 @@ T8_INLINE int trav8_any(const trace_bvh *tb, const trace_rs *s, const rs8_vec *v
             return trace_miss(h);                                                                 \
         trace_best b;                                                                             \
         trace_best_init(&b, &s);                                                                  \
-        if (any_hit)                                                                              \
-            trav8_any(tb, &s, &v, &b, counted ? c : NULL);                                        \
+        if ((!(any_hit) || (tb->root8_ref & TRACE_LEAF)) && rs8_root_miss(tb, &v, b.tcull))       \
+            return trace_miss(h);                                                                 \
+        if (s.kz == 0)                                                                            \
+            WIDE8_WALK(any_hit, counted, 0);                                                               \
+        else if (s.kz == 1)                                                                       \
+            WIDE8_WALK(any_hit, counted, 1);                                                               \
         else                                                                                      \
-            trav8_closest(tb, &s, &v, &b, counted ? c : NULL);                                    \
+            WIDE8_WALK(any_hit, counted, 2);                                                               \
         return trace_best_out(&b, &s, h);                                                         \
     }
 WIDE8_ENTRY(closest8_plain, 0, 0)

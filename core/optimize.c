@@ -17,9 +17,13 @@
  * are exact full recounts, and every history entry is >= the best.
  *
  * Threads: with threads > 1 the insertion optimizer starts a pool for the
- * run, and the parallel phases (optimize_par.c, the measure scan of
- * optimize_select.c) give exactly what one thread gives, so results do not
- * depend on the thread count. Rotations and annealing run on one thread. */
+ * run. The measure scan (optimize_select.c), the treelet sweep and the
+ * recount (optimize_par.c) give exactly what one thread gives; the moves
+ * (optimize_plan.c) do in the exact mode (threads_exact: the same trees and
+ * history as one thread), while the default fast mode applies moves planned
+ * on a slightly older tree, so its result depends on the seed and the
+ * number of threads, and is the same for the same pair. Rotations and
+ * annealing run on one thread. */
 #include "optimize.h"
 
 #include <math.h>
@@ -366,7 +370,7 @@ static double account_iteration(opt_ctx *c, run_state *s, opt_result *r, uint64_
     c->since_best++;
     if (!(cost < s->best_cost))
         return cost;
-    cost = bvh_cost(c->t, c->p->cost);
+    cost = c->pool ? opt_par_cost(c) : bvh_cost(c->t, c->p->cost);
     double d = fabs(opt_inc_cost(c) - cost) / (cost > 0 ? cost : 1);
     if (d > r->max_drift)
         r->max_drift = d;

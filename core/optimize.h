@@ -51,8 +51,13 @@ typedef struct opt_params {
 
     uint64_t seed;           /* random selection, stall remedy and annealing draw from it */
     uint32_t threads;        /* insertion: threads of the run's pool (0 and 1: none);
-                                results do not depend on it (optimize_par.c);
+                                the same (seed, threads) gives the same result;
                                 rotation and annealing run on one thread */
+    int threads_exact;       /* insertion with threads > 1: 1 = the same trees as one
+                                thread (slower); 0 (default) = moves planned on
+                                the pool are applied at the places they found
+                                (core/optimize_plan.c), other trees than one
+                                thread's, the same for the same (seed, threads) */
     bvh_cost_model cost;
 
     const atomic_int *cancel; /* may be NULL; non-zero cancels, checked inside a batch */

@@ -149,6 +149,15 @@ static int tabu_rebuild(opt_ctx *c)
     return 0;
 }
 
+void opt_pick_moved(opt_ctx *c, uint32_t x, uint32_t P)
+{
+    size_t h = opt_set_find(&c->sel, P);
+    if (h != SIZE_MAX)
+        c->sel.flag[h] = 1;
+    if (c->tabu_on && (tabu_record(c, c->tabu_cur, x) || tabu_record(c, c->tabu_cur, P)))
+        c->oom = 1;
+}
+
 uint64_t opt_insert_batch(opt_ctx *c, uint64_t iteration)
 {
     bvh_t *t = c->t;
@@ -178,6 +187,11 @@ uint64_t opt_insert_batch(opt_ctx *c, uint64_t iteration)
     if (ns == SIZE_MAX) {
         c->oom = 1;
         return 0;
+    }
+    if (c->pool && c->par_fast) {
+        c->tabu_on = T != 0;
+        c->tabu_cur = seg;
+        return opt_fast_batch(c, ns);
     }
     uint64_t moved = 0;
     size_t chunk_end = 0, chunk = (size_t)opt_plan_chunk_size(c);

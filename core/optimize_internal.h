@@ -54,6 +54,11 @@ typedef struct opt_view {
     uint64_t rng;        /* the plan's random state (tie walks), assumed at its start */
     uint32_t draws;      /* random words it drew */
     int abort;           /* the plan cannot be made (the caller moves the node itself) */
+    int norec;           /* reads are not recorded (the fast mode) */
+    int grow;            /* the fast mode's chunk overlay: no write cap, the hash grows */
+    size_t hw;           /* (grow) the most entries a chunk used */
+    uint32_t ntg, tg[2], tgp[2]; /* the places found (node, its parent) */
+    uint32_t L, R;       /* the removed node's children, in insertion order */
 } opt_view;
 
 /* One planned move (optimize_plan.c). */
@@ -64,6 +69,8 @@ typedef struct opt_plan {
     uint32_t draws;      /* random words drawn (tie walks) */
     uint64_t rng0, rng1; /* the random state it assumed at its start, and at its end */
     size_t r0, nr, w0, nw, d0, nd; /* reads, writes, inner-sum changes in wk[tid] */
+    uint32_t L, R;       /* the children moved, in insertion order */
+    uint32_t N1, pn1, N2, pn2; /* the places found for L and R, and their parents */
 } opt_plan;
 
 #define OPT_PLAN_MAX_WRITES 1024 /* a plan writing more nodes is not made */
@@ -117,6 +124,13 @@ typedef struct opt_ctx {
     uint32_t *chg_list;  /* the nodes whose bit is set */
     size_t nchg, capchg;
     int root_chg;        /* the root moved in this chunk */
+    int par_fast;        /* plans are applied as places (see optimize_plan.c) */
+    double *cost_area;   /* opt_par_cost's buffers (NULL until used) */
+    uint32_t *cost_n;
+    struct opt_ctx *apc; /* fast mode: the caller's context applying a chunk's moves
+                            through an overlay while the pool plans the next chunk */
+    int tabu_on;         /* this batch records reused slots in tabu_seg[tabu_cur] */
+    uint32_t tabu_cur;
     uint32_t plan_skip, plan_backoff; /* chunks left without plans; the next pause */
     uint64_t plans_made, plans_used; /* statistics */
 
@@ -285,6 +299,11 @@ size_t opt_par_stop(opt_ctx *c, opt_pool_cpu *cpu);
 /* opt_treelet_sweep on the pool: disjoint subtrees in parallel, then the top
  * of the tree; the same tree and incremental sums as opt_treelet_sweep. */
 uint64_t opt_par_treelet_sweep(opt_ctx *c, int n);
+/* bvh_cost(c->t, c->p->cost) counted on the pool, the same value to the bit:
+ * the threads compute the inner nodes' areas, the caller adds them in slot
+ * order as bvh_cost_sums does, with the leaves' sum (constant: leaves are
+ * never edited) taken from c->leaf. */
+double opt_par_cost(opt_ctx *c);
 /* Copies a worker's stop reason to c->stop after a parallel phase. */
 void opt_par_take_stop(opt_ctx *c);
 
@@ -318,7 +337,7 @@ static inline const bvh_node *opt_vread(opt_view *v, const bvh_node *nodes, uint
     bvh_node *o = opt_view_find(v, i);
     if (o)
         return o;
-    if (tag && bvh_is_leaf(&nodes[i]))
+    if (v->norec || (tag && bvh_is_leaf(&nodes[i])))
         return &nodes[i];
     if (v->nrd == v->caprd) {
         opt_view_read_grow(v);
@@ -353,6 +372,9 @@ uint32_t opt_plan_chunk_size(const opt_ctx *c);
  * (same edits, log, dirty bits, inner-sum changes in the same order), sets *P
  * and returns 1; else 0 and the caller moves the node itself. */
 int opt_plan_take(opt_ctx *c, size_t j, uint32_t *P);
+/* The fast mode's batch (c->par_fast): moves all ns picks of c->sel_list and
+ * returns how many moved (see optimize_plan.c). */
+uint64_t opt_fast_batch(opt_ctx *c, size_t ns);
 /* After a move of the chunk (planned or not): marks the nodes whose content
  * it changed, from the log entries since mark. */
 void opt_plan_mark(opt_ctx *c, size_t mark);
@@ -385,6 +407,9 @@ uint32_t opt_plan_search(opt_ctx *c, const float lo[3], const float hi[3]);
 void opt_search_free(opt_ctx *c);
 
 /* --- optimize_insert.c --- */
+/* After pick x moved (parent slot P): flags P as reused in this batch and
+ * records both slots for the tabu (sets c->oom when that cannot grow). */
+void opt_pick_moved(opt_ctx *c, uint32_t x, uint32_t P);
 /* One batch of removals and reinsertions; returns nodes moved. */
 uint64_t opt_insert_batch(opt_ctx *c, uint64_t iteration);
 void opt_insert_free(opt_ctx *c);

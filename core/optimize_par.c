@@ -1,7 +1,7 @@
-/* optimize_par.c - the insertion optimizer's phases on the run's thread pool,
- * each giving exactly what the one-thread phase gives (same tree, same
- * incremental sums added in the same order), so results do not depend on the
- * number of threads.
+/* optimize_par.c - the insertion optimizer's phases on the run's thread pool
+ * besides the moves (optimize_plan.c): the treelet sweep and the full
+ * recount, each giving exactly what the one-thread phase gives (same tree,
+ * same incremental sums added in the same order, the same cost to the bit).
  *
  * Worker contexts. Each pool thread has its own opt_ctx (wk[tid]) over the
  * shared tree: its own undo log (not kept: a worker's steps are never undone
@@ -63,6 +63,7 @@ void opt_par_start(opt_ctx *c, uint32_t threads)
     }
     c->pool = pool;
     c->nthreads = n;
+    c->par_fast = !c->p->threads_exact && !c->p->reject_worse;
 }
 
 size_t opt_par_stop(opt_ctx *c, opt_pool_cpu *cpu)
@@ -72,6 +73,10 @@ size_t opt_par_stop(opt_ctx *c, opt_pool_cpu *cpu)
         *cpu = (opt_pool_cpu){0, 0, 0};
     opt_pool_stop(c->pool, cpu);
     opt_plan_free(c);
+    free(c->cost_area);
+    free(c->cost_n);
+    c->cost_area = NULL;
+    c->cost_n = NULL;
     c->pool = NULL;
     if (c->wk) {
         for (uint32_t i = 0; i < c->nthreads; i++) {
@@ -96,6 +101,75 @@ void opt_par_take_stop(opt_ctx *c)
         c->stop = why;
     for (uint32_t i = 0; i < c->nthreads; i++)
         c->oom |= c->wk[i].oom;
+}
+
+/* ---- the full recount ---- */
+
+#define COST_BLOCK 16384 /* node slots a block */
+
+typedef struct cost_job {
+    const bvh_t *t;
+    double *area;        /* per block: its inner nodes' areas, in slot order */
+    uint32_t *n;         /* per block: how many */
+    uint32_t nblocks;
+    atomic_uint next;
+} cost_job;
+
+static void cost_worker(void *arg, uint32_t tid)
+{
+    (void)tid;
+    cost_job *j = arg;
+    const bvh_node *nodes = j->t->nodes;
+    for (;;) {
+        uint32_t b = atomic_fetch_add(&j->next, 1);
+        if (b >= j->nblocks)
+            break;
+        uint32_t lo = b * COST_BLOCK, hi = lo + COST_BLOCK;
+        if (hi > j->t->nnodes)
+            hi = j->t->nnodes;
+        double *out = j->area + lo;
+        uint32_t k = 0;
+        for (uint32_t i = lo; i < hi; i++)
+            if (!bvh_is_leaf(&nodes[i]))
+                out[k++] = aabb_area(nodes[i].lo, nodes[i].hi);
+        j->n[b] = k;
+    }
+}
+
+double opt_par_cost(opt_ctx *c)
+{
+    const bvh_t *t = c->t;
+    if (!t->nnodes || t->root == BVH_NONE)
+        return 0.0;
+    uint32_t nb = (t->nnodes + COST_BLOCK - 1) / COST_BLOCK;
+    if (!c->cost_area) {
+        c->cost_area = malloc((size_t)t->nnodes * sizeof *c->cost_area);
+        c->cost_n = malloc(nb * sizeof *c->cost_n);
+        if (!c->cost_area || !c->cost_n) {
+            free(c->cost_area);
+            free(c->cost_n);
+            c->cost_area = NULL;
+            c->cost_n = NULL;
+            return bvh_cost(t, c->p->cost);
+        }
+        opt_account(c, (ptrdiff_t)((size_t)t->nnodes * sizeof *c->cost_area +
+                                   nb * sizeof *c->cost_n));
+    }
+    cost_job j = {.t = t, .area = c->cost_area, .n = c->cost_n, .nblocks = nb};
+    atomic_init(&j.next, 0);
+    opt_pool_run(c->pool, cost_worker, &j);
+    /* bvh_cost_sums' inner sum: the same terms added in the same order */
+    double si = 0;
+    for (uint32_t b = 0; b < nb; b++) {
+        const double *a = c->cost_area + (size_t)b * COST_BLOCK;
+        for (uint32_t k = 0; k < c->cost_n[b]; k++)
+            si += a[k];
+    }
+    const bvh_node *r = &t->nodes[t->root];
+    double ar = aabb_area(r->lo, r->hi);
+    if (!(ar > 0))
+        return c->p->cost.ci * t->ntris;
+    return (c->p->cost.ct * si + c->p->cost.ci * c->leaf) / ar;
 }
 
 /* ---- treelet sweep ---- */

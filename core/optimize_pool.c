@@ -131,7 +131,7 @@ uint32_t opt_pool_start(opt_pool **out, uint32_t n)
     for (uint32_t i = 1; i < n; i++) {
         p->arg[i] = (pool_thread){p, i, 0, 0, 0};
         if (pthread_create(&p->th[i], NULL, pool_main, &p->arg[i]))
-            break; /* fewer threads: results do not depend on their number */
+            break; /* fewer threads: the run reports how many it had */
         p->n++;
     }
     if (p->n < 2) {

@@ -93,6 +93,6 @@
     P(SEED, "seed", PT_UINT, opt.seed, 0, JSON_MAX_INT, 1, 0, NOSET, NULL, "--seed", "N",       \
       "random seed; results are reproducible for a seed")                                       \
     P(THREADS, "threads", PT_UINT, opt.threads, 1, 256, 1, 0, NOSET, NULL, "--threads", "T",    \
-      "threads for the optimizer and the renders; results do not depend on it")
+      "threads for the optimizer and the renders; the same seed and threads give the same result")
 
 #endif

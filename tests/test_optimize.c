@@ -5,7 +5,9 @@
  * branch-and-bound search) against brute force.
  *
  * Every case that runs the optimizer runs twice, with threads = 1 and (the
- * "_t2" cases) threads = 2; the threads_* cases compare thread counts. */
+ * "_t2" cases) threads = 2 (the default fast mode); the threads_* cases
+ * compare thread counts and reruns (threads_same_tree: the exact mode gives
+ * one thread's trees; threads_fast: the fast mode repeats itself). */
 #include <math.h>
 #include <pthread.h>
 #include <stdatomic.h>
@@ -768,15 +770,17 @@ static void test_deep_chain_tree(void)
 
 /* ---- threads ---- */
 
-/* Runs p from builder b's tree of m with threads = 1, 2, 3 and 4 (a tree
- * check and a recount after every batch): the same tree and the same history
- * each time (the parallel phases give exactly the one-thread result). */
+/* Runs p from builder b's tree of m with threads = 1, 2, 3 and 4 and
+ * threads_exact (a tree check and a recount after every batch): the same tree
+ * and the same history each time (the exact mode's parallel phases give
+ * exactly the one-thread result). */
 static int same_for_threads(const mesh_t *m, bvh_builder b, opt_params p, char *why, size_t n)
 {
     bvh_t t0;
     opt_result r0;
     p.threads = 1;
     p.check_every = 1;
+    p.threads_exact = 1;
     if (!run_checked(m, b, &p, &r0, &t0, why, n))
         return 0;
     int ok = 1;
@@ -860,6 +864,114 @@ static void test_threads_same_tree(void)
         p.batch = 1.0;
         p.sweep_every = 1;
         int ok = same_for_threads(&m, BVH_BUILD_MEDIAN, p, why, sizeof why);
+        mesh_free(&m);
+        CHECKF(ok, "%u triangles: %s", n, why);
+    }
+}
+
+/* The default (fast) mode: two runs of p at each of threads = 2, 3 and 4 (a
+ * tree check and a recount after every batch) give the same tree and history,
+ * and a final cost within tol (relative) of one thread's. */
+static int fast_repeatable(const mesh_t *m, bvh_builder b, opt_params p, double tol, char *why,
+                           size_t n)
+{
+    bvh_t t0;
+    opt_result r0;
+    p.threads = 1;
+    p.check_every = 1;
+    if (!run_checked(m, b, &p, &r0, &t0, why, n))
+        return 0;
+    int ok = 1;
+    for (uint32_t th = 2; th <= 4 && ok; th++) {
+        bvh_t t[2];
+        opt_result r[2];
+        p.threads = th;
+        int have = 0;
+        for (; have < 2 && ok; have++)
+            ok = run_checked(m, b, &p, &r[have], &t[have], why, n);
+        if (!ok)
+            have--;
+        if (ok && (t[1].root != t[0].root ||
+                   memcmp(t[1].nodes, t[0].nodes, t[0].nnodes * sizeof *t[0].nodes))) {
+            snprintf(why, n, "threads %u: two runs, two trees", th);
+            ok = 0;
+        }
+        if (ok && (r[1].nhistory != r[0].nhistory || r[1].moved != r[0].moved ||
+                   r[1].planned != r[0].planned)) {
+            snprintf(why, n, "threads %u: two runs, %zu / %zu entries, %llu / %llu planned", th,
+                     r[0].nhistory, r[1].nhistory, (unsigned long long)r[0].planned,
+                     (unsigned long long)r[1].planned);
+            ok = 0;
+        }
+        for (size_t i = 0; ok && i < r[0].nhistory; i++)
+            if (r[1].history[i].cost != r[0].history[i].cost ||
+                r[1].history[i].moved != r[0].history[i].moved) {
+                snprintf(why, n, "threads %u: two runs differ at history[%zu]", th, i);
+                ok = 0;
+            }
+        if (ok && r[0].threads != th) {
+            snprintf(why, n, "threads %u: the result says %u", th, r[0].threads);
+            ok = 0;
+        }
+        if (ok && r[0].cost > r0.cost * (1 + tol)) {
+            snprintf(why, n, "threads %u: cost %.9g, one thread %.9g", th, r[0].cost, r0.cost);
+            ok = 0;
+        }
+        for (int k = 0; k < have; k++) {
+            opt_result_free(&r[k]);
+            bvh_free(&t[k]);
+        }
+    }
+    opt_result_free(&r0);
+    bvh_free(&t0);
+    return ok;
+}
+
+static void test_threads_fast(void)
+{
+    char why[300];
+    mesh_t m;
+    for (uint64_t seed = 1; seed <= 2; seed++) {
+        CHECK(test_soup(&m, 4000, 200 + seed, 0.05) == 0);
+        for (int variant = 0; variant < 4; variant++) {
+            opt_params p = quiet(OPT_INSERTION, 24);
+            p.seed = seed;
+            p.batch = 0.03;
+            p.sweep_every = 3;
+            if (variant == 1) {
+                p.reject_worse = 1;
+                p.tabu = 0;
+            } else if (variant == 2) {
+                p.selection = OPT_SEL_RANDOM;
+                p.treelet = 10;
+            } else if (variant == 3) {
+                p.selection = OPT_SEL_AREA;
+                p.random_mix = 0;
+                p.stall_batches = 0;
+                p.batch = 0.2;
+            }
+            int ok = fast_repeatable(&m, seed == 1 ? BVH_BUILD_SAH_BINNED : BVH_BUILD_MEDIAN, p,
+                                     0.01, why, sizeof why);
+            CHECKF(ok, "soup seed %llu, variant %d: %s", (unsigned long long)seed, variant, why);
+        }
+        mesh_free(&m);
+    }
+    const char *kinds[] = {"duplicates", "coplanar", "slivers", "degenerate", "far", "multiscale"};
+    for (int k = 0; k < 6; k++) {
+        CHECK(make_hard(&m, kinds[k], 300 + (uint64_t)k) == 0);
+        opt_params p = quiet(OPT_INSERTION, 16);
+        p.batch = 0.05;
+        p.sweep_every = 2;
+        int ok = fast_repeatable(&m, BVH_BUILD_SAH_BINNED, p, 0.05, why, sizeof why);
+        mesh_free(&m);
+        CHECKF(ok, "%s: %s", kinds[k], why);
+    }
+    for (uint32_t n = 1; n <= 9; n += 4) {
+        CHECK(test_soup(&m, n, 400 + n, 0.2) == 0);
+        opt_params p = quiet(OPT_INSERTION, 6);
+        p.batch = 1.0;
+        p.sweep_every = 1;
+        int ok = fast_repeatable(&m, BVH_BUILD_MEDIAN, p, 0.05, why, sizeof why);
         mesh_free(&m);
         CHECKF(ok, "%u triangles: %s", n, why);
     }
@@ -1226,6 +1338,7 @@ static const test_case cases[] = {
     {"determinism_t2", test_determinism_t2},
     {"threads_same_tree", test_threads_same_tree},
     {"threads_repeatable", test_threads_repeatable},
+    {"threads_fast", test_threads_fast},
     {"stop_max_iterations", test_stop_max_iterations_t1},
     {"stop_max_iterations_t2", test_stop_max_iterations_t2},
     {"stop_target_cost", test_stop_target_cost_t1},

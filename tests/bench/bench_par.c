@@ -2,14 +2,16 @@
  * defaults at several thread counts, on one scene.
  *
  *   bench_par FILE [--threads LIST] [--batches N] [--long S] [--short S]
- *             [--seeds K]
+ *             [--seeds K] [--exact]
  *
  * LIST: comma-separated thread counts (default 1,2; the first is the
  * reference). For each count:
  *   fixed  exactly N batches (default 40; no convergence stop, no time
  *          limit): wall, process CPU and critical-path seconds (opt_result's
- *          span_seconds), planned moves, scratch bytes. The trees must be the
- *          same for every count (the record says whether they are).
+ *          span_seconds), planned moves, scratch bytes; whether the tree is
+ *          1 thread's (same_tree: so in the exact mode, --exact) and whether a
+ *          second run with the same seed and threads gives the same tree
+ *          (repeat: it must).
  *   long   S seconds of wall time (default 20; no convergence stop, no
  *          iteration cap), seed 1: the best cost at --short (default 5) and at
  *          S seconds, and the wall time until the run's best cost reached the
@@ -49,6 +51,8 @@ static double time_to(const opt_result *r, double target)
     return NAN;
 }
 
+static int g_exact; /* --exact: opt_params.threads_exact */
+
 static int run(const bvh_t *base, const mesh_t *m, uint32_t threads, uint64_t seed,
                uint64_t batches, double limit, opt_result *r, bvh_t *out, double *cpu)
 {
@@ -65,6 +69,7 @@ static int run(const bvh_t *base, const mesh_t *m, uint32_t threads, uint64_t se
     p.epsilon = 0;
     p.max_iterations = batches;
     p.time_limit_s = limit;
+    p.threads_exact = g_exact;
     double c0 = bench_cpu_process();
     int rc = opt_run(out, m, &p, r, err, sizeof err);
     *cpu = bench_cpu_process() - c0;
@@ -84,6 +89,10 @@ int main(int argc, char **argv)
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (a[0] != '-') {
             path = a;
+            continue;
+        }
+        if (!strcmp(a, "--exact")) {
+            g_exact = 1;
             continue;
         }
         if (!v) {
@@ -141,20 +150,36 @@ int main(int argc, char **argv)
         double cpu;
         if ((status = run(&base, &m, th[k], 1, batches, 0, &r, &t, &cpu)))
             break;
-        int same = 1;
+        int same = 1, repeat = 1;
         if (!have_ref) {
             ref = t;
             have_ref = 1;
         } else {
             same = t.root == ref.root && !memcmp(t.nodes, ref.nodes, t.nnodes * sizeof *t.nodes);
         }
+        if (th[k] > 1) { /* the same (seed, threads) again: the same tree */
+            opt_result r2;
+            bvh_t t2;
+            double cpu2;
+            if ((status = run(&base, &m, th[k], 1, batches, 0, &r2, &t2, &cpu2))) {
+                opt_result_free(&r);
+                if (k > 0)
+                    bvh_free(&t);
+                break;
+            }
+            repeat = t2.root == t.root && !memcmp(t2.nodes, t.nodes, t.nnodes * sizeof *t.nodes) &&
+                     r2.cost == r.cost;
+            opt_result_free(&r2);
+            bvh_free(&t2);
+        }
         bench_rec("par",
                   "scene=%s tris=%u threads=%u used=%u batches=%llu sec=%.9g cpu_sec=%.9g "
                   "proc_cpu_sec=%.9g span_sec=%.9g cost=%.9g moved=%llu planned=%llu "
-                  "extra_bytes=%zu thread_bytes=%zu same_tree=%d",
+                  "extra_bytes=%zu thread_bytes=%zu same_tree=%d repeat=%d exact=%d",
                   scene, m.ntris, th[k], r.threads, (unsigned long long)r.iterations, r.seconds,
                   r.cpu_seconds, cpu, r.span_seconds, r.cost, (unsigned long long)r.moved,
-                  (unsigned long long)r.planned, r.extra_bytes, r.thread_bytes, same);
+                  (unsigned long long)r.planned, r.extra_bytes, r.thread_bytes, same, repeat,
+                  g_exact);
         if (have_ref && k > 0)
             bvh_free(&t);
         opt_result_free(&r);

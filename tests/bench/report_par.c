@@ -16,27 +16,30 @@ void rep_partable(FILE *f, const db *d)
     double sh = anyl ? rec_num(anyl, "short") : NAN;
     fprintf(f,
             "Insertion from binned SAH with the defaults, `threads` = 1, 2, ... (the pool of "
-            "core/optimize_par.c). The optimized tree, its cost and its history are the same "
-            "for every thread count (checked here on the fixed-work runs: *same tree*), so a "
-            "thread count changes only how fast the same sequence of trees is reached. "
+            "core/optimize_par.c; with more than one thread the default fast mode of "
+            "core/optimize_plan.c: moves planned on the pool on a tree a chunk or two of moves "
+            "old and applied at the places they found, so the trees are not one thread's but "
+            "the same for the same seed and thread count: *rerun* says whether a second run "
+            "gave the same tree, *1 thread's tree* whether it is one thread's, which only the "
+            "exact mode (`threads_exact`) promises). "
             "*Fixed work*: exactly *batches* batches, no convergence stop: wall ms per batch, the "
             "critical path per batch (the optimizer's span_seconds: CPU time of the calling "
             "thread outside parallel phases plus each phase's longest thread, i.e. the wall "
             "time with a free core per thread and free synchronization), speed-ups against "
             "1 thread on both, and the CPU overhead (all threads' CPU time over 1 thread's). "
-            "*Planned*: moves applied from a plan made on the pool (the rest ran on the "
-            "calling thread: conflicts, treelet restructurings). *Same wall time*: runs of "
+            "*Planned*: moves applied at the places a plan found (the rest were searched again "
+            "by the calling thread). *Same wall time*: runs of "
             "*budget* seconds (no convergence stop), best cost at %g s and at the budget, and "
             "the wall time until the run reached 1 thread's best cost at the budget (and its "
             "ratio to the budget). The machine's cores are shared "
             "with other jobs (load average in the header), which depresses every wall-clock "
             "speed-up; the critical path is the figure less sensitive to that.\n\n",
             sh);
-    fprintf(f, "| scene | triangles | threads | same tree | batches | wall ms/batch | critical "
-               "path ms/batch | speed-up wall | speed-up critical path | CPU vs 1 thread | "
-               "planned %% | budget s | cost at %g s | cost at budget | time to 1 thread's "
-               "cost at budget |\n"
-               "|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+    fprintf(f, "| scene | triangles | threads | rerun | 1 thread's tree | batches | wall ms/batch | "
+               "critical path ms/batch | speed-up wall | speed-up critical path | CPU vs 1 "
+               "thread | planned %% | budget s | cost at %g s | cost at budget | time to 1 "
+               "thread's cost at budget |\n"
+               "|---|---:|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
                sh);
     char b[12][64];
     for (size_t i = 0; i < ns; i++) {
@@ -59,10 +62,11 @@ void rep_partable(FILE *f, const db *d)
             else
                 snprintf(tts, sizeof tts, "-");
             fprintf(f,
-                    "| %s | %.0f | %s | %s | %.0f | %s | %s | %s | %s | %s | %s | %s | %s | %s | "
-                    "%s |\n",
+                    "| %s | %.0f | %s | %s | %s | %.0f | %s | %s | %s | %s | %s | %s | %s | %s | "
+                    "%s | %s |\n",
                     sc[i], rec_num(r, "tris"), rec_get(r, "threads"),
-                    rec_num(r, "same_tree") == 1 ? "yes" : "**no**", nb,
+                    k == 0 ? "-" : rec_num(r, "repeat") == 1 ? "same" : "**differs**",
+                    k == 0 ? "-" : rec_num(r, "same_tree") == 1 ? "yes" : "no", nb,
                     fmt_num(b[0], 64, 1e3 * rec_num(r, "sec") / nb, 1),
                     fmt_num(b[1], 64, 1e3 * rec_num(r, "span_sec") / nb, 1),
                     fmt_ratio(b[2], 64, rec_num(r1, "sec"), rec_num(r, "sec")),

@@ -18,7 +18,8 @@ int cmd_bvh(int argc, char **argv)
 {
     remote_opts ro = {0};
     const char *id, *out = NULL, *fmt = "json";
-    int ex = remote_fetch_args(argc, argv, "bvh", bvh_usage, &ro, &id, &out, &fmt, NULL, NULL);
+    remote_cmdline cl = {.cmd = "bvh", .usage = bvh_usage, .out = &out, .fmt = &fmt};
+    int ex = remote_fetch_args(argc, argv, &cl, &ro, &id, NULL);
     if (ex)
         return ex < 0 ? 0 : ex;
     char path[96];

@@ -7,9 +7,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "cli_args.h"
 #include "commands.h"
 #include "remote.h"
+#include "remote_fetch.h"
 #include "svg_plot.h"
 
 #define PAGE_ROWS 100000
@@ -124,46 +124,19 @@ int cmd_history(int argc, char **argv)
     remote_opts ro = {0};
     const char *id = NULL, *plot = NULL;
     int csv = 0, json = 0;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        int rc = remote_option(argc, argv, &i, &ro);
-        if (rc < 0)
-            return EXIT_USAGE;
-        if (rc > 0)
-            continue;
-        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
-            history_usage(stdout);
-            return 0;
-        } else if (!strcmp(a, "--csv")) {
-            csv = 1;
-        } else if (!strcmp(a, "--json")) {
-            json = 1;
-        } else if (!strcmp(a, "--plot")) {
-            if (!(plot = cli_value(argc, argv, &i)))
-                return EXIT_USAGE;
-        } else if (a[0] == '-' && a[1]) {
-            fprintf(stderr, "bvhopt history: unknown option '%s' (see bvhopt history --help)\n", a);
-            return EXIT_USAGE;
-        } else if (id) {
-            fprintf(stderr, "bvhopt history: one job at a time ('%s' and '%s')\n", id, a);
-            return EXIT_USAGE;
-        } else if (!remote_check_job_id("history", a)) {
-            return EXIT_USAGE;
-        } else {
-            id = a;
-        }
-    }
-    if (!id) {
-        history_usage(stderr);
-        return EXIT_USAGE;
-    }
+    remote_flag flags[] = {{"--csv", &csv}, {"--json", &json}};
+    remote_value values[] = {{"--plot", &plot}};
+    remote_cmdline cl = {.cmd = "history", .usage = history_usage, .flags = flags, .nflags = 2,
+                         .values = values, .nvalues = 1};
+    int ex = remote_fetch_args(argc, argv, &cl, &ro, &id, NULL);
+    if (ex)
+        return ex < 0 ? 0 : ex;
     if (csv && json) {
         fprintf(stderr, "bvhopt history: --csv and --json exclude each other\n");
         return EXIT_USAGE;
     }
     remote r;
-    int ex = remote_open(&r, &ro, "history");
-    if (ex)
+    if ((ex = remote_open(&r, &ro, "history")))
         return ex;
     hist h = {0};
     ex = fetch(&r, id, &h);

@@ -1,8 +1,6 @@
 /* cmd_image.c - `bvhopt image JOB -o out.png [--heatmap | --heatmap-before]`:
  * the shaded image of a job's final render, or its heat map after or before
  * optimization. */
-#include <string.h>
-
 #include <stdio.h>
 
 #include "commands.h"
@@ -25,13 +23,10 @@ int cmd_image(int argc, char **argv)
     remote_opts ro = {0};
     const char *id, *out = NULL;
     int heat = 0, before = 0;
-    for (int i = 1; i < argc; i++) /* the same flag, for the other tree */
-        if (!strcmp(argv[i], "--heatmap-before")) {
-            before = 1;
-            argv[i] = "--heatmap";
-        }
-    int ex = remote_fetch_args(argc, argv, "image", image_usage, &ro, &id, &out, NULL, "--heatmap",
-                               &heat);
+    remote_flag flags[] = {{"--heatmap", &heat}, {"--heatmap-before", &before}};
+    remote_cmdline cl = {.cmd = "image", .usage = image_usage, .out = &out, .flags = flags,
+                         .nflags = sizeof flags / sizeof *flags};
+    int ex = remote_fetch_args(argc, argv, &cl, &ro, &id, NULL);
     if (ex)
         return ex < 0 ? 0 : ex;
     char path[96];

@@ -27,8 +27,9 @@ int cmd_render(int argc, char **argv)
     remote_opts ro = {0};
     const char *id;
     int json = 0;
-    int ex = remote_fetch_args(argc, argv, "render", render_usage, &ro, &id, NULL, NULL, "--json",
-                               &json);
+    remote_flag flags[] = {{"--json", &json}};
+    remote_cmdline cl = {.cmd = "render", .usage = render_usage, .flags = flags, .nflags = 1};
+    int ex = remote_fetch_args(argc, argv, &cl, &ro, &id, NULL);
     if (ex)
         return ex < 0 ? 0 : ex;
     remote r;

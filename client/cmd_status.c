@@ -7,6 +7,7 @@
 #include "cli_args.h"
 #include "commands.h"
 #include "remote.h"
+#include "remote_fetch.h"
 #include "service_limits.h"
 
 static const char *str_or(const cJSON *o, const char *path, const char *dflt)
@@ -16,40 +17,17 @@ static const char *str_or(const cJSON *o, const char *path, const char *dflt)
 }
 
 /* Parses the command line shared by status and cancel: JOB... plus
- * connection options and (status) --json. Returns 0, or an exit status. */
+ * connection options and (status) --json. Returns 0, -1 after --help, or an
+ * exit status; the caller frees *ids. */
 static int parse_jobs(int argc, char **argv, const char *cmd, void (*usage)(FILE *),
                       remote_opts *ro, int *as_json, const char ***ids, int *nids)
 {
-    *ids = calloc((size_t)argc, sizeof **ids);
     *nids = 0;
-    if (!*ids)
+    if (!(*ids = calloc((size_t)argc, sizeof **ids)))
         return EXIT_USAGE;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        int rc = remote_option(argc, argv, &i, ro);
-        if (rc < 0)
-            return EXIT_USAGE;
-        if (rc > 0)
-            continue;
-        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
-            usage(stdout);
-            return -1;
-        } else if (as_json && !strcmp(a, "--json")) {
-            *as_json = 1;
-        } else if (a[0] == '-' && a[1]) {
-            fprintf(stderr, "bvhopt %s: unknown option '%s' (see bvhopt %s --help)\n", cmd, a, cmd);
-            return EXIT_USAGE;
-        } else if (!remote_check_job_id(cmd, a)) {
-            return EXIT_USAGE;
-        } else {
-            (*ids)[(*nids)++] = a;
-        }
-    }
-    if (*nids == 0) {
-        usage(stderr);
-        return EXIT_USAGE;
-    }
-    return 0;
+    remote_flag json = {"--json", as_json};
+    remote_cmdline cl = {.cmd = cmd, .usage = usage, .flags = &json, .nflags = as_json ? 1 : 0};
+    return remote_fetch_args(argc, argv, &cl, ro, *ids, nids);
 }
 
 /* ---- status ---- */

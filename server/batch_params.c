@@ -17,12 +17,9 @@ static int fail(jp_error *e, const char *code, const char *field, const char *fm
 
 static int fail(jp_error *e, const char *code, const char *field, const char *fmt, ...)
 {
-    e->status = 422;
-    snprintf(e->code, sizeof e->code, "%s", code);
-    snprintf(e->field, sizeof e->field, "%s", field);
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(e->msg, sizeof e->msg, fmt, ap);
+    jp_vfail(e, code, field, fmt, ap);
     va_end(ap);
     return -1;
 }
@@ -255,19 +252,9 @@ int bp_parse(const char *text, size_t len, const srv_limits *lim, bp_result *out
     memset(out, 0, sizeof *out);
     memset(e, 0, sizeof *e);
     e->position = -1;
-    size_t pos;
-    int line, col;
-    cJSON *root = json_parse(text, len, &pos, &line, &col);
-    if (!root) {
-        e->status = 400;
-        snprintf(e->code, sizeof e->code, "invalid_json");
-        e->position = (long)pos;
-        e->line = line;
-        e->col = col;
-        snprintf(e->msg, sizeof e->msg, "malformed JSON at byte %zu (line %d, column %d)", pos,
-                 line, col);
+    cJSON *root = json_parse_body(text, len, e);
+    if (!root)
         return -1;
-    }
     int rc = parse_root(root, lim, out, e);
     cJSON_Delete(root);
     if (rc)

@@ -24,15 +24,20 @@ static int fail(ctx *c, const char *code, const char *field, const char *fmt, ..
 #endif
     ;
 
-static int fail(ctx *c, const char *code, const char *field, const char *fmt, ...)
+int jp_vfail(jp_error *e, const char *code, const char *field, const char *fmt, va_list ap)
 {
-    jp_error *e = c->e;
     e->status = 422;
     snprintf(e->code, sizeof e->code, "%s", code);
     snprintf(e->field, sizeof e->field, "%s", field);
+    vsnprintf(e->msg, sizeof e->msg, fmt, ap);
+    return -1;
+}
+
+static int fail(ctx *c, const char *code, const char *field, const char *fmt, ...)
+{
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(e->msg, sizeof e->msg, fmt, ap);
+    jp_vfail(c->e, code, field, fmt, ap);
     va_end(ap);
     return -1;
 }
@@ -367,19 +372,9 @@ int jp_parse(const char *text, size_t len, const srv_limits *lim, int need_mesh_
 {
     memset(out, 0, sizeof *out);
     memset(e, 0, sizeof *e);
-    size_t pos;
-    int line, col;
-    cJSON *root = json_parse(text, len, &pos, &line, &col);
-    if (!root) {
-        e->status = 400;
-        snprintf(e->code, sizeof e->code, "invalid_json");
-        e->position = (long)pos;
-        e->line = line;
-        e->col = col;
-        snprintf(e->msg, sizeof e->msg, "malformed JSON at byte %zu (line %d, column %d)", pos,
-                 line, col);
+    cJSON *root = json_parse_body(text, len, e);
+    if (!root)
         return -1;
-    }
     int rc = jp_from_json(root, lim, need_mesh_id, out, e);
     cJSON_Delete(root);
     return rc;

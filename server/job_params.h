@@ -19,6 +19,7 @@
 #define BVHOPTD_JOB_PARAMS_H
 
 #include <cJSON.h>
+#include <stdarg.h>
 
 #include "job.h"
 #include "srv.h"
@@ -51,6 +52,10 @@ int jp_from_json(const cJSON *root, const srv_limits *lim, int need_mesh_id, jp_
                  jp_error *e);
 
 void jp_free(jp_result *r);
+
+/* Fills e with a 422 error: code, field (dotted path, "" for none) and the
+ * message of fmt. Returns -1. */
+int jp_vfail(jp_error *e, const char *code, const char *field, const char *fmt, va_list ap);
 
 /* The caps as reported in a job: {"max_time_limit_s", "max_iterations", ...}. */
 cJSON *jp_limits_json(const srv_limits *lim);

@@ -5,6 +5,8 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "job_params.h"
+
 static pthread_mutex_t parse_mu = PTHREAD_MUTEX_INITIALIZER;
 
 /* What cJSON lets through but JSON (RFC 8259) does not, or the daemon must
@@ -82,6 +84,23 @@ cJSON *json_parse(const char *text, size_t len, size_t *pos, int *line, int *col
     *line = ln;
     *col = c;
     return NULL;
+}
+
+cJSON *json_parse_body(const char *text, size_t len, jp_error *e)
+{
+    size_t pos;
+    int line, col;
+    cJSON *root = json_parse(text, len, &pos, &line, &col);
+    if (!root) {
+        e->status = 400;
+        snprintf(e->code, sizeof e->code, "invalid_json");
+        e->position = (long)pos;
+        e->line = line;
+        e->col = col;
+        snprintf(e->msg, sizeof e->msg, "malformed JSON at byte %zu (line %d, column %d)", pos,
+                 line, col);
+    }
+    return root;
 }
 
 cJSON *json_parse_trusted(const char *text)

@@ -20,6 +20,11 @@
  * of the error, *line / *col to its 1-based line and column. */
 cJSON *json_parse(const char *text, size_t len, size_t *pos, int *line, int *col);
 
+struct jp_error;
+/* As json_parse for a request body: on failure returns NULL with *e (see
+ * job_params.h) the 400 invalid_json error naming the byte, line and column. */
+cJSON *json_parse_body(const char *text, size_t len, struct jp_error *e);
+
 /* Parses stored JSON (the daemon's own output); NULL on failure. */
 cJSON *json_parse_trusted(const char *text);
 

@@ -21,10 +21,8 @@
 #include "mesh.h"
 #include "optimize.h"
 #include "optimize_internal.h"
+#include "test_opt_util.h"
 #include "testlib.h"
-
-/* threads of the runs of the current case (quiet() sets it) */
-static uint32_t g_threads = 1;
 
 /* ---- scenes ---- */
 
@@ -1279,18 +1277,6 @@ static void test_random_picks_distinct(void)
     mesh_free(&m);
 }
 
-#define BOTH(fn)                                                                                   \
-    static void fn##_t1(void)                                                                      \
-    {                                                                                              \
-        g_threads = 1;                                                                             \
-        fn();                                                                                      \
-    }                                                                                              \
-    static void fn##_t2(void)                                                                      \
-    {                                                                                              \
-        g_threads = 2;                                                                             \
-        fn();                                                                                      \
-        g_threads = 1;                                                                             \
-    }
 /* the cases that run the optimizer, once per thread count */
 BOTH(test_insertion_needs_leaf_size_one)
 BOTH(test_none)

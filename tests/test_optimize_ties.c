@@ -16,6 +16,7 @@
 #include "mesh.h"
 #include "optimize.h"
 #include "optimize_internal.h"
+#include "test_opt_util.h"
 #include "testlib.h"
 
 /* n copies of the triangle (0,0,0), (1,0,0), (0,1,0), plus `far` triangles
@@ -67,9 +68,6 @@ static int build(const mesh_t *m, bvh_t *t)
     char err[256];
     return bvh_build(m, &o, t, err, sizeof err);
 }
-
-/* threads of the runs of the current case (quiet() sets it) */
-static uint32_t g_threads = 1;
 
 static opt_params quiet(uint64_t iters, uint64_t seed)
 {
@@ -324,18 +322,6 @@ static void test_treelet_ties_balanced(void)
     mesh_free(&m);
 }
 
-#define BOTH(fn)                                                                                   \
-    static void fn##_t1(void)                                                                      \
-    {                                                                                              \
-        g_threads = 1;                                                                             \
-        fn();                                                                                      \
-    }                                                                                              \
-    static void fn##_t2(void)                                                                      \
-    {                                                                                              \
-        g_threads = 2;                                                                             \
-        fn();                                                                                      \
-        g_threads = 1;                                                                             \
-    }
 BOTH(test_search_still_minimal)
 BOTH(test_runs_stay_shallow)
 BOTH(test_same_seed_same_tree)

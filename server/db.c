@@ -2,35 +2,29 @@
  * (see db.h). */
 #include "db.h"
 
-#include <pthread.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "schema_sql.h"
+#include "tconn.h"
 #include "util.h"
 
 #define STMT_CACHE 64 /* power of two, larger than the number of distinct statements */
 
 struct db_conn {
+    tconn link; /* first: the tconn is the connection */
     sqlite3 *db;
     struct {
         const char *sql;
         sqlite3_stmt *st;
     } cache[STMT_CACHE];
-    db_conn *prev, *next;
     int last_fail; /* see db_take_failure */
 };
 
 const int db_schema_version = 2;
 
-/* Registry of open connections, so db_shutdown can close those of threads
- * that are still alive (main). */
-static pthread_mutex_t reg_mu = PTHREAD_MUTEX_INITIALIZER;
-static db_conn *reg_head;
-static pthread_key_t tls_key;
-static pthread_once_t tls_once = PTHREAD_ONCE_INIT;
 static char g_path[SRV_PATH_MAX];
 
 static void conn_close(db_conn *c)
@@ -43,26 +37,10 @@ static void conn_close(db_conn *c)
     free(c);
 }
 
-static void reg_remove_and_close(db_conn *c)
-{
-    pthread_mutex_lock(&reg_mu);
-    if (c->prev)
-        c->prev->next = c->next;
-    else
-        reg_head = c->next;
-    if (c->next)
-        c->next->prev = c->prev;
-    pthread_mutex_unlock(&reg_mu);
-    conn_close(c);
-}
+static void link_close(tconn *t) { conn_close((db_conn *)t); }
 
-static void tls_destroy(void *p)
-{
-    if (p)
-        reg_remove_and_close(p);
-}
-
-static void tls_init(void) { pthread_key_create(&tls_key, tls_destroy); }
+/* the open connections, one per thread */
+static tconn_set g_conns = TCONN_SET(link_close);
 
 static int exec(sqlite3 *db, const char *sql, char *err, size_t errlen)
 {
@@ -102,21 +80,10 @@ static db_conn *conn_open(char *err, size_t errlen)
     return c;
 }
 
-static void reg_add(db_conn *c)
-{
-    pthread_mutex_lock(&reg_mu);
-    c->next = reg_head;
-    if (reg_head)
-        reg_head->prev = c;
-    reg_head = c;
-    pthread_mutex_unlock(&reg_mu);
-}
-
 db_conn *db_get(srv_t *s)
 {
     (void)s;
-    pthread_once(&tls_once, tls_init);
-    db_conn *c = pthread_getspecific(tls_key);
+    db_conn *c = (db_conn *)tconn_mine(&g_conns);
     if (c)
         return c;
     char err[512];
@@ -125,8 +92,11 @@ db_conn *db_get(srv_t *s)
         util_log("db: %s", err);
         return NULL;
     }
-    reg_add(c);
-    pthread_setspecific(tls_key, c);
+    if (tconn_adopt(&g_conns, &c->link)) {
+        util_log("db: no thread-local storage for a connection");
+        conn_close(c);
+        return NULL;
+    }
     return c;
 }
 
@@ -256,18 +226,4 @@ int db_take_failure(db_conn *c)
 
 sqlite3 *db_handle(db_conn *c) { return c->db; }
 
-void db_shutdown(void)
-{
-    pthread_once(&tls_once, tls_init);
-    db_conn *mine = pthread_getspecific(tls_key);
-    if (mine)
-        pthread_setspecific(tls_key, NULL);
-    for (;;) {
-        pthread_mutex_lock(&reg_mu);
-        db_conn *c = reg_head;
-        pthread_mutex_unlock(&reg_mu);
-        if (!c)
-            break;
-        reg_remove_and_close(c);
-    }
-}
+void db_shutdown(void) { tconn_close_all(&g_conns); }

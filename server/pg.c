@@ -2,13 +2,13 @@
  * with backoff, the schema migrations (see pg.h). */
 #include "pg.h"
 
-#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "schema_sql.h"
 #include "store.h"
+#include "tconn.h"
 #include "util.h"
 
 #define BACKOFF_MIN_S 0.1
@@ -16,20 +16,16 @@
 #define SCHEMA_LOCK_KEY "727274140" /* pg_advisory_xact_lock key of the migrations */
 
 struct pg_conn {
+    tconn link; /* first: the tconn is the connection */
     PGconn *db;
     double next_try; /* util_mono() before which no reconnect is tried */
     double backoff;
-    pg_conn *prev, *next;
 };
 
 /* Set once by pg_init before other threads start, read-only afterwards. */
 static char g_uri[1024];
 static char g_password[256];
 
-static pthread_mutex_t reg_mu = PTHREAD_MUTEX_INITIALIZER;
-static pg_conn *reg_head;
-static pthread_key_t tls_key;
-static pthread_once_t tls_once = PTHREAD_ONCE_INIT;
 
 /* The thread's last failure. */
 static _Thread_local int t_fail;
@@ -90,33 +86,16 @@ static int classify(PGconn *db, const PGresult *r)
     return SF_OTHER;
 }
 
-static void conn_close(pg_conn *c)
+static void conn_close(tconn *t)
 {
+    pg_conn *c = (pg_conn *)t;
     if (c->db)
         PQfinish(c->db);
     free(c);
 }
 
-static void reg_remove_and_close(pg_conn *c)
-{
-    pthread_mutex_lock(&reg_mu);
-    if (c->prev)
-        c->prev->next = c->next;
-    else
-        reg_head = c->next;
-    if (c->next)
-        c->next->prev = c->prev;
-    pthread_mutex_unlock(&reg_mu);
-    conn_close(c);
-}
-
-static void tls_destroy(void *p)
-{
-    if (p)
-        reg_remove_and_close(p);
-}
-
-static void tls_init(void) { pthread_key_create(&tls_key, tls_destroy); }
+/* the open connections, one per thread */
+static tconn_set g_conns = TCONN_SET(conn_close);
 
 static void notice_quiet(void *arg, const char *msg)
 {
@@ -147,24 +126,17 @@ static PGconn *connect_uri(char *err, size_t errlen)
 pg_conn *pg_get(srv_t *s)
 {
     (void)s;
-    pthread_once(&tls_once, tls_init);
-    pg_conn *c = pthread_getspecific(tls_key);
+    pg_conn *c = (pg_conn *)tconn_mine(&g_conns);
     if (c && c->db && PQstatus(c->db) == CONNECTION_OK)
         return c;
     if (!c) {
         c = calloc(1, sizeof *c);
-        if (!c) {
+        if (!c || tconn_adopt(&g_conns, &c->link)) {
+            free(c);
             pg_fail(SF_OTHER, "out of memory");
             return NULL;
         }
         c->backoff = BACKOFF_MIN_S;
-        pthread_mutex_lock(&reg_mu);
-        c->next = reg_head;
-        if (reg_head)
-            reg_head->prev = c;
-        reg_head = c;
-        pthread_mutex_unlock(&reg_mu);
-        pthread_setspecific(tls_key, c);
     }
     double now = util_mono();
     if (now < c->next_try) {
@@ -379,18 +351,4 @@ int pg_init(srv_t *s, char *err, size_t errlen)
     return rc;
 }
 
-void pg_shutdown(void)
-{
-    pthread_once(&tls_once, tls_init);
-    pg_conn *mine = pthread_getspecific(tls_key);
-    if (mine)
-        pthread_setspecific(tls_key, NULL);
-    for (;;) {
-        pthread_mutex_lock(&reg_mu);
-        pg_conn *c = reg_head;
-        pthread_mutex_unlock(&reg_mu);
-        if (!c)
-            break;
-        reg_remove_and_close(c);
-    }
-}
+void pg_shutdown(void) { tconn_close_all(&g_conns); }

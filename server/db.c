@@ -178,6 +178,67 @@ sqlite3_stmt *db_prep(db_conn *c, const char *sql)
     return NULL;
 }
 
+sqlite3_stmt *db_bind(db_conn *c, const char *sql, const db_val *v, int n)
+{
+    sqlite3_stmt *st = db_prep(c, sql);
+    for (int i = 0; st && i < n; i++) {
+        if (v[i].kind == DB_V_INT)
+            sqlite3_bind_int64(st, i + 1, v[i].i);
+        else if (v[i].kind == DB_V_REAL)
+            sqlite3_bind_double(st, i + 1, v[i].d);
+        else if (v[i].text)
+            sqlite3_bind_text(st, i + 1, v[i].text, -1, SQLITE_TRANSIENT);
+        else
+            sqlite3_bind_null(st, i + 1);
+    }
+    return st;
+}
+
+int db_exec(db_conn *c, const char *sql, const db_val *v, int n)
+{
+    sqlite3_stmt *st = db_bind(c, sql, v, n);
+    if (!st)
+        return -1;
+    int rc = sqlite3_step(st);
+    sqlite3_reset(st);
+    return rc == SQLITE_DONE ? 0 : -1;
+}
+
+int db_row(db_conn *c, const char *sql, const db_val *v, int n, sqlite3_stmt **st)
+{
+    if (!(*st = db_bind(c, sql, v, n)))
+        return -1;
+    int rc = sqlite3_step(*st);
+    if (rc == SQLITE_ROW)
+        return 1;
+    sqlite3_reset(*st);
+    return rc == SQLITE_DONE ? 0 : -1;
+}
+
+int db_int(db_conn *c, const char *sql, const db_val *v, int n, int64_t *out)
+{
+    sqlite3_stmt *st;
+    int rc = db_row(c, sql, v, n, &st);
+    *out = 0;
+    if (rc == 1) {
+        *out = sqlite3_column_int64(st, 0);
+        sqlite3_reset(st);
+    }
+    return rc;
+}
+
+char *db_col_dup(sqlite3_stmt *st, int col)
+{
+    const unsigned char *t = sqlite3_column_text(st, col);
+    return t ? strdup((const char *)t) : NULL;
+}
+
+void db_col_copy(char *dst, size_t len, sqlite3_stmt *st, int col)
+{
+    const unsigned char *t = sqlite3_column_text(st, col);
+    snprintf(dst, len, "%s", t ? (const char *)t : "");
+}
+
 static const char SQL_BEGIN[] = "BEGIN IMMEDIATE";
 static const char SQL_COMMIT[] = "COMMIT";
 static const char SQL_ROLLBACK[] = "ROLLBACK";

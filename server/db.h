@@ -11,6 +11,7 @@
 #define BVHOPTD_DB_H
 
 #include <sqlite3.h>
+#include <stdint.h>
 
 #include "srv.h"
 
@@ -31,6 +32,45 @@ db_conn *db_get(srv_t *s);
  * connection, cached by the text's address), reset and with bindings
  * cleared. NULL on failure (logged). Callers sqlite3_reset() it when done. */
 sqlite3_stmt *db_prep(db_conn *c, const char *sql);
+
+/* A value for a statement's parameter: DB_TEXT(s) (copied; a NULL s binds
+ * NULL), DB_INT(v), DB_REAL(v). */
+typedef struct db_val {
+    enum { DB_V_TEXT, DB_V_INT, DB_V_REAL } kind;
+    const char *text;
+    int64_t i;
+    double d;
+} db_val;
+#define DB_TEXT(s) ((db_val){DB_V_TEXT, (s), 0, 0})
+#define DB_INT(v) ((db_val){DB_V_INT, NULL, (int64_t)(v), 0})
+#define DB_REAL(v) ((db_val){DB_V_REAL, NULL, 0, (double)(v)})
+/* The two arguments (values, count) of db_bind, db_exec, db_row and db_int
+ * for the values given: DB_VALS(DB_INT(seq), DB_TEXT(id)). No values: NULL, 0. */
+#define DB_VALS(...)                                                                               \
+    ((const db_val[]){__VA_ARGS__}),                                                               \
+        ((int)(sizeof((const db_val[]){__VA_ARGS__}) / sizeof(db_val)))
+
+/* db_prep with the n values bound to ?1 .. ?n in order. NULL on failure. */
+sqlite3_stmt *db_bind(db_conn *c, const char *sql, const db_val *v, int n);
+
+/* Runs a statement that returns no rows (INSERT, UPDATE, DELETE) with the
+ * values bound, and resets it: 0 when it ran to the end, -1 on failure.
+ * sqlite3_changes(db_handle(c)) then tells the rows it changed. */
+int db_exec(db_conn *c, const char *sql, const db_val *v, int n);
+
+/* Binds the values and steps once: 1 with *st on the first row (read its
+ * columns, then sqlite3_reset(*st)), 0 when there is no row, -1 on failure
+ * (both reset). */
+int db_row(db_conn *c, const char *sql, const db_val *v, int n, sqlite3_stmt **st);
+
+/* The first row's first column as an integer: 1 with *out, 0 no row (*out
+ * = 0), -1 on failure. */
+int db_int(db_conn *c, const char *sql, const db_val *v, int n, int64_t *out);
+
+/* A text column: a malloc'd copy (NULL when NULL or out of memory), or
+ * copied into dst of len bytes ("" when NULL, cut to fit). */
+char *db_col_dup(sqlite3_stmt *st, int col);
+void db_col_copy(char *dst, size_t len, sqlite3_stmt *st, int col);
 
 /* Transactions: db_begin takes the write lock up front (BEGIN IMMEDIATE). */
 int db_begin(db_conn *c);

@@ -50,30 +50,17 @@ static const char SQL_GROUPS[] =
     "ORDER BY j.batch_seq IS NOT NULL, min(COALESCE(b.turn, j.turn)) "
     "LIMIT ?1";
 
-static int step_done(sqlite3_stmt *st)
-{
-    int rc = sqlite3_step(st);
-    sqlite3_reset(st);
-    return rc == SQLITE_DONE ? 0 : -1;
-}
-
 int sq_idem_check(db_conn *c, const char *kind, const char *key, const char *fp,
                   char target[ID_BUF])
 {
-    sqlite3_stmt *st = db_prep(c, SQL_IDEM_GET);
-    if (!st)
-        return -1;
-    sqlite3_bind_text(st, 1, kind, -1, SQLITE_STATIC);
-    sqlite3_bind_text(st, 2, key, -1, SQLITE_TRANSIENT);
-    int rc = sqlite3_step(st), out;
-    if (rc == SQLITE_ROW) {
-        const char *f = (const char *)sqlite3_column_text(st, 0);
-        const char *t = (const char *)sqlite3_column_text(st, 1);
-        snprintf(target, ID_BUF, "%s", t ? t : "");
-        out = f && !strcmp(f, fp) ? 1 : 2;
-    } else {
-        out = rc == SQLITE_DONE ? 0 : -1;
-    }
+    sqlite3_stmt *st;
+    int rc = db_row(c, SQL_IDEM_GET, DB_VALS(DB_TEXT(kind), DB_TEXT(key)), &st);
+    if (rc != 1)
+        return rc;
+    const char *f = (const char *)sqlite3_column_text(st, 0);
+    const char *t = (const char *)sqlite3_column_text(st, 1);
+    snprintf(target, ID_BUF, "%s", t ? t : "");
+    int out = f && !strcmp(f, fp) ? 1 : 2;
     sqlite3_reset(st);
     return out;
 }
@@ -81,52 +68,30 @@ int sq_idem_check(db_conn *c, const char *kind, const char *key, const char *fp,
 int sq_idem_put(db_conn *c, const char *kind, const char *key, const char *fp,
                 const char *target)
 {
-    sqlite3_stmt *st = db_prep(c, SQL_IDEM_PUT);
-    if (!st)
-        return -1;
-    sqlite3_bind_text(st, 1, kind, -1, SQLITE_STATIC);
-    sqlite3_bind_text(st, 2, key, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_text(st, 3, fp, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_text(st, 4, target, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_int64(st, 5, util_now_ms());
-    return step_done(st);
+    return db_exec(c, SQL_IDEM_PUT,
+                   DB_VALS(DB_TEXT(kind), DB_TEXT(key), DB_TEXT(fp), DB_TEXT(target),
+                           DB_INT(util_now_ms())));
 }
 
 /* 1 exists, 0 not, -1 error. */
 static int mesh_exists(db_conn *c, const char *id)
 {
-    sqlite3_stmt *st = db_prep(c, SQL_MESH_EXISTS);
-    if (!st)
-        return -1;
-    sqlite3_bind_text(st, 1, id, -1, SQLITE_TRANSIENT);
-    int rc = sqlite3_step(st);
-    sqlite3_reset(st);
-    return rc == SQLITE_ROW ? 1 : rc == SQLITE_DONE ? 0 : -1;
+    int64_t one;
+    return db_int(c, SQL_MESH_EXISTS, DB_VALS(DB_TEXT(id)), &one);
 }
 
 /* seq of a done job of the mesh with exactly these parameters, 0 none, -1. */
 static int64_t done_same(db_conn *c, const batch_item *it)
 {
-    sqlite3_stmt *st = db_prep(c, SQL_DONE_SAME);
-    if (!st)
-        return -1;
-    sqlite3_bind_text(st, 1, it->mesh_id, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_text(st, 2, it->params, -1, SQLITE_TRANSIENT);
-    int rc = sqlite3_step(st);
-    int64_t v = rc == SQLITE_ROW ? sqlite3_column_int64(st, 0) : rc == SQLITE_DONE ? 0 : -1;
-    sqlite3_reset(st);
-    return v;
+    int64_t v;
+    return db_int(c, SQL_DONE_SAME, DB_VALS(DB_TEXT(it->mesh_id), DB_TEXT(it->params)), &v) < 0
+               ? -1
+               : v;
 }
 
 static int add_member(db_conn *c, int64_t bseq, size_t pos, int64_t jseq)
 {
-    sqlite3_stmt *st = db_prep(c, SQL_MEMBER_INSERT);
-    if (!st)
-        return -1;
-    sqlite3_bind_int64(st, 1, bseq);
-    sqlite3_bind_int64(st, 2, (sqlite3_int64)pos);
-    sqlite3_bind_int64(st, 3, jseq);
-    return step_done(st);
+    return db_exec(c, SQL_MEMBER_INSERT, DB_VALS(DB_INT(bseq), DB_INT(pos), DB_INT(jseq)));
 }
 
 /* Checks and inserts inside the caller's transaction. 0, 1 replayed (id set),
@@ -164,12 +129,8 @@ static int submit_tx(db_conn *c, const batch_new *n, char id[ID_BUF], store_err 
             goto out;
         fresh += reuse[i] == 0;
     }
-    sqlite3_stmt *st = db_prep(c, SQL_QUEUED);
-    if (!st)
-        goto out;
-    int64_t queued = sqlite3_step(st) == SQLITE_ROW ? sqlite3_column_int64(st, 0) : -1;
-    sqlite3_reset(st);
-    if (queued < 0)
+    int64_t queued;
+    if (db_int(c, SQL_QUEUED, NULL, 0, &queued) != 1)
         goto out;
     if ((uint64_t)queued + fresh > n->max_queue) {
         store_seterr(e, 429, "queue_full",
@@ -179,14 +140,10 @@ static int submit_tx(db_conn *c, const batch_new *n, char id[ID_BUF], store_err 
         goto out;
     }
     int64_t now = util_now_ms();
-    if (util_new_id('b', id) || sq_queue_ticket(c) || !(st = db_prep(c, SQL_BATCH_INSERT)))
-        goto out;
-    sqlite3_bind_text(st, 1, id, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_text(st, 2, n->request, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_text(st, 3, n->limits, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_int64(st, 4, (sqlite3_int64)n->n);
-    sqlite3_bind_int64(st, 5, now);
-    if (step_done(st))
+    if (util_new_id('b', id) || sq_queue_ticket(c) ||
+        db_exec(c, SQL_BATCH_INSERT,
+                DB_VALS(DB_TEXT(id), DB_TEXT(n->request), DB_TEXT(n->limits), DB_INT(n->n),
+                        DB_INT(now))))
         goto out;
     int64_t bseq = sqlite3_last_insert_rowid(db_handle(c));
     for (size_t i = 0; i < n->n; i++) {
@@ -229,20 +186,13 @@ int sq_batch_submit(db_conn *c, const batch_new *n, char id[ID_BUF], int *replay
     return -1; /* e->status 0: the caller reports the database failure */
 }
 
-static char *dup_col(sqlite3_stmt *st, int col)
-{
-    const unsigned char *t = sqlite3_column_text(st, col);
-    return t ? strdup((const char *)t) : NULL;
-}
-
 static void batch_from_stmt(sqlite3_stmt *st, batch_row *b)
 {
     memset(b, 0, sizeof *b);
     b->seq = sqlite3_column_int64(st, 0);
-    const unsigned char *t = sqlite3_column_text(st, 1);
-    snprintf(b->id, sizeof b->id, "%s", t ? (const char *)t : "");
-    b->request = dup_col(st, 2);
-    b->limits = dup_col(st, 3);
+    db_col_copy(b->id, sizeof b->id, st, 1);
+    b->request = db_col_dup(st, 2);
+    b->limits = db_col_dup(st, 3);
     b->total = sqlite3_column_int64(st, 4);
     b->created = sqlite3_column_int64(st, 5);
     b->cancel_requested = sqlite3_column_int(st, 6);
@@ -251,46 +201,28 @@ static void batch_from_stmt(sqlite3_stmt *st, batch_row *b)
 /* Counts and times of b (seq set). 0 or -1. */
 static int fill_stats(db_conn *c, batch_row *b)
 {
-    sqlite3_stmt *st = db_prep(c, SQL_COUNTS);
-    if (!st)
+    sqlite3_stmt *st = db_bind(c, SQL_COUNTS, DB_VALS(DB_INT(b->seq)));
+    if (!st || sq_state_counts(st, b->counts) ||
+        db_row(c, SQL_TIMES, DB_VALS(DB_INT(b->seq)), &st) != 1)
         return -1;
-    sqlite3_bind_int64(st, 1, b->seq);
-    int rc;
-    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
-        const char *name = (const char *)sqlite3_column_text(st, 0);
-        for (int i = 0; i < JOB_STATE_COUNT; i++)
-            if (name && !strcmp(name, job_state_name(i)))
-                b->counts[i] = sqlite3_column_int64(st, 1);
-    }
+    b->first_started = sqlite3_column_int64(st, 0);
+    b->last_finished = sqlite3_column_int64(st, 1);
+    b->ran = sqlite3_column_int64(st, 2);
+    b->run_seconds = sqlite3_column_double(st, 3) / 1000.0;
     sqlite3_reset(st);
-    if (rc != SQLITE_DONE || !(st = db_prep(c, SQL_TIMES)))
-        return -1;
-    sqlite3_bind_int64(st, 1, b->seq);
-    rc = sqlite3_step(st);
-    if (rc == SQLITE_ROW) {
-        b->first_started = sqlite3_column_int64(st, 0);
-        b->last_finished = sqlite3_column_int64(st, 1);
-        b->ran = sqlite3_column_int64(st, 2);
-        b->run_seconds = sqlite3_column_double(st, 3) / 1000.0;
-    }
-    sqlite3_reset(st);
-    return rc == SQLITE_ROW ? 0 : -1;
+    return 0;
 }
 
 int sq_batch_get(db_conn *c, const char *id, batch_row *b)
 {
     memset(b, 0, sizeof *b);
-    sqlite3_stmt *st = db_prep(c, SQL_BATCH_GET);
-    if (!st)
-        return -1;
-    sqlite3_bind_text(st, 1, id, -1, SQLITE_TRANSIENT);
-    int rc = sqlite3_step(st);
-    if (rc == SQLITE_ROW)
-        batch_from_stmt(st, b);
+    sqlite3_stmt *st;
+    int rc = db_row(c, SQL_BATCH_GET, DB_VALS(DB_TEXT(id)), &st);
+    if (rc != 1)
+        return rc;
+    batch_from_stmt(st, b);
     sqlite3_reset(st);
-    if (rc == SQLITE_DONE)
-        return 0;
-    if (rc != SQLITE_ROW || fill_stats(c, b)) {
+    if (fill_stats(c, b)) {
         batch_row_free(b);
         return -1;
     }
@@ -299,14 +231,8 @@ int sq_batch_get(db_conn *c, const char *id, batch_row *b)
 
 int64_t sq_batch_seq(db_conn *c, const char *id)
 {
-    sqlite3_stmt *st = db_prep(c, SQL_BATCH_SEQ);
-    if (!st)
-        return -1;
-    sqlite3_bind_text(st, 1, id, -1, SQLITE_TRANSIENT);
-    int rc = sqlite3_step(st);
-    int64_t v = rc == SQLITE_ROW ? sqlite3_column_int64(st, 0) : rc == SQLITE_DONE ? 0 : -1;
-    sqlite3_reset(st);
-    return v;
+    int64_t v;
+    return db_int(c, SQL_BATCH_SEQ, DB_VALS(DB_TEXT(id)), &v) < 0 ? -1 : v;
 }
 
 int sq_batch_list(db_conn *c, int64_t after_seq, int limit, batch_each_fn fn, void *ctx,
@@ -314,13 +240,12 @@ int sq_batch_list(db_conn *c, int64_t after_seq, int limit, batch_each_fn fn, vo
 {
     *more = 0;
     batch_row *rows = calloc((size_t)limit + 1, sizeof *rows);
-    sqlite3_stmt *st = rows ? db_prep(c, SQL_BATCH_LIST) : NULL;
+    sqlite3_stmt *st =
+        rows ? db_bind(c, SQL_BATCH_LIST, DB_VALS(DB_INT(after_seq), DB_INT(limit + 1))) : NULL;
     if (!st) {
         free(rows);
         return -1;
     }
-    sqlite3_bind_int64(st, 1, after_seq);
-    sqlite3_bind_int(st, 2, limit + 1);
     int n = 0, rc;
     while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
         if (n == limit) {
@@ -344,10 +269,9 @@ int sq_batch_list(db_conn *c, int64_t after_seq, int limit, batch_each_fn fn, vo
 
 int sq_batch_members(db_conn *c, int64_t seq, member_fn fn, void *ctx)
 {
-    sqlite3_stmt *st = db_prep(c, SQL_MEMBERS);
+    sqlite3_stmt *st = db_bind(c, SQL_MEMBERS, DB_VALS(DB_INT(seq)));
     if (!st)
         return -1;
-    sqlite3_bind_int64(st, 1, seq);
     int rc, stop = 0;
     while (!stop && (rc = sqlite3_step(st)) == SQLITE_ROW) {
         job_row j;
@@ -364,21 +288,11 @@ int sq_batch_cancel(db_conn *c, int64_t seq, int64_t *cancelled, int64_t *flagge
 {
     if (db_begin(c))
         return -1;
-    sqlite3_stmt *st = db_prep(c, SQL_FLAG);
-    if (!st)
-        goto fail;
-    sqlite3_bind_int64(st, 1, seq);
-    if (step_done(st) || !(st = db_prep(c, SQL_CANCEL_QUEUED)))
-        goto fail;
-    sqlite3_bind_int64(st, 1, seq);
-    sqlite3_bind_int64(st, 2, util_now_ms());
-    if (step_done(st))
+    if (db_exec(c, SQL_FLAG, DB_VALS(DB_INT(seq))) ||
+        db_exec(c, SQL_CANCEL_QUEUED, DB_VALS(DB_INT(seq), DB_INT(util_now_ms()))))
         goto fail;
     *cancelled = sqlite3_changes(db_handle(c));
-    if (!(st = db_prep(c, SQL_CANCEL_RUNNING)))
-        goto fail;
-    sqlite3_bind_int64(st, 1, seq);
-    if (step_done(st))
+    if (db_exec(c, SQL_CANCEL_RUNNING, DB_VALS(DB_INT(seq))))
         goto fail;
     *flagged = sqlite3_changes(db_handle(c));
     if (db_commit(c))
@@ -391,10 +305,9 @@ fail:
 
 int sq_queued_groups(db_conn *c, int limit, queued_fn fn, void *ctx)
 {
-    sqlite3_stmt *st = db_prep(c, SQL_GROUPS);
+    sqlite3_stmt *st = db_bind(c, SQL_GROUPS, DB_VALS(DB_INT(limit)));
     if (!st)
         return -1;
-    sqlite3_bind_int(st, 1, limit);
     int rc;
     while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
         const unsigned char *b = sqlite3_column_text(st, 0);

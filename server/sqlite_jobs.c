@@ -17,31 +17,19 @@ static const char SQL_COUNT[] = "SELECT count(*) FROM jobs WHERE status = ?1";
 static const char SQL_IN_USE[] =
     "SELECT 1 FROM jobs WHERE mesh_id = ?1 AND status IN ('queued', 'running') LIMIT 1";
 
-static char *dup_col(sqlite3_stmt *st, int col)
-{
-    const unsigned char *t = sqlite3_column_text(st, col);
-    return t ? strdup((const char *)t) : NULL;
-}
-
-static void copy_col(char *dst, size_t len, sqlite3_stmt *st, int col)
-{
-    const unsigned char *t = sqlite3_column_text(st, col);
-    snprintf(dst, len, "%s", t ? (const char *)t : "");
-}
-
 static void row_from_stmt(sqlite3_stmt *st, job_row *j)
 {
     memset(j, 0, sizeof *j);
     j->seq = sqlite3_column_int64(st, 0);
-    copy_col(j->id, sizeof j->id, st, 1);
-    copy_col(j->mesh_id, sizeof j->mesh_id, st, 2);
-    copy_col(j->status, sizeof j->status, st, 3);
-    j->params = dup_col(st, 4);
-    j->limits = dup_col(st, 5);
-    j->clamped = dup_col(st, 6);
-    j->result = dup_col(st, 7);
-    j->error_code = dup_col(st, 8);
-    j->error_message = dup_col(st, 9);
+    db_col_copy(j->id, sizeof j->id, st, 1);
+    db_col_copy(j->mesh_id, sizeof j->mesh_id, st, 2);
+    db_col_copy(j->status, sizeof j->status, st, 3);
+    j->params = db_col_dup(st, 4);
+    j->limits = db_col_dup(st, 5);
+    j->clamped = db_col_dup(st, 6);
+    j->result = db_col_dup(st, 7);
+    j->error_code = db_col_dup(st, 8);
+    j->error_message = db_col_dup(st, 9);
     j->created = sqlite3_column_int64(st, 10);
     j->started = sqlite3_column_int64(st, 11);
     j->finished = sqlite3_column_int64(st, 12);
@@ -55,7 +43,7 @@ static void row_from_stmt(sqlite3_stmt *st, job_row *j)
     j->heatmap_file = sqlite3_column_int(st, 19);
     j->attempts = sqlite3_column_int(st, 20);
     j->max_attempts = sqlite3_column_int(st, 21);
-    copy_col(j->batch_id, sizeof j->batch_id, st, 22);
+    db_col_copy(j->batch_id, sizeof j->batch_id, st, 22);
     j->heatmap0_file = sqlite3_column_int(st, 23);
 }
 
@@ -64,15 +52,13 @@ void sq_job_row(sqlite3_stmt *st, job_row *j) { row_from_stmt(st, j); }
 int sq_job_get(db_conn *c, const char *id, job_row *j)
 {
     memset(j, 0, sizeof *j);
-    sqlite3_stmt *st = db_prep(c, SQL_GET);
-    if (!st)
-        return -1;
-    sqlite3_bind_text(st, 1, id, -1, SQLITE_TRANSIENT);
-    int rc = sqlite3_step(st);
-    if (rc == SQLITE_ROW)
+    sqlite3_stmt *st;
+    int rc = db_row(c, SQL_GET, DB_VALS(DB_TEXT(id)), &st);
+    if (rc == 1) {
         row_from_stmt(st, j);
-    sqlite3_reset(st);
-    return rc == SQLITE_ROW ? 1 : rc == SQLITE_DONE ? 0 : -1;
+        sqlite3_reset(st);
+    }
+    return rc;
 }
 
 static const char SQL_SEQ[] = "SELECT seq FROM jobs WHERE id = ?1";
@@ -89,14 +75,8 @@ static const char SQL_LIST_BOTH[] = "SELECT " JOB_COLS
 
 int64_t sq_job_seq(db_conn *c, const char *id)
 {
-    sqlite3_stmt *st = db_prep(c, SQL_SEQ);
-    if (!st)
-        return -1;
-    sqlite3_bind_text(st, 1, id, -1, SQLITE_TRANSIENT);
-    int rc = sqlite3_step(st);
-    int64_t v = rc == SQLITE_ROW ? sqlite3_column_int64(st, 0) : rc == SQLITE_DONE ? 0 : -1;
-    sqlite3_reset(st);
-    return v;
+    int64_t v;
+    return db_int(c, SQL_SEQ, DB_VALS(DB_TEXT(id)), &v) < 0 ? -1 : v;
 }
 
 int sq_job_list(db_conn *c, const char *status, const char *mesh_id, int64_t after_seq,
@@ -106,15 +86,10 @@ int sq_job_list(db_conn *c, const char *status, const char *mesh_id, int64_t aft
                       : status          ? SQL_LIST_STATUS
                       : mesh_id         ? SQL_LIST_MESH
                                         : SQL_LIST_ALL;
-    sqlite3_stmt *st = db_prep(c, sql);
+    sqlite3_stmt *st = db_bind(c, sql, DB_VALS(DB_TEXT(status), DB_TEXT(mesh_id),
+                                                DB_INT(after_seq), DB_INT(limit + 1)));
     if (!st)
         return -1;
-    if (status)
-        sqlite3_bind_text(st, 1, status, -1, SQLITE_TRANSIENT);
-    if (mesh_id)
-        sqlite3_bind_text(st, 2, mesh_id, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_int64(st, 3, after_seq);
-    sqlite3_bind_int(st, 4, limit + 1);
     int n = 0, rc;
     *more = 0;
     while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
@@ -136,58 +111,30 @@ static const char SQL_TICKET[] = "UPDATE queue_turns SET n = n + 1 WHERE id = 1"
 
 int sq_queue_ticket(db_conn *c)
 {
-    sqlite3_stmt *st = db_prep(c, SQL_TICKET);
-    if (!st)
-        return -1;
-    int rc = sqlite3_step(st);
-    sqlite3_reset(st);
-    return rc == SQLITE_DONE ? 0 : -1;
+    return db_exec(c, SQL_TICKET, NULL, 0);
 }
 
 int sq_job_insert(db_conn *c, const char *id, const char *mesh_id, const char *params,
                   const char *limits, const char *clamped, int max_attempts, int64_t created,
                   int64_t batch_seq)
 {
-    sqlite3_stmt *st = db_prep(c, SQL_INSERT);
-    if (!st)
-        return -1;
-    sqlite3_bind_text(st, 1, id, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_text(st, 2, mesh_id, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_text(st, 3, params, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_text(st, 4, limits, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_text(st, 5, clamped, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_int64(st, 6, created);
-    sqlite3_bind_int(st, 7, max_attempts);
-    sqlite3_bind_int(st, 8, batch_seq == 0);
-    if (batch_seq)
-        sqlite3_bind_int64(st, 9, batch_seq);
-    else
-        sqlite3_bind_null(st, 9);
-    int rc = sqlite3_step(st);
-    sqlite3_reset(st);
-    return rc == SQLITE_DONE ? 0 : -1;
+    db_val batch = batch_seq ? DB_INT(batch_seq) : DB_TEXT(NULL);
+    return db_exec(c, SQL_INSERT,
+                   DB_VALS(DB_TEXT(id), DB_TEXT(mesh_id), DB_TEXT(params), DB_TEXT(limits),
+                           DB_TEXT(clamped), DB_INT(created), DB_INT(max_attempts),
+                           DB_INT(batch_seq == 0), batch));
 }
 
 int64_t sq_job_count_status(db_conn *c, const char *status)
 {
-    sqlite3_stmt *st = db_prep(c, SQL_COUNT);
-    if (!st)
-        return -1;
-    sqlite3_bind_text(st, 1, status, -1, SQLITE_TRANSIENT);
-    int64_t n = sqlite3_step(st) == SQLITE_ROW ? sqlite3_column_int64(st, 0) : -1;
-    sqlite3_reset(st);
-    return n;
+    int64_t n;
+    return db_int(c, SQL_COUNT, DB_VALS(DB_TEXT(status)), &n) == 1 ? n : -1;
 }
 
 int sq_job_mesh_in_use(db_conn *c, const char *mesh_id)
 {
-    sqlite3_stmt *st = db_prep(c, SQL_IN_USE);
-    if (!st)
-        return -1;
-    sqlite3_bind_text(st, 1, mesh_id, -1, SQLITE_TRANSIENT);
-    int rc = sqlite3_step(st);
-    sqlite3_reset(st);
-    return rc == SQLITE_ROW ? 1 : rc == SQLITE_DONE ? 0 : -1;
+    int64_t one;
+    return db_int(c, SQL_IN_USE, DB_VALS(DB_TEXT(mesh_id)), &one);
 }
 
 
@@ -197,8 +144,11 @@ int sq_job_counts(db_conn *c, int64_t counts[JOB_STATE_COUNT])
 {
     memset(counts, 0, JOB_STATE_COUNT * sizeof *counts);
     sqlite3_stmt *st = db_prep(c, SQL_BY_STATUS);
-    if (!st)
-        return -1;
+    return st ? sq_state_counts(st, counts) : -1;
+}
+
+int sq_state_counts(sqlite3_stmt *st, int64_t counts[JOB_STATE_COUNT])
+{
     int rc;
     while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
         const char *name = (const char *)sqlite3_column_text(st, 0);

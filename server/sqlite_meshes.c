@@ -20,19 +20,13 @@ static const char SQL_INSERT[] =
     "INSERT INTO meshes (" MESH_COLS ") VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, "
     "?12, ?13, ?14, ?15)";
 
-static void copy_text(char *dst, size_t len, sqlite3_stmt *st, int col)
-{
-    const unsigned char *t = sqlite3_column_text(st, col);
-    snprintf(dst, len, "%s", t ? (const char *)t : "");
-}
-
 static void row_to_info(sqlite3_stmt *st, mesh_info *mi)
 {
     memset(mi, 0, sizeof *mi);
-    copy_text(mi->id, sizeof mi->id, st, 0);
-    copy_text(mi->sha256, sizeof mi->sha256, st, 1);
-    copy_text(mi->format, sizeof mi->format, st, 2);
-    copy_text(mi->name, sizeof mi->name, st, 3);
+    db_col_copy(mi->id, sizeof mi->id, st, 0);
+    db_col_copy(mi->sha256, sizeof mi->sha256, st, 1);
+    db_col_copy(mi->format, sizeof mi->format, st, 2);
+    db_col_copy(mi->name, sizeof mi->name, st, 3);
     mi->bytes = (uint64_t)sqlite3_column_int64(st, 4);
     mi->triangles = (uint32_t)sqlite3_column_int64(st, 5);
     mi->vertices = (uint32_t)sqlite3_column_int64(st, 6);
@@ -46,16 +40,13 @@ static void row_to_info(sqlite3_stmt *st, mesh_info *mi)
 
 int sq_mesh_get(db_conn *c, const char *id, mesh_info *mi)
 {
-    sqlite3_stmt *st = db_prep(c, SQL_BY_ID);
-    if (!st)
-        return -1;
-    sqlite3_bind_text(st, 1, id, -1, SQLITE_TRANSIENT);
-    int rc = sqlite3_step(st);
-    int found = rc == SQLITE_ROW;
-    if (found)
+    sqlite3_stmt *st;
+    int rc = db_row(c, SQL_BY_ID, DB_VALS(DB_TEXT(id)), &st);
+    if (rc == 1) {
         row_to_info(st, mi);
-    sqlite3_reset(st);
-    return found ? 1 : rc == SQLITE_DONE ? 0 : -1;
+        sqlite3_reset(st);
+    }
+    return rc;
 }
 
 static const char SQL_SEQ[] = "SELECT seq FROM meshes WHERE id = ?1";
@@ -65,24 +56,16 @@ static const char SQL_DELETE[] = "DELETE FROM meshes WHERE id = ?1";
 
 int64_t sq_mesh_seq(db_conn *c, const char *id)
 {
-    sqlite3_stmt *st = db_prep(c, SQL_SEQ);
-    if (!st)
-        return -1;
-    sqlite3_bind_text(st, 1, id, -1, SQLITE_TRANSIENT);
-    int rc = sqlite3_step(st);
-    int64_t v = rc == SQLITE_ROW ? sqlite3_column_int64(st, 0) : rc == SQLITE_DONE ? 0 : -1;
-    sqlite3_reset(st);
-    return v;
+    int64_t v;
+    return db_int(c, SQL_SEQ, DB_VALS(DB_TEXT(id)), &v) < 0 ? -1 : v;
 }
 
 int sq_mesh_list(db_conn *c, int64_t after_seq, int limit, mesh_each_fn fn, void *ctx,
                  int *more)
 {
-    sqlite3_stmt *st = db_prep(c, SQL_LIST);
+    sqlite3_stmt *st = db_bind(c, SQL_LIST, DB_VALS(DB_INT(after_seq), DB_INT(limit + 1)));
     if (!st)
         return -1;
-    sqlite3_bind_int64(st, 1, after_seq);
-    sqlite3_bind_int(st, 2, limit + 1);
     int n = 0, rc;
     *more = 0;
     while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
@@ -101,13 +84,7 @@ int sq_mesh_list(db_conn *c, int64_t after_seq, int limit, mesh_each_fn fn, void
 
 int sq_mesh_delete_row(db_conn *c, const char *id)
 {
-    sqlite3_stmt *st = db_prep(c, SQL_DELETE);
-    if (!st)
-        return -1;
-    sqlite3_bind_text(st, 1, id, -1, SQLITE_TRANSIENT);
-    int rc = sqlite3_step(st);
-    sqlite3_reset(st);
-    return rc == SQLITE_DONE ? 0 : -1;
+    return db_exec(c, SQL_DELETE, DB_VALS(DB_TEXT(id)));
 }
 
 int sq_mesh_path(const srv_t *s, const char *id, const char *format, char *buf, size_t len)
@@ -126,20 +103,16 @@ int sq_mesh_commit(srv_t *s, db_conn *c, upload_t *u, mesh_info *mi, int *existe
                      store_err *e)
 {
     *existed = 0;
-    sqlite3_stmt *st = db_prep(c, SQL_BY_SHA);
-    if (!st)
-        return store_seterr(e, 500, "database", NULL, "database error");
-    sqlite3_bind_text(st, 1, mi->sha256, -1, SQLITE_TRANSIENT);
-    int rc = sqlite3_step(st);
-    if (rc == SQLITE_ROW) {
+    sqlite3_stmt *st;
+    int rc = db_row(c, SQL_BY_SHA, DB_VALS(DB_TEXT(mi->sha256)), &st);
+    if (rc == 1) {
         row_to_info(st, mi);
         sqlite3_reset(st);
         *existed = 1;
         upload_discard(u);
         return 0;
     }
-    sqlite3_reset(st);
-    if (rc != SQLITE_DONE)
+    if (rc < 0)
         return store_seterr(e, 500, "database", NULL, "database error: %s", sqlite3_errmsg(db_handle(c)));
 
     char path[SRV_PATH_MAX];
@@ -154,30 +127,16 @@ int sq_mesh_commit(srv_t *s, db_conn *c, upload_t *u, mesh_info *mi, int *existe
     }
     upload_release(u);
     faultpt("mesh_renamed");
-    st = db_prep(c, SQL_INSERT);
-    if (!st) {
+    if (db_exec(c, SQL_INSERT,
+                DB_VALS(DB_TEXT(mi->id), DB_TEXT(mi->sha256), DB_TEXT(mi->format),
+                        DB_TEXT(mi->name[0] ? mi->name : NULL), DB_INT(mi->bytes),
+                        DB_INT(mi->triangles), DB_INT(mi->vertices), DB_INT(mi->degenerate),
+                        DB_REAL(mi->lo[0]), DB_REAL(mi->lo[1]), DB_REAL(mi->lo[2]),
+                        DB_REAL(mi->hi[0]), DB_REAL(mi->hi[1]), DB_REAL(mi->hi[2]),
+                        DB_INT(mi->created)))) {
         unlink(path);
-        return store_seterr(e, 500, "database", NULL, "database error");
-    }
-    sqlite3_bind_text(st, 1, mi->id, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_text(st, 2, mi->sha256, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_text(st, 3, mi->format, -1, SQLITE_TRANSIENT);
-    if (mi->name[0])
-        sqlite3_bind_text(st, 4, mi->name, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_int64(st, 5, (sqlite3_int64)mi->bytes);
-    sqlite3_bind_int64(st, 6, mi->triangles);
-    sqlite3_bind_int64(st, 7, mi->vertices);
-    sqlite3_bind_int64(st, 8, mi->degenerate);
-    for (int k = 0; k < 3; k++) {
-        sqlite3_bind_double(st, 9 + k, mi->lo[k]);
-        sqlite3_bind_double(st, 12 + k, mi->hi[k]);
-    }
-    sqlite3_bind_int64(st, 15, mi->created);
-    rc = sqlite3_step(st);
-    sqlite3_reset(st);
-    if (rc != SQLITE_DONE) {
-        unlink(path);
-        if ((rc & 0xff) == SQLITE_FULL)
+        /* the statement's error (sqlite3_reset keeps it) */
+        if ((sqlite3_extended_errcode(db_handle(c)) & 0xff) == SQLITE_FULL)
             return store_seterr(e, 507, "insufficient_storage", NULL,
                         "the disk holding the data directory is full: nothing was stored");
         return store_seterr(e, 500, "database", NULL, "database error: %s", sqlite3_errmsg(db_handle(c)));

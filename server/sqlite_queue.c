@@ -76,25 +76,13 @@ static const char SQL_HIST_PAGE[] =
     "SELECT iteration, cost, seconds, moved FROM history WHERE job_seq = ?1 AND iteration >= ?2 "
     "ORDER BY iteration LIMIT ?3";
 
-static int step_done(sqlite3_stmt *st)
-{
-    int rc = sqlite3_step(st);
-    sqlite3_reset(st);
-    return rc == SQLITE_DONE ? 0 : -1;
-}
-
 static int64_t lease_end(const srv_t *s) { return util_now_ms() + (int64_t)(s->cfg.lease_s * 1000); }
 
 static int run_end(db_conn *c, const claimed_job *j, const char *outcome)
 {
-    sqlite3_stmt *st = db_prep(c, SQL_RUN_END);
-    if (!st)
-        return -1;
-    sqlite3_bind_int64(st, 1, j->seq);
-    sqlite3_bind_int(st, 2, j->attempt);
-    sqlite3_bind_int64(st, 3, util_now_ms());
-    sqlite3_bind_text(st, 4, outcome, -1, SQLITE_STATIC);
-    return step_done(st);
+    return db_exec(c, SQL_RUN_END,
+                   DB_VALS(DB_INT(j->seq), DB_INT(j->attempt), DB_INT(util_now_ms()),
+                           DB_TEXT(outcome)));
 }
 
 int sq_queue_claim(srv_t *s, db_conn *c, claimed_job *j)
@@ -102,22 +90,17 @@ int sq_queue_claim(srv_t *s, db_conn *c, claimed_job *j)
     memset(j, 0, sizeof *j);
     if (db_begin(c))
         return -1;
-    sqlite3_stmt *st = db_prep(c, SQL_NEXT);
-    if (!st)
-        goto fail;
-    int rc = sqlite3_step(st);
-    if (rc == SQLITE_DONE) {
-        sqlite3_reset(st);
+    sqlite3_stmt *st;
+    int rc = db_row(c, SQL_NEXT, NULL, 0, &st);
+    if (rc == 0) {
         db_rollback(c);
         return 0;
     }
-    if (rc != SQLITE_ROW) {
-        sqlite3_reset(st);
+    if (rc < 0)
         goto fail;
-    }
     j->seq = sqlite3_column_int64(st, 0);
-    snprintf(j->id, sizeof j->id, "%s", (const char *)sqlite3_column_text(st, 1));
-    snprintf(j->mesh_id, sizeof j->mesh_id, "%s", (const char *)sqlite3_column_text(st, 2));
+    db_col_copy(j->id, sizeof j->id, st, 1);
+    db_col_copy(j->mesh_id, sizeof j->mesh_id, st, 2);
     const unsigned char *p = sqlite3_column_text(st, 3);
     j->params = strdup(p ? (const char *)p : "{}");
     j->cancel_requested = sqlite3_column_int(st, 4);
@@ -127,38 +110,18 @@ int sq_queue_claim(srv_t *s, db_conn *c, claimed_job *j)
     if (!j->params)
         goto fail;
     int64_t now = util_now_ms();
-    st = db_prep(c, SQL_START);
-    if (!st)
+    if (db_exec(c, SQL_START,
+                DB_VALS(DB_INT(j->seq), DB_INT(now), DB_TEXT(s->owner), DB_INT(lease_end(s)))))
         goto fail;
-    sqlite3_bind_int64(st, 1, j->seq);
-    sqlite3_bind_int64(st, 2, now);
-    sqlite3_bind_text(st, 3, s->owner, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_int64(st, 4, lease_end(s));
-    if (step_done(st))
+    if (batch_seq &&
+        (sq_queue_ticket(c) || db_exec(c, SQL_BATCH_TURN, DB_VALS(DB_INT(batch_seq)))))
         goto fail;
-    if (batch_seq) {
-        if (sq_queue_ticket(c) || !(st = db_prep(c, SQL_BATCH_TURN)))
-            goto fail;
-        sqlite3_bind_int64(st, 1, batch_seq);
-        if (step_done(st))
-            goto fail;
-    }
-    if (j->attempt > 1) { /* a re-run starts a new history */
-        st = db_prep(c, SQL_CLEAR_HISTORY);
-        if (!st)
-            goto fail;
-        sqlite3_bind_int64(st, 1, j->seq);
-        if (step_done(st))
-            goto fail;
-    }
-    st = db_prep(c, SQL_RUN_BEGIN);
-    if (!st)
+    /* a re-run starts a new history */
+    if (j->attempt > 1 && db_exec(c, SQL_CLEAR_HISTORY, DB_VALS(DB_INT(j->seq))))
         goto fail;
-    sqlite3_bind_int64(st, 1, j->seq);
-    sqlite3_bind_int(st, 2, j->attempt);
-    sqlite3_bind_text(st, 3, s->owner, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_int64(st, 4, now);
-    if (step_done(st) || db_commit(c))
+    if (db_exec(c, SQL_RUN_BEGIN,
+                DB_VALS(DB_INT(j->seq), DB_INT(j->attempt), DB_TEXT(s->owner), DB_INT(now))) ||
+        db_commit(c))
         goto fail;
     faultpt("job_claimed");
     return 1;
@@ -173,19 +136,8 @@ int sq_queue_unclaim(db_conn *c, const claimed_job *j)
 {
     if (db_begin(c))
         return -1;
-    sqlite3_stmt *st = db_prep(c, SQL_UNCLAIM);
-    if (!st)
-        goto fail;
-    sqlite3_bind_int64(st, 1, j->seq);
-    sqlite3_bind_int(st, 2, j->attempt);
-    if (step_done(st))
-        goto fail;
-    st = db_prep(c, SQL_RUN_DROP);
-    if (!st)
-        goto fail;
-    sqlite3_bind_int64(st, 1, j->seq);
-    sqlite3_bind_int(st, 2, j->attempt);
-    if (step_done(st) || db_commit(c))
+    if (db_exec(c, SQL_UNCLAIM, DB_VALS(DB_INT(j->seq), DB_INT(j->attempt))) ||
+        db_exec(c, SQL_RUN_DROP, DB_VALS(DB_INT(j->seq), DB_INT(j->attempt))) || db_commit(c))
         goto fail;
     return 0;
 fail:
@@ -195,58 +147,29 @@ fail:
 
 int sq_queue_renew(srv_t *s, db_conn *c, const claimed_job *j, int *cancel)
 {
-    sqlite3_stmt *st = db_prep(c, SQL_RENEW);
-    if (!st)
-        return -1;
-    sqlite3_bind_int64(st, 1, j->seq);
-    sqlite3_bind_int(st, 2, j->attempt);
-    sqlite3_bind_text(st, 3, s->owner, -1, SQLITE_TRANSIENT);
-    int rc = sqlite3_step(st);
-    if (rc == SQLITE_ROW) {
-        *cancel = sqlite3_column_int(st, 0);
-        sqlite3_reset(st);
-        return 1;
-    }
-    sqlite3_reset(st);
-    return rc == SQLITE_DONE ? 0 : -1;
+    int64_t flag;
+    int rc = db_int(c, SQL_RENEW, DB_VALS(DB_INT(j->seq), DB_INT(j->attempt), DB_TEXT(s->owner)),
+                    &flag);
+    if (rc == 1)
+        *cancel = (int)flag;
+    return rc;
 }
 
 int sq_queue_expire(srv_t *s, db_conn *c, int *requeued, int *interrupted)
 {
     /* a read first: no write (and no write lock) when no lease expired */
-    sqlite3_stmt *st = db_prep(c, SQL_ANY_EXPIRED);
-    if (!st)
-        return -1;
-    sqlite3_bind_text(st, 1, s->owner, -1, SQLITE_TRANSIENT);
-    int rc = sqlite3_step(st);
-    sqlite3_reset(st);
-    if (rc == SQLITE_DONE)
-        return 0;
-    if (rc != SQLITE_ROW)
-        return -1;
+    int64_t one;
+    int rc = db_int(c, SQL_ANY_EXPIRED, DB_VALS(DB_TEXT(s->owner)), &one);
+    if (rc <= 0)
+        return rc;
     if (db_begin(c))
         return -1;
     int64_t now = util_now_ms();
-    st = db_prep(c, SQL_EXPIRE_RUNS);
-    if (!st)
-        goto fail;
-    sqlite3_bind_text(st, 1, s->owner, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_int64(st, 2, now);
-    if (step_done(st))
-        goto fail;
-    st = db_prep(c, SQL_EXPIRE_REQUEUE);
-    if (!st)
-        goto fail;
-    sqlite3_bind_text(st, 1, s->owner, -1, SQLITE_TRANSIENT);
-    if (step_done(st))
+    if (db_exec(c, SQL_EXPIRE_RUNS, DB_VALS(DB_TEXT(s->owner), DB_INT(now))) ||
+        db_exec(c, SQL_EXPIRE_REQUEUE, DB_VALS(DB_TEXT(s->owner))))
         goto fail;
     int rq = sqlite3_changes(db_handle(c));
-    st = db_prep(c, SQL_EXPIRE_INTERRUPT);
-    if (!st)
-        goto fail;
-    sqlite3_bind_text(st, 1, s->owner, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_int64(st, 2, now);
-    if (step_done(st))
+    if (db_exec(c, SQL_EXPIRE_INTERRUPT, DB_VALS(DB_TEXT(s->owner), DB_INT(now))))
         goto fail;
     int in = sqlite3_changes(db_handle(c));
     if (db_commit(c))
@@ -263,33 +186,20 @@ static int insert_rows(db_conn *c, int64_t seq, const opt_progress *rows, size_t
 {
     if (!n)
         return 0;
-    sqlite3_stmt *st = db_prep(c, SQL_HIST);
-    if (!st)
-        return -1;
-    for (size_t i = 0; i < n; i++) {
-        sqlite3_bind_int64(st, 1, seq);
-        sqlite3_bind_int64(st, 2, (sqlite3_int64)rows[i].iteration);
-        sqlite3_bind_double(st, 3, rows[i].cost);
-        sqlite3_bind_double(st, 4, rows[i].seconds);
-        sqlite3_bind_int64(st, 5, (sqlite3_int64)rows[i].moved);
-        if (step_done(st))
+    for (size_t i = 0; i < n; i++)
+        if (db_exec(c, SQL_HIST,
+                    DB_VALS(DB_INT(seq), DB_INT(rows[i].iteration), DB_REAL(rows[i].cost),
+                            DB_REAL(rows[i].seconds), DB_INT(rows[i].moved))))
             return -1;
-    }
     return 0;
 }
 
 /* 1 set, 0 the lease is gone, -1 error. */
 static int set_progress(db_conn *c, const claimed_job *j, const opt_progress *p)
 {
-    sqlite3_stmt *st = db_prep(c, SQL_PROGRESS);
-    if (!st)
-        return -1;
-    sqlite3_bind_int64(st, 1, j->seq);
-    sqlite3_bind_int(st, 2, j->attempt);
-    sqlite3_bind_int64(st, 3, (sqlite3_int64)p->iteration);
-    sqlite3_bind_double(st, 4, p->cost);
-    sqlite3_bind_double(st, 5, p->seconds);
-    if (step_done(st))
+    if (db_exec(c, SQL_PROGRESS,
+                DB_VALS(DB_INT(j->seq), DB_INT(j->attempt), DB_INT(p->iteration),
+                        DB_REAL(p->cost), DB_REAL(p->seconds))))
         return -1;
     return sqlite3_changes(db_handle(c)) > 0;
 }
@@ -313,34 +223,16 @@ int sq_queue_write_history(db_conn *c, const claimed_job *j, const opt_progress 
     return 0;
 }
 
-static void bind_text_or_null(sqlite3_stmt *st, int i, const char *v)
-{
-    if (v)
-        sqlite3_bind_text(st, i, v, -1, SQLITE_TRANSIENT);
-    else
-        sqlite3_bind_null(st, i);
-}
-
 int sq_queue_finish(db_conn *c, const claimed_job *j, const job_final *f, int bvh, int image,
                     int heatmap, int heatmap0)
 {
     if (db_begin(c))
         return -1;
-    sqlite3_stmt *st = db_prep(c, SQL_FINISH);
-    if (!st)
-        goto fail;
-    sqlite3_bind_int64(st, 1, j->seq);
-    sqlite3_bind_int(st, 2, j->attempt);
-    sqlite3_bind_text(st, 3, f->status, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_int64(st, 4, util_now_ms());
-    bind_text_or_null(st, 5, f->result);
-    bind_text_or_null(st, 6, f->error_code);
-    bind_text_or_null(st, 7, f->error_message);
-    sqlite3_bind_int(st, 8, bvh);
-    sqlite3_bind_int(st, 9, image);
-    sqlite3_bind_int(st, 10, heatmap);
-    sqlite3_bind_int(st, 11, heatmap0);
-    if (step_done(st))
+    if (db_exec(c, SQL_FINISH,
+                DB_VALS(DB_INT(j->seq), DB_INT(j->attempt), DB_TEXT(f->status),
+                        DB_INT(util_now_ms()), DB_TEXT(f->result), DB_TEXT(f->error_code),
+                        DB_TEXT(f->error_message), DB_INT(bvh), DB_INT(image), DB_INT(heatmap),
+                        DB_INT(heatmap0))))
         goto fail;
     if (sqlite3_changes(db_handle(c)) == 0) { /* the lease expired: discard */
         db_rollback(c);
@@ -348,20 +240,14 @@ int sq_queue_finish(db_conn *c, const claimed_job *j, const job_final *f, int bv
     }
     if (insert_rows(c, j->seq, f->rows, f->nrows))
         goto fail;
-    if (f->has_progress) {
-        /* the row is final now: write the progress columns directly */
-        static const char SQL_LAST[] =
-            "UPDATE jobs SET iteration = ?2, cost = ?3, seconds = ?4 WHERE seq = ?1";
-        st = db_prep(c, SQL_LAST);
-        if (!st)
-            goto fail;
-        sqlite3_bind_int64(st, 1, j->seq);
-        sqlite3_bind_int64(st, 2, (sqlite3_int64)f->progress.iteration);
-        sqlite3_bind_double(st, 3, f->progress.cost);
-        sqlite3_bind_double(st, 4, f->progress.seconds);
-        if (step_done(st))
-            goto fail;
-    }
+    /* the row is final now: write the progress columns directly */
+    static const char SQL_LAST[] =
+        "UPDATE jobs SET iteration = ?2, cost = ?3, seconds = ?4 WHERE seq = ?1";
+    if (f->has_progress &&
+        db_exec(c, SQL_LAST,
+                DB_VALS(DB_INT(j->seq), DB_INT(f->progress.iteration),
+                        DB_REAL(f->progress.cost), DB_REAL(f->progress.seconds))))
+        goto fail;
     if (run_end(c, j, f->status) || (faultpt("finish_tx"), db_commit(c)))
         goto fail;
     return 0;
@@ -373,20 +259,11 @@ fail:
 
 int sq_queue_cancel(db_conn *c, const char *id)
 {
-    sqlite3_stmt *st = db_prep(c, SQL_CANCEL_QUEUED);
-    if (!st)
-        return -1;
-    sqlite3_bind_text(st, 1, id, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_int64(st, 2, util_now_ms());
-    if (step_done(st))
+    if (db_exec(c, SQL_CANCEL_QUEUED, DB_VALS(DB_TEXT(id), DB_INT(util_now_ms()))))
         return -1;
     if (sqlite3_changes(db_handle(c)) > 0)
         return 1;
-    st = db_prep(c, SQL_CANCEL_RUNNING);
-    if (!st)
-        return -1;
-    sqlite3_bind_text(st, 1, id, -1, SQLITE_TRANSIENT);
-    if (step_done(st))
+    if (db_exec(c, SQL_CANCEL_RUNNING, DB_VALS(DB_TEXT(id))))
         return -1;
     return sqlite3_changes(db_handle(c)) > 0 ? 2 : 0;
 }
@@ -395,12 +272,10 @@ int sq_history(db_conn *c, int64_t seq, uint64_t from, uint64_t limit, hist_each
                void *ctx, uint64_t *got)
 {
     *got = 0;
-    sqlite3_stmt *st = db_prep(c, SQL_HIST_PAGE);
+    uint64_t most = limit > (uint64_t)INT64_MAX ? (uint64_t)INT64_MAX : limit;
+    sqlite3_stmt *st = db_bind(c, SQL_HIST_PAGE, DB_VALS(DB_INT(seq), DB_INT(from), DB_INT(most)));
     if (!st)
         return -1;
-    sqlite3_bind_int64(st, 1, seq);
-    sqlite3_bind_int64(st, 2, (sqlite3_int64)from);
-    sqlite3_bind_int64(st, 3, limit > (uint64_t)INT64_MAX ? INT64_MAX : (sqlite3_int64)limit);
     int rc;
     while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
         opt_progress p;

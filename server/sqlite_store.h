@@ -59,6 +59,9 @@ int64_t sq_job_count_status(db_conn *c, const char *status);
 /* 1 if queued or running jobs use the mesh, 0 if none, -1 on error. */
 int sq_job_mesh_in_use(db_conn *c, const char *mesh_id);
 int sq_job_counts(db_conn *c, int64_t counts[JOB_STATE_COUNT]);
+/* Steps st, whose rows are (status, count), into counts by job state (other
+ * names are ignored) and resets it. 0 or -1. */
+int sq_state_counts(sqlite3_stmt *st, int64_t counts[JOB_STATE_COUNT]);
 
 /* ---- sqlite_batches.c: batches, members, idempotency keys ---- */
 

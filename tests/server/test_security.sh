@@ -28,9 +28,12 @@ body=$(sed -n '/^int util_ct_equal/,/^}/p' "$S/util.c")
 [ "$(echo "$body" | grep -c 'return')" -eq 1 ] && echo "$body" | grep -q 'for (size_t i = 0; i < expected_len; i++)' &&
     ! echo "$body" | grep -q 'break' && pass security_ct_equal_no_early_exit ||
     fail security_ct_equal_no_early_exit "$body"
-# SQL is constant text with bound values: no formatting of SQL, no exec/prepare outside db.c
-bad=$(grep -nE 'sqlite3_(mprintf|vmprintf|snprintf|str_appendf)' "$S"/*.c; grep -nE 'sqlite3_(exec|prepare)' "$S"/*.c | grep -v '^'"$S"'/db.c:')
-args=$(grep -ho 'db_prep([a-z]*, [^)]*)' "$S"/*.c | sed 's/.*, //; s/)$//' | sort -u | grep -vE '^(SQL_[A-Z_]+|sql)$')
+# SQL is constant text with bound values: no formatting of SQL, no exec/prepare outside db.c;
+# every statement call of db.h names its SQL on the line of the call (so the check sees it)
+bad=$(grep -nE 'sqlite3_(mprintf|vmprintf|snprintf|str_appendf)' "$S"/*.c; grep -nE 'sqlite3_(exec|prepare)' "$S"/*.c | grep -v '^'"$S"'/db.c:'
+      grep -nE '[^a-z_]db_(prep|bind|exec|row|int)\( *[a-z]*,? *$' "$S"/*.c)
+args=$(grep -hoE '[^a-z_]db_(prep|bind|exec|row|int)\([a-z]*, [^,)]*' "$S"/*.c | sed 's/.*, //' | sort -u |
+       grep -vE '^(SQL_[A-Z_]+|sql)$')
 [ -z "$bad$args" ] && pass security_sql_constant || fail security_sql_constant "$bad $args"
 # every use of the URL's {id} is the validity check, the lookup it guards, or an error message
 # (routes_ui.c: a file name compared with the compiled-in names, ui_*_find)

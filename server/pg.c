@@ -216,6 +216,54 @@ long pg_cmd(pg_conn *c, const char *sql, int n, const char *const *vals)
     return rows;
 }
 
+int pg_one_i64(pg_conn *c, const char *sql, int n, const char *const *vals, long long *out)
+{
+    *out = 0;
+    PGresult *r = pg_exec(c, sql, n, vals, NULL, NULL, 0);
+    if (!r)
+        return -1;
+    int got = PQntuples(r) > 0;
+    if (got)
+        *out = pg_col_i64(r, 0, 0);
+    PQclear(r);
+    return got;
+}
+
+const char *pg_col(const PGresult *r, int row, int col)
+{
+    return PQgetisnull(r, row, col) ? NULL : PQgetvalue(r, row, col);
+}
+
+long long pg_col_i64(const PGresult *r, int row, int col)
+{
+    const char *v = pg_col(r, row, col);
+    return v ? strtoll(v, NULL, 10) : 0;
+}
+
+double pg_col_f64(const PGresult *r, int row, int col)
+{
+    const char *v = pg_col(r, row, col);
+    return v ? strtod(v, NULL) : 0;
+}
+
+void pg_col_copy(char *dst, size_t len, const PGresult *r, int row, int col)
+{
+    const char *v = pg_col(r, row, col);
+    snprintf(dst, len, "%s", v ? v : "");
+}
+
+char *pg_col_dup(const PGresult *r, int row, int col)
+{
+    const char *v = pg_col(r, row, col);
+    return v ? strdup(v) : NULL;
+}
+
+const char *pg_i64(char *buf, long long v)
+{
+    snprintf(buf, 24, "%lld", v);
+    return buf;
+}
+
 int pg_begin(pg_conn *c) { return pg_cmd(c, "BEGIN", 0, NULL) < 0 ? -1 : 0; }
 int pg_commit(pg_conn *c) { return pg_cmd(c, "COMMIT", 0, NULL) < 0 ? -1 : 0; }
 

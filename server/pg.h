@@ -45,6 +45,22 @@ PGresult *pg_exec(pg_conn *c, const char *sql, int n, const char *const *vals, c
 /* pg_exec for a statement whose result is not needed: rows affected, or -1. */
 long pg_cmd(pg_conn *c, const char *sql, int n, const char *const *vals);
 
+/* One row's first column as an integer: 1 with *out, 0 when there is no row
+ * (*out = 0), -1 on failure (as pg_exec). */
+int pg_one_i64(pg_conn *c, const char *sql, int n, const char *const *vals, long long *out);
+
+/* Column readers of a text-format result: the value (NULL for SQL NULL), as
+ * an integer or a double (0 for NULL), copied into dst of len bytes ("" for
+ * NULL, cut to fit), or a malloc'd copy (NULL for NULL or out of memory). */
+const char *pg_col(const PGresult *r, int row, int col);
+long long pg_col_i64(const PGresult *r, int row, int col);
+double pg_col_f64(const PGresult *r, int row, int col);
+void pg_col_copy(char *dst, size_t len, const PGresult *r, int row, int col);
+char *pg_col_dup(const PGresult *r, int row, int col);
+
+/* Formats v as decimal text for a parameter (buf >= 24). */
+const char *pg_i64(char *buf, long long v);
+
 int pg_begin(pg_conn *c);
 int pg_commit(pg_conn *c);
 /* Rolls back if a transaction is open (keeps the recorded failure). */

@@ -58,80 +58,51 @@ static const char SQL_RESULT_BLOB[] =
     "WHEN 1 THEN j.image_blob WHEN 2 THEN j.heatmap_blob ELSE j.heatmap0_blob END "
     "WHERE j.id = $1";
 
-static const char *val(const PGresult *r, int row, int col)
-{
-    return PQgetisnull(r, row, col) ? NULL : PQgetvalue(r, row, col);
-}
-
-static long long i64(const PGresult *r, int row, int col)
-{
-    const char *v = val(r, row, col);
-    return v ? strtoll(v, NULL, 10) : 0;
-}
-
-static double f64(const PGresult *r, int row, int col)
-{
-    const char *v = val(r, row, col);
-    return v ? strtod(v, NULL) : 0;
-}
-
-static void copy(char *dst, size_t len, const PGresult *r, int row, int col)
-{
-    const char *v = val(r, row, col);
-    snprintf(dst, len, "%s", v ? v : "");
-}
-
-static char *dup_col(const PGresult *r, int row, int col)
-{
-    const char *v = val(r, row, col);
-    return v ? strdup(v) : NULL;
-}
-
 static void row_to_mesh(const PGresult *r, int row, mesh_info *mi)
 {
     memset(mi, 0, sizeof *mi);
-    copy(mi->id, sizeof mi->id, r, row, 0);
-    copy(mi->sha256, sizeof mi->sha256, r, row, 1);
-    copy(mi->format, sizeof mi->format, r, row, 2);
-    copy(mi->name, sizeof mi->name, r, row, 3);
-    mi->bytes = (uint64_t)i64(r, row, 4);
-    mi->triangles = (uint32_t)i64(r, row, 5);
-    mi->vertices = (uint32_t)i64(r, row, 6);
-    mi->degenerate = (uint32_t)i64(r, row, 7);
+    pg_col_copy(mi->id, sizeof mi->id, r, row, 0);
+    pg_col_copy(mi->sha256, sizeof mi->sha256, r, row, 1);
+    pg_col_copy(mi->format, sizeof mi->format, r, row, 2);
+    pg_col_copy(mi->name, sizeof mi->name, r, row, 3);
+    mi->bytes = (uint64_t)pg_col_i64(r, row, 4);
+    mi->triangles = (uint32_t)pg_col_i64(r, row, 5);
+    mi->vertices = (uint32_t)pg_col_i64(r, row, 6);
+    mi->degenerate = (uint32_t)pg_col_i64(r, row, 7);
     for (int k = 0; k < 3; k++) {
-        mi->lo[k] = f64(r, row, 8 + k);
-        mi->hi[k] = f64(r, row, 11 + k);
+        mi->lo[k] = pg_col_f64(r, row, 8 + k);
+        mi->hi[k] = pg_col_f64(r, row, 11 + k);
     }
-    mi->created = i64(r, row, 14);
+    mi->created = pg_col_i64(r, row, 14);
 }
 
 void pg_row_to_job(const PGresult *r, int row, job_row *j)
 {
     memset(j, 0, sizeof *j);
-    j->seq = i64(r, row, 0);
-    copy(j->id, sizeof j->id, r, row, 1);
-    copy(j->mesh_id, sizeof j->mesh_id, r, row, 2);
-    copy(j->status, sizeof j->status, r, row, 3);
-    j->params = dup_col(r, row, 4);
-    j->limits = dup_col(r, row, 5);
-    j->clamped = dup_col(r, row, 6);
-    j->result = dup_col(r, row, 7);
-    j->error_code = dup_col(r, row, 8);
-    j->error_message = dup_col(r, row, 9);
-    j->created = i64(r, row, 10);
-    j->started = i64(r, row, 11);
-    j->finished = i64(r, row, 12);
-    j->cancel_requested = (int)i64(r, row, 13);
-    j->has_progress = val(r, row, 14) != NULL;
-    j->iteration = i64(r, row, 14);
-    j->cost = f64(r, row, 15);
-    j->seconds = f64(r, row, 16);
+    j->seq = pg_col_i64(r, row, 0);
+    pg_col_copy(j->id, sizeof j->id, r, row, 1);
+    pg_col_copy(j->mesh_id, sizeof j->mesh_id, r, row, 2);
+    pg_col_copy(j->status, sizeof j->status, r, row, 3);
+    j->params = pg_col_dup(r, row, 4);
+    j->limits = pg_col_dup(r, row, 5);
+    j->clamped = pg_col_dup(r, row, 6);
+    j->result = pg_col_dup(r, row, 7);
+    j->error_code = pg_col_dup(r, row, 8);
+    j->error_message = pg_col_dup(r, row, 9);
+    j->created = pg_col_i64(r, row, 10);
+    j->started = pg_col_i64(r, row, 11);
+    j->finished = pg_col_i64(r, row, 12);
+    j->cancel_requested = (int)pg_col_i64(r, row, 13);
+    j->has_progress = pg_col(r, row, 14) != NULL;
+    j->iteration = pg_col_i64(r, row, 14);
+    j->cost = pg_col_f64(r, row, 15);
+    j->seconds = pg_col_f64(r, row, 16);
     j->bvh_file = !strcmp(PQgetvalue(r, row, 17), "t");
     j->image_file = !strcmp(PQgetvalue(r, row, 18), "t");
     j->heatmap_file = !strcmp(PQgetvalue(r, row, 19), "t");
-    j->attempts = (int)i64(r, row, 20);
-    j->max_attempts = (int)i64(r, row, 21);
-    copy(j->batch_id, sizeof j->batch_id, r, row, 22);
+    j->attempts = (int)pg_col_i64(r, row, 20);
+    j->max_attempts = (int)pg_col_i64(r, row, 21);
+    pg_col_copy(j->batch_id, sizeof j->batch_id, r, row, 22);
     j->heatmap0_file = !strcmp(PQgetvalue(r, row, 23), "t");
 }
 
@@ -283,12 +254,8 @@ static int64_t seq_of(srv_t *s, const char *sql, const char *id)
     if (!c)
         return -1;
     const char *v[1] = {id};
-    PGresult *r = pg_exec(c, sql, 1, v, NULL, NULL, 0);
-    if (!r)
-        return -1;
-    int64_t seq = PQntuples(r) > 0 ? i64(r, 0, 0) : 0;
-    PQclear(r);
-    return seq;
+    long long seq;
+    return pg_one_i64(c, sql, 1, v, &seq) < 0 ? -1 : seq;
 }
 
 static int64_t p_mesh_seq(srv_t *s, const char *id) { return seq_of(s, SQL_MESH_SEQ, id); }
@@ -331,7 +298,7 @@ static int p_mesh_delete(srv_t *s, const char *id, mesh_info *mi)
     }
     row_to_mesh(r, 0, mi);
     char blob[24];
-    copy(blob, sizeof blob, r, 0, 15);
+    pg_col_copy(blob, sizeof blob, r, 0, 15);
     PQclear(r);
     r = pg_exec(c, SQL_IN_USE, 1, v, NULL, NULL, 0);
     if (!r)
@@ -368,7 +335,7 @@ static int p_mesh_fetch(srv_t *s, const mesh_info *mi, char *path, size_t len, i
         snprintf(err, errlen, "mesh %s is not stored", mi->id);
         return -1;
     }
-    long long blob = i64(r, 0, 0);
+    long long blob = pg_col_i64(r, 0, 0);
     PQclear(r);
     if (snprintf(path, len, "%s/mesh-XXXXXX", s->tmp_dir) >= (int)len) {
         snprintf(err, errlen, "temp path too long");
@@ -454,7 +421,7 @@ static int p_job_submit(srv_t *s, upload_t *u, mesh_info *mi, const job_new *n,
         db_fail(e);
         goto out;
     }
-    long long queued = i64(r, 0, 0);
+    long long queued = pg_col_i64(r, 0, 0);
     PQclear(r);
     if (queued >= (long long)n->max_queue) {
         store_seterr(e, 429, "queue_full", NULL,
@@ -552,7 +519,7 @@ static int p_job_counts(srv_t *s, int64_t counts[JOB_STATE_COUNT])
     for (int i = 0; i < PQntuples(r); i++)
         for (int k = 0; k < JOB_STATE_COUNT; k++)
             if (!strcmp(PQgetvalue(r, i, 0), job_state_name(k)))
-                counts[k] = i64(r, i, 1);
+                counts[k] = pg_col_i64(r, i, 1);
     PQclear(r);
     return 0;
 }
@@ -572,8 +539,8 @@ static int p_blob_open(srv_t *s, const char *id, int kind, store_blob **out)
         PQclear(r);
         return 0;
     }
-    long long blob = i64(r, 0, 0);
-    uint64_t size = (uint64_t)i64(r, 0, 1);
+    long long blob = pg_col_i64(r, 0, 0);
+    uint64_t size = (uint64_t)pg_col_i64(r, 0, 1);
     PQclear(r);
     *out = pg_blob_reader(s, blob, size);
     return *out ? 1 : -1;

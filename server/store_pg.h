@@ -89,7 +89,4 @@ int pgb_queued_groups(srv_t *s, int limit, queued_fn fn, void *ctx);
 /* Fills e from this thread's last failure (as store_pg.c's answers); -1. */
 int pg_store_fail(store_err *e);
 
-/* Formats v as decimal text for a parameter (buf >= 24). */
-const char *pg_i64(char *buf, long long v);
-
 #endif

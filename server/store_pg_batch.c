@@ -54,36 +54,6 @@ static const char SQL_GROUPS[] =
     "WHERE j.status = 'queued' GROUP BY j.batch_seq, b.id "
     "ORDER BY j.batch_seq IS NOT NULL, min(COALESCE(b.turn, j.turn)) LIMIT $1";
 
-static const char *val(const PGresult *r, int row, int col)
-{
-    return PQgetisnull(r, row, col) ? NULL : PQgetvalue(r, row, col);
-}
-
-static long long i64(const PGresult *r, int row, int col)
-{
-    const char *v = val(r, row, col);
-    return v ? strtoll(v, NULL, 10) : 0;
-}
-
-static char *dup_col(const PGresult *r, int row, int col)
-{
-    const char *v = val(r, row, col);
-    return v ? strdup(v) : NULL;
-}
-
-/* One row's first column as an integer: *out; 1 row, 0 none, -1 error. */
-static int one_i64(pg_conn *c, const char *sql, int n, const char *const *v, long long *out)
-{
-    PGresult *r = pg_exec(c, sql, n, v, NULL, NULL, 0);
-    if (!r)
-        return -1;
-    int got = PQntuples(r) > 0;
-    if (got)
-        *out = i64(r, 0, 0);
-    PQclear(r);
-    return got;
-}
-
 int pg_idem_check(pg_conn *c, const char *kind, const char *key, const char *fp,
                   char target[ID_BUF])
 {
@@ -134,7 +104,7 @@ static int submit_tx(pg_conn *c, const batch_new *n, char id[ID_BUF], store_err 
         const batch_item *it = &n->items[i];
         long long one;
         const char *v[2] = {it->mesh_id, it->params};
-        int ex = one_i64(c, SQL_MESH_SHARE, 1, v, &one);
+        int ex = pg_one_i64(c, SQL_MESH_SHARE, 1, v, &one);
         if (ex < 0)
             goto out;
         if (!ex) {
@@ -144,12 +114,12 @@ static int submit_tx(pg_conn *c, const batch_new *n, char id[ID_BUF], store_err 
                          it->mesh_id, i);
             goto out;
         }
-        if (n->skip_done && one_i64(c, SQL_DONE_SAME, 2, v, &reuse[i]) < 0)
+        if (n->skip_done && pg_one_i64(c, SQL_DONE_SAME, 2, v, &reuse[i]) < 0)
             goto out;
         fresh += reuse[i] == 0;
     }
     long long queued = 0;
-    if (one_i64(c, SQL_QUEUED, 0, NULL, &queued) != 1)
+    if (pg_one_i64(c, SQL_QUEUED, 0, NULL, &queued) != 1)
         goto out;
     if ((unsigned long long)queued + fresh > n->max_queue) {
         store_seterr(e, 429, "queue_full",
@@ -163,7 +133,7 @@ static int submit_tx(pg_conn *c, const batch_new *n, char id[ID_BUF], store_err 
     if (util_new_id('b', id))
         goto out;
     const char *bv[4] = {id, n->request, n->limits, pg_i64(total, (long long)n->n)};
-    if (one_i64(c, SQL_BATCH_INSERT, 4, bv, &bseq) != 1)
+    if (pg_one_i64(c, SQL_BATCH_INSERT, 4, bv, &bseq) != 1)
         goto out;
     pg_i64(bseq_s, bseq);
     pg_i64(ma, n->max_attempts);
@@ -176,7 +146,7 @@ static int submit_tx(pg_conn *c, const batch_new *n, char id[ID_BUF], store_err 
                 goto out;
             const char *jv[7] = {jid, it->mesh_id, it->params, n->limits, it->clamped, ma,
                                  bseq_s};
-            if (one_i64(c, SQL_JOB_INSERT, 7, jv, &jseq) != 1)
+            if (pg_one_i64(c, SQL_JOB_INSERT, 7, jv, &jseq) != 1)
                 goto out;
         }
         char pos[24], js[24];
@@ -214,13 +184,13 @@ int pgb_submit(srv_t *s, const batch_new *n, char id[ID_BUF], int *replayed, sto
 static void batch_from(const PGresult *r, int row, batch_row *b)
 {
     memset(b, 0, sizeof *b);
-    b->seq = i64(r, row, 0);
+    b->seq = pg_col_i64(r, row, 0);
     snprintf(b->id, sizeof b->id, "%s", PQgetvalue(r, row, 1));
-    b->request = dup_col(r, row, 2);
-    b->limits = dup_col(r, row, 3);
-    b->total = i64(r, row, 4);
-    b->created = i64(r, row, 5);
-    b->cancel_requested = (int)i64(r, row, 6);
+    b->request = pg_col_dup(r, row, 2);
+    b->limits = pg_col_dup(r, row, 3);
+    b->total = pg_col_i64(r, row, 4);
+    b->created = pg_col_i64(r, row, 5);
+    b->cancel_requested = (int)pg_col_i64(r, row, 6);
 }
 
 static int fill_stats(pg_conn *c, batch_row *b)
@@ -233,15 +203,15 @@ static int fill_stats(pg_conn *c, batch_row *b)
     for (int i = 0; i < PQntuples(r); i++)
         for (int k = 0; k < JOB_STATE_COUNT; k++)
             if (!strcmp(PQgetvalue(r, i, 0), job_state_name(k)))
-                b->counts[k] = i64(r, i, 1);
+                b->counts[k] = pg_col_i64(r, i, 1);
     PQclear(r);
     if (!(r = pg_exec(c, SQL_TIMES, 1, v, NULL, NULL, 0)))
         return -1;
     if (PQntuples(r) > 0) {
-        b->first_started = i64(r, 0, 0);
-        b->last_finished = i64(r, 0, 1);
-        b->ran = i64(r, 0, 2);
-        b->run_seconds = (double)i64(r, 0, 3) / 1000.0;
+        b->first_started = pg_col_i64(r, 0, 0);
+        b->last_finished = pg_col_i64(r, 0, 1);
+        b->ran = pg_col_i64(r, 0, 2);
+        b->run_seconds = (double)pg_col_i64(r, 0, 3) / 1000.0;
     }
     PQclear(r);
     return 0;
@@ -274,9 +244,8 @@ int64_t pgb_seq(srv_t *s, const char *id)
     if (!c)
         return -1;
     const char *v[1] = {id};
-    long long seq = 0;
-    int rc = one_i64(c, SQL_BATCH_SEQ, 1, v, &seq);
-    return rc < 0 ? -1 : rc ? seq : 0;
+    long long seq;
+    return pg_one_i64(c, SQL_BATCH_SEQ, 1, v, &seq) < 0 ? -1 : seq;
 }
 
 int pgb_list(srv_t *s, int64_t after_seq, int limit, batch_each_fn fn, void *ctx, int *more)
@@ -318,7 +287,7 @@ int pgb_members(srv_t *s, int64_t seq, member_fn fn, void *ctx)
     for (int i = 0; i < PQntuples(r) && !stop; i++) {
         job_row j;
         pg_row_to_job(r, i, &j);
-        const char *name = val(r, i, PG_JOB_NCOLS);
+        const char *name = pg_col(r, i, PG_JOB_NCOLS);
         stop = fn(ctx, &j, name ? name : "");
         job_row_free(&j);
     }
@@ -355,7 +324,7 @@ int pgb_queued_groups(srv_t *s, int limit, queued_fn fn, void *ctx)
     if (!r)
         return -1;
     for (int i = 0; i < PQntuples(r); i++)
-        fn(ctx, val(r, i, 0), i64(r, i, 1));
+        fn(ctx, pg_col(r, i, 0), pg_col_i64(r, i, 1));
     PQclear(r);
     return 0;
 }

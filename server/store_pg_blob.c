@@ -9,12 +9,6 @@
 #include "store_pg.h"
 #include "util.h"
 
-const char *pg_i64(char *buf, long long v)
-{
-    snprintf(buf, 24, "%lld", v);
-    return buf;
-}
-
 static const char SQL_NEW[] = "INSERT INTO blobs (bytes) VALUES (0) RETURNING id";
 static const char SQL_CHUNK[] = "INSERT INTO blob_chunks (blob_id, n, data) VALUES ($1, $2, $3)";
 static const char SQL_SIZE[] = "UPDATE blobs SET bytes = $2 WHERE id = $1";

@@ -137,13 +137,10 @@ int pgq_renew(srv_t *s, const claimed_job *j, int *cancel)
         return -1;
     char a[24], b[24], ms[24];
     const char *v[3] = {pg_i64(a, j->seq), pg_i64(b, j->attempt), pg_i64(ms, lease_ms(s))};
-    PGresult *r = pg_exec(c, SQL_RENEW, 3, v, NULL, NULL, 0);
-    if (!r)
-        return -1;
-    int held = PQntuples(r) > 0;
-    if (held)
-        *cancel = atoi(PQgetvalue(r, 0, 0));
-    PQclear(r);
+    long long flag;
+    int held = pg_one_i64(c, SQL_RENEW, 3, v, &flag);
+    if (held == 1)
+        *cancel = (int)flag;
     return held;
 }
 

@@ -125,7 +125,6 @@ static PGconn *connect_uri(char *err, size_t errlen)
 
 pg_conn *pg_get(srv_t *s)
 {
-    (void)s;
     pg_conn *c = (pg_conn *)tconn_mine(&g_conns);
     if (c && c->db && PQstatus(c->db) == CONNECTION_OK)
         return c;
@@ -151,7 +150,10 @@ pg_conn *pg_get(srv_t *s)
     c->db = connect_uri(err, sizeof err);
     if (!c->db) {
         c->next_try = now + c->backoff;
-        c->backoff = c->backoff * 2 < BACKOFF_MAX_S ? c->backoff * 2 : BACKOFF_MAX_S;
+        /* at least four tries a lease: the lease keeper's connection must be
+         * back before a lease claimed meanwhile by a worker lapses */
+        double most = s->cfg.lease_s / 4 < BACKOFF_MAX_S ? s->cfg.lease_s / 4 : BACKOFF_MAX_S;
+        c->backoff = c->backoff * 2 < most ? c->backoff * 2 : most;
         pg_fail(SF_UNAVAILABLE, err);
         util_log("db: cannot connect (next try in %.1f s): %s", c->next_try - now, err);
         return NULL;

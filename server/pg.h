@@ -5,8 +5,9 @@
  * Every thread that touches the database gets its own connection on first
  * use (thread-local, closed at thread exit or pg_shutdown). A connection
  * that broke (server restarted, network gone) is reopened on the next use,
- * but not more often than its backoff allows (0.1 s doubling to 2 s), so a
- * dead server costs no more than a failed connect every 2 s per thread;
+ * but not more often than its backoff allows (0.1 s doubling to 2 s, or to a
+ * quarter of --lease-seconds when that is shorter), so a dead server costs
+ * no more than a failed connect every 2 s per thread;
  * meanwhile pg_get returns NULL and the caller answers 503. SQL text is
  * always a constant; values are sent as parameters. The password of the URI
  * never appears in a message (pg_scrub). */

@@ -109,15 +109,29 @@ static int record_final(srv_t *s, uint32_t k, const claimed_job *cj, job_final *
 /* Limits that clamp nothing: stored parameters already had the caps applied. */
 static const srv_limits NO_CAPS = {0, 0, 0, 0, 0, RENDER_MAX_SIDE, 0, 0, 0, 0, 0};
 
-/* Loads the job's mesh from the store. 0, or -1 with ecode and err. */
-static int load_mesh(srv_t *s, const claimed_job *cj, mesh_t *m, const char **ecode, char *err,
-                     size_t errlen)
+/* 1 when the store's last failure may pass by itself (the database
+ * unreachable, or locked for too long), 0 when it will not. */
+static int failure_passes(srv_t *s)
+{
+    char msg[256];
+    int kind = s->st->take_failure(s, msg, sizeof msg);
+    return kind == SF_UNAVAILABLE || kind == SF_BUSY;
+}
+
+/* One try of load_mesh. */
+static int load_mesh_once(srv_t *s, const claimed_job *cj, mesh_t *m, const char **ecode,
+                          char *err, size_t errlen)
 {
     mesh_info mi;
     char path[SRV_PATH_MAX];
     mesh_format fmt;
     int temp = 0;
     int rc = s->st->mesh_get(s, cj->mesh_id, &mi);
+    if (rc < 0) {
+        *ecode = "mesh_load";
+        snprintf(err, errlen, "mesh %s: the store cannot be read", cj->mesh_id);
+        return -1;
+    }
     if (rc != 1 || mesh_format_parse(mi.format, &fmt)) {
         *ecode = "mesh_missing";
         snprintf(err, errlen, "mesh %s is not stored", cj->mesh_id);
@@ -135,6 +149,32 @@ static int load_mesh(srv_t *s, const claimed_job *cj, mesh_t *m, const char **ec
         return -1;
     }
     return 0;
+}
+
+/* Loads the job's mesh from the store. A failure of the store that may pass
+ * (the database restarting) is tried again with a growing pause for as long
+ * as the run goes on, as record_final does: the job waits for the database
+ * instead of failing. 0; -1 with ecode and err; -2 when the run was cancelled
+ * meanwhile (shutdown, DELETE, its lease lost). */
+static int load_mesh(srv_t *s, uint32_t k, const claimed_job *cj, mesh_t *m, const char **ecode,
+                     char *err, size_t errlen)
+{
+    double pause = 0.05;
+    for (int attempt = 1;; attempt++) {
+        char old[256];
+        s->st->take_failure(s, old, sizeof old); /* only this try's failure counts */
+        if (load_mesh_once(s, cj, m, ecode, err, errlen) == 0)
+            return 0;
+        if (!failure_passes(s))
+            return -1;
+        if (attempt == 1)
+            util_log("job %s: cannot load mesh %s yet (%s); retrying", cj->id, cj->mesh_id, err);
+        if (s->stopping || running_cancel_reason(s->running, k) != CANCEL_NONE)
+            return -2;
+        struct timespec ts = {(time_t)pause, (long)((pause - (double)(time_t)pause) * 1e9)};
+        nanosleep(&ts, NULL);
+        pause = pause * 2 < FINISH_RETRY_MAX_S ? pause * 2 : FINISH_RETRY_MAX_S;
+    }
 }
 
 static void run_job(srv_t *s, uint32_t k, claimed_job *cj)
@@ -168,8 +208,12 @@ static void run_job(srv_t *s, uint32_t k, claimed_job *cj)
         goto finish;
     }
     have_jp = 1;
-    if (load_mesh(s, cj, &m, &ecode, err, sizeof err))
+    int lm = load_mesh(s, k, cj, &m, &ecode, err, sizeof err);
+    if (lm) {
+        if (lm == -2)
+            rc = BVH_ECANCEL; /* stopped before it ran: as a cancelled run */
         goto finish;
+    }
     progress_ctx pc = {s, k, cj};
     job_params p = jp.p;
     p.opt.progress = on_progress;

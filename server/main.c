@@ -313,7 +313,10 @@ static int setup_dirs(srv_t *s)
     snprintf(s->mesh_dir, sizeof s->mesh_dir, "%s/meshes", d);
     snprintf(s->result_dir, sizeof s->result_dir, "%s/results", d);
     snprintf(s->tmp_dir, sizeof s->tmp_dir, "%s/tmp", d);
-    return make_dir(d) || make_dir(s->mesh_dir) || make_dir(s->result_dir) ||
+    /* PostgreSQL (--db) holds the meshes and results: only uploads in flight
+     * and a job's mesh while it loads are files, under tmp/ */
+    int files = !s->cfg.db_uri[0];
+    return make_dir(d) || (files && (make_dir(s->mesh_dir) || make_dir(s->result_dir))) ||
                    make_dir(s->tmp_dir)
                ? -1
                : 0;

@@ -13,8 +13,10 @@
 #     lease renewal carries the flag; the delay is printed, not asserted);
 #  3. PostgreSQL restarted while jobs run: the daemons answer 503 with a
 #     JSON error meanwhile, and every job still ends `done` with its whole
-#     history.
-echo "CASES 21" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
+#     history;
+#  4. no daemon made a meshes/ or results/ directory or a SQLite file: all
+#     of it is in the database.
+echo "CASES 22" # every check below prints one PASS/FAIL/SKIP line (tests/run.sh)
 . "$(dirname "$0")/lib.sh"
 . "$(dirname "$0")/pglib.sh"
 need_tools server_pg_cluster
@@ -196,6 +198,15 @@ grep -qE "db: (connected again|reconnected)" "$T/a.log" "$T/b.log" "$T/c.log" &&
 alive=1
 for n in $SURVIVORS; do eval "kill -0 \$PID_$n" 2>/dev/null || alive=0; done
 [ $alive = 1 ] && pass pgc_daemons_survived_db_restart || fail pgc_daemons_survived_db_restart "a daemon died"
+
+# every byte lives in the database: a daemon's --data holds only tmp/ (uploads
+# in flight) and its lock, no meshes/, results/ or SQLite file
+extra=""
+for n in a b c; do
+    for f in meshes results bvhopt.db; do [ -e "$T/$n/$f" ] && extra="$extra $n/$f"; done
+    [ -d "$T/$n/tmp" ] || extra="$extra $n/tmp-missing"
+done
+[ -z "$extra" ] && pass pgc_data_dir_only_tmp || fail pgc_data_dir_only_tmp "$extra"
 
 schema_check pgc_schemas
 [ "$FAILS" -eq 0 ]

@@ -355,6 +355,10 @@ static void *worker_main(void *arg)
     if (s->cfg.worker_nice > 0 &&
         setpriority(PRIO_PROCESS, (id_t)syscall(SYS_gettid), s->cfg.worker_nice) != 0)
         util_log("worker %u: setpriority failed (running at normal priority)", wa.k);
+    /* This thread's connection (PostgreSQL opens one per thread) is made
+     * here, so the first claim is timed as a claim, not as a connect. */
+    if (s->st->ping(s) != 0)
+        util_log("worker %u: the store is not reachable yet (claims will retry)", wa.k);
     while (!s->stopping) {
         pthread_mutex_lock(&s->qmu);
         uint64_t seen = s->qgen;

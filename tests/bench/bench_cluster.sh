@@ -6,11 +6,12 @@
 # calls it after bench_service.sh). Writes $OUT/service_cluster.md:
 #
 #  1. throughput of CPU-bound jobs: CLUSTER_JOBS jobs (the 20k-triangle
-#     sphere, 400 insertion iterations, seeds 1..N) through 1 daemon x 1
-#     worker, then through 2 daemons x 1 worker on the same database
-#     (--worker-nice 0): jobs per second from the first POST until every job
-#     is seen done (polling every 20 ms), the median of CLUSTER_RUNS runs, and
-#     the ratio;
+#     sphere, 2000 insertion iterations, ~1.3 s each, seeds 1..N) through
+#     1 daemon x 1 worker, then through 2 daemons x 1 worker on the same
+#     database (--worker-nice 0): jobs per second from the first job's
+#     creation to the last one's end (the database's clock), the median of
+#     CLUSTER_RUNS runs, and the ratio; the same for short jobs (400
+#     iterations, ~0.3 s, where storing the result is ~10 % of a job);
 #  2. claim latency with 1000 queued jobs: 1000 tiny jobs (300 triangles,
 #     1 iteration) put in the queue at once, then one daemon with 2 workers
 #     drains it; bvhoptd_claim_seconds_p99 (the claim transactions of its
@@ -44,7 +45,7 @@ set -- # lib.sh and pglib.sh read no arguments
 [ -x "$BVHOPTD" ] || { echo "bench_cluster: $BVHOPTD not built: skipped" >&2; exit 0; }
 command -v wrk >/dev/null 2>&1 || { echo "bench_cluster: wrk not installed: skipped" >&2; exit 0; }
 pg_start bench_cluster > "$T/pg.out" || { cat "$T/pg.out" >&2; exit 0; }
-log() { echo "bench_cluster: $*" >&2; }
+log() { echo "bench_cluster: $(date +%T) $*" >&2; }
 newdb() { as_pg "$PGBIN/createdb" -h "$PGSOCK" -p "$PGPORT" -U bvhopt "$1"; }
 uri() { echo "postgresql://bvhopt@/$1?host=$PGSOCK&port=$PGPORT"; }
 now() { "$PY" -c 'import time; print("%.3f" % time.time())'; }
@@ -55,55 +56,66 @@ REPORT=$OUT/service_cluster.md
 CPU=$(sed -n 's/^model name[[:space:]]*: //p' /proc/cpuinfo | head -1)
 LOAD0=$(cut -d' ' -f1-3 /proc/loadavg)
 
-# POSTs N jobs round-robin over the URLs in $URLS; waits until all are done;
-# prints jobs per second.
+# POSTs N jobs round-robin over the URLs in $URLS (database $PGDB); waits
+# until all are done; prints jobs per second: N over the span from the first
+# job's creation to the last one's end, both in the database's clock. The
+# wait polls the database's counts (one GET /metrics every 0.2 s: nothing
+# else is queued or running) and the span does not depend on when a poll
+# sees the end: a poll per job every 20 ms (as this once did) spent a good
+# part of a core in curl while both cores should run jobs.
 run_jobs() {
     n=$1
+    iters=$2
     ids=""
-    t0=$(now)
     k=0
     set -- $URLS
     while [ $k -lt $n ]; do
         eval "U=\${$((k % $# + 1))}"
         req POST /v1/jobs -H 'Content-Type: application/json' \
-            -d "{\"mesh_id\":\"$MID\",\"termination\":{\"max_iterations\":400,\"converge\":{\"epsilon\":0}},\"seed\":$((k + 1))}"
-        ids="$ids $(jget 'd["id"]')"
+            -d "{\"mesh_id\":\"$MID\",\"termination\":{\"max_iterations\":$iters,\"converge\":{\"epsilon\":0}},\"seed\":$((k + 1))}"
+        ids="$ids${ids:+,}'$(sed -n 's/^{"id":"\([^"]*\)".*/\1/p' "$T/body")'"
         k=$((k + 1))
     done
-    for id in $ids; do
-        while :; do
-            req GET "/v1/jobs/$id"
-            case "$(jstatus)" in done) break ;; failed | cancelled | interrupted) log "job $id $(jstatus)"; break ;; esac
-            sleep 0.02
-        done
+    while :; do
+        req GET /metrics
+        q=$(awk -F'[ {}"]+' '$1 == "bvhoptd_jobs" && ($3 == "queued" || $3 == "running") { s += $4 } END { print s + 0 }' "$T/body")
+        [ "$CODE" = 200 ] && [ "$q" = 0 ] && break
+        sleep 0.2
     done
-    t1=$(now)
-    "$PY" -c "print('%.3f' % ($n / ($t1 - $t0)))"
+    bad=$(psql_q "SELECT id || ' ' || status FROM jobs WHERE id IN ($ids) AND status <> 'done'")
+    [ -z "$bad" ] || log "not done: $bad"
+    psql_q "SELECT round($n * 1000.0 / (max(finished) - min(created)), 3) FROM jobs WHERE id IN ($ids)"
 }
 
-# --- 1. throughput: 1 x 1 against 2 x 1
-log "throughput: $JOBS_N jobs, $RUNS runs"
-one="" two=""
-r=0
-while [ $r -lt $RUNS ]; do
-    newdb "t$r"
-    srv_start "t1_$r" --workers 1 --worker-nice 0 --quiet --db "$(uri "t$r")" || exit 1
-    URLS=$U
-    req POST /v1/meshes --data-binary "@$T/m.obj"
-    MID=$(jget 'd["id"]')
-    one="$one $(run_jobs "$JOBS_N")"
-    A=$SRV_PID
-    srv_start "t2_$r" --workers 1 --worker-nice 0 --quiet --db "$(uri "t$r")" || exit 1
-    URLS="$URLS $U"
-    two="$two $(run_jobs "$JOBS_N")"
-    kill -TERM "$A" "$SRV_PID"
-    wait "$A" "$SRV_PID" 2>/dev/null
-    r=$((r + 1))
-done
-ONE=$(echo "$one" | median)
-TWO=$(echo "$two" | median)
-RATIO=$("$PY" -c "print('%.2f' % ($TWO / $ONE))")
-log "1x1 $one / 2x1 $two jobs/s"
+# --- 1. throughput: 1 x 1 against 2 x 1, for short jobs (400 iterations,
+# ~0.3 s: storing the result is ~10 % of a job) and CPU-bound ones (2000)
+throughput() { # ITERS: sets ONE, TWO, RATIO, one, two
+    log "throughput: $JOBS_N jobs of $1 iterations, $RUNS runs"
+    one="" two=""
+    r=0
+    while [ $r -lt $RUNS ]; do
+        newdb "t$1_$r"
+        srv_start "t1_$r" --workers 1 --worker-nice 0 --quiet --db "$(uri "t$1_$r")" || exit 1
+        URLS=$U
+        req POST /v1/meshes --data-binary "@$T/m.obj"
+        MID=$(jget 'd["id"]')
+        one="$one $(PGDB="t$1_$r" run_jobs "$JOBS_N" "$1")"
+        A=$SRV_PID
+        srv_start "t2_$r" --workers 1 --worker-nice 0 --quiet --db "$(uri "t$1_$r")" || exit 1
+        URLS="$URLS $U"
+        two="$two $(PGDB="t$1_$r" run_jobs "$JOBS_N" "$1")"
+        kill -TERM "$A" "$SRV_PID"
+        wait "$A" "$SRV_PID" 2>/dev/null
+        r=$((r + 1))
+    done
+    ONE=$(echo "$one" | median)
+    TWO=$(echo "$two" | median)
+    RATIO=$("$PY" -c "print('%.2f' % ($TWO / $ONE))")
+    log "$1 iterations: 1x1 $one / 2x1 $two jobs/s"
+}
+throughput 400
+S_ONE=$ONE S_TWO=$TWO S_RATIO=$RATIO S_one=$one S_two=$two
+throughput 2000
 
 # --- 2. claim latency with 1000 queued
 log "claim latency with 1000 queued"
@@ -250,9 +262,10 @@ on this machine (Unix socket, fsync off), the daemons on loopback. Command:
 
 | figure | value |
 |---|---|
-| throughput, 1 daemon x 1 worker ($JOBS_N jobs: 20k-triangle sphere, 400 iterations; median of $RUNS) | $ONE jobs/s (runs: $one) |
-| throughput, 2 daemons x 1 worker, same database | $TWO jobs/s (runs: $two) |
+| throughput of CPU-bound jobs, 1 daemon x 1 worker ($JOBS_N jobs: 20k-triangle sphere, 2000 iterations; median of $RUNS) | $ONE jobs/s (runs: $one) |
+| the same, 2 daemons x 1 worker, same database | $TWO jobs/s (runs: $two) |
 | ratio 2 x 1 / 1 x 1 | **$RATIO x** |
+| short jobs (400 iterations, storing the result ~10 % of a job): 1 x 1 / 2 x 1 | $S_ONE / $S_TWO jobs/s (runs: $S_one / $S_two): **$S_RATIO x** |
 | claim transaction p99 / mean ($c claims by 2 workers of one daemon, queue $QUEUED -> $LEFT) | **$P99MS ms** / $CMEAN ms |
 | GET /v1/jobs/{id} through daemon A of a job running on daemon B, both workers busy (wrk 8 conn, 5 s) | p50 $GB50, **p99 $GB99**, $RB req/s |
 | GET /v1/jobs/{id} through daemon A of its own running job | p50 $GA50, **p99 $GA99**, $RA req/s |

@@ -10,9 +10,11 @@
 #  2. start-up faults: a malformed URI, an unreachable server, a wrong
 #     password (never printed), a database with a newer schema version: each
 #     refused with a clear message and exit status 2;
-#  3. (test_pg_cluster.sh) several daemons on one database.
-# the scripts' own declared cases (tests/run.sh) and the 7 below
-n=7
+#  3. large values compressed with lz4 (server/pg.c conn_setup): the flow
+#     suite's blob chunks are lz4 or stored as they are, never pglz;
+#  4. (test_pg_cluster.sh) several daemons on one database.
+# the scripts' own declared cases (tests/run.sh) and the 8 below
+n=8
 for t in flow bad_input lifecycle security batches; do
     n=$((n + $(sed -n 's/^echo "CASES \([0-9]*\)".*/\1/p' "$(dirname "$0")/test_$t.sh")))
 done
@@ -33,6 +35,20 @@ for t in flow bad_input lifecycle security batches; do
     grep -v '^CASES ' "$T/$t.out"
     { [ $rc -ne 0 ] || grep -q '^FAIL' "$T/$t.out"; } && FAILS=$((FAILS + 1))
 done
+
+# --- 3. (before the start-up faults, which leave a refused database) lz4
+psql_db() { as_pg "$PGBIN/psql" -h "$PGSOCK" -p "$PGPORT" -U bvhopt -d "$1" -XAtq -c "$2"; }
+COMP=$(psql_db flow "SELECT coalesce(pg_column_compression(data), 'none'), count(*) FROM blob_chunks
+    GROUP BY 1 ORDER BY 1" | tr '\n' ' ')
+case "$COMP" in
+*pglz*) fail pg_blobs_lz4 "chunks by compression: $COMP" ;;
+*lz4*) pass pg_blobs_lz4 ;;
+*) if psql_db flow "SET default_toast_compression = 'lz4'" > /dev/null 2>&1; then
+       fail pg_blobs_lz4 "no lz4 chunk though the server has lz4: $COMP"
+   else
+       pass pg_blobs_lz4 # this server was built without lz4: its default stays
+   fi ;;
+esac
 
 # --- 2. start-up faults: exit status 2, a message naming the cause, no password
 start_fails() { # NAME URI EXPECTED-TEXT
@@ -55,7 +71,6 @@ grep -q 'postgresql://bvhopt:\*\*\*@' "$T/bad.out" && pass pg_password_masked ||
 as_pg "$PGBIN/createdb" -h "$PGSOCK" -p "$PGPORT" -U bvhopt newer
 NEWER="postgresql://bvhopt@/newer?host=$PGSOCK&port=$PGPORT"
 srv_start newer --db "$NEWER" && srv_stop
-psql_db() { as_pg "$PGBIN/psql" -h "$PGSOCK" -p "$PGPORT" -U bvhopt -d "$1" -XAtq -c "$2"; }
 PG_VERSION=$(ls "$(dirname "$0")/../../schema/pg/"*.sql | wc -l) # one per file under schema/pg
 [ "$(psql_db newer 'SELECT version FROM bvhopt_schema')" = "$PG_VERSION" ] &&
     pass pg_schema_version_current ||

@@ -42,6 +42,9 @@ static const char SQL_JOB_INSERT[] =
     "turn) VALUES ($1, $2, 'queued', $3, $4, $5, " PG_NOW_MS ", $6, "
     "(SELECT last_value FROM queue_turns))";
 static const char SQL_QUEUED[] = "SELECT count(*) FROM jobs WHERE status = 'queued'";
+/* the queue's submit lock (pg_advisory_xact_lock keys: pg.c SCHEMA_LOCK_KEY,
+ * hashtext() of mesh and idempotency keys) */
+static const char SQL_QUEUE_LOCK[] = "SELECT pg_advisory_xact_lock(727274141)";
 static const char SQL_COUNTS[] = "SELECT status, count(*) FROM jobs GROUP BY status";
 /* every parameter is used: filters first, then the cursor and the limit */
 static const char SQL_LIST_ALL[] =
@@ -366,6 +369,16 @@ static int p_mesh_fetch(srv_t *s, const mesh_info *mi, char *path, size_t len, i
 
 /* ---- jobs ---- */
 
+int pg_queued_locked(pg_conn *c, long long *queued)
+{
+    /* two statements: the count's snapshot is taken after the lock is held */
+    PGresult *r = pg_exec(c, SQL_QUEUE_LOCK, 0, NULL, NULL, NULL, 0);
+    if (!r)
+        return -1;
+    PQclear(r);
+    return pg_one_i64(c, SQL_QUEUED, 0, NULL, queued) == 1 ? 0 : -1;
+}
+
 static int p_job_submit(srv_t *s, upload_t *u, mesh_info *mi, const job_new *n,
                         char id[ID_BUF], int *existed, store_err *e)
 {
@@ -416,13 +429,11 @@ static int p_job_submit(srv_t *s, upload_t *u, mesh_info *mi, const job_new *n,
             goto out;
         }
     }
-    PGresult *r = pg_exec(c, SQL_QUEUED, 0, NULL, NULL, NULL, 0);
-    if (!r) {
+    long long queued;
+    if (pg_queued_locked(c, &queued)) {
         db_fail(e);
         goto out;
     }
-    long long queued = pg_col_i64(r, 0, 0);
-    PQclear(r);
     if (queued >= (long long)n->max_queue) {
         store_seterr(e, 429, "queue_full", NULL,
                      "the job queue is full (--max-queue); retry later");

@@ -89,4 +89,10 @@ int pgb_queued_groups(srv_t *s, int limit, queued_fn fn, void *ctx);
 /* Fills e from this thread's last failure (as store_pg.c's answers); -1. */
 int pg_store_fail(store_err *e);
 
+/* Inside the caller's transaction: the number of queued jobs (every
+ * daemon's), under a transaction lock that every submit takes before it
+ * counts, so submits through different daemons cannot both pass
+ * --max-queue on the same count. 0 or -1 (failure recorded). */
+int pg_queued_locked(pg_conn *c, long long *queued);
+
 #endif

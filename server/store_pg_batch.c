@@ -19,7 +19,6 @@ static const char SQL_MESH_SHARE[] = "SELECT 1 FROM meshes WHERE id = $1 FOR SHA
 static const char SQL_DONE_SAME[] =
     "SELECT seq FROM jobs WHERE mesh_id = $1 AND status = 'done' AND params = $2 "
     "ORDER BY seq DESC LIMIT 1";
-static const char SQL_QUEUED[] = "SELECT count(*) FROM jobs WHERE status = 'queued'";
 static const char SQL_BATCH_INSERT[] =
     "INSERT INTO batches (id, request, limits, total, created, turn) "
     "VALUES ($1, $2, $3, $4, " PG_NOW_MS ", nextval('queue_turns')) RETURNING seq";
@@ -119,7 +118,7 @@ static int submit_tx(pg_conn *c, const batch_new *n, char id[ID_BUF], store_err 
         fresh += reuse[i] == 0;
     }
     long long queued = 0;
-    if (pg_one_i64(c, SQL_QUEUED, 0, NULL, &queued) != 1)
+    if (pg_queued_locked(c, &queued))
         goto out;
     if ((unsigned long long)queued + fresh > n->max_queue) {
         store_seterr(e, 429, "queue_full",

@@ -12,9 +12,11 @@
 #     refused with a clear message and exit status 2;
 #  3. large values compressed with lz4 (server/pg.c conn_setup): the flow
 #     suite's blob chunks are lz4 or stored as they are, never pglz;
-#  4. (test_pg_cluster.sh) several daemons on one database.
-# the scripts' own declared cases (tests/run.sh) and the 8 below
-n=8
+#  4. --max-queue holds for the shared queue: 40 submits at once through
+#     two daemons never queue more than the limit;
+#  5. (test_pg_cluster.sh) several daemons on one database.
+# the scripts' own declared cases (tests/run.sh) and the 9 below
+n=9
 for t in flow bad_input lifecycle security batches; do
     n=$((n + $(sed -n 's/^echo "CASES \([0-9]*\)".*/\1/p' "$(dirname "$0")/test_$t.sh")))
 done
@@ -49,6 +51,61 @@ case "$COMP" in
        pass pg_blobs_lz4 # this server was built without lz4: its default stays
    fi ;;
 esac
+
+# --- 4. the queue limit across daemons: both workers busy, 20 submits
+# through each daemon at once, --max-queue 6: 6 accepted (202), 34 refused (429)
+as_pg "$PGBIN/createdb" -h "$PGSOCK" -p "$PGPORT" -U bvhopt mq
+MQ="postgresql://bvhopt@/mq?host=$PGSOCK&port=$PGPORT"
+mesh_obj "$T/mq.obj" 2000
+srv_start mq1 --db "$MQ" --workers 1 --max-queue 6 && U1=$U && P1=$SRV_PID &&
+    srv_start mq2 --db "$MQ" --workers 1 --max-queue 6 && U2=$U && P2=$SRV_PID
+req POST /v1/meshes --data-binary "@$T/mq.obj"
+MQM=$(jget 'd["id"]')
+MQLONG="{\"mesh_id\":\"$MQM\",\"termination\":{\"max_iterations\":0,\"time_limit_s\":30,\"converge\":{\"epsilon\":0}}}"
+for u in "$U1" "$U2"; do
+    U=$u
+    req POST /v1/jobs -H 'Content-Type: application/json' -d "$MQLONG"
+done
+i=0
+while [ "$(psql_db mq "SELECT count(*) FROM jobs WHERE status = 'running'")" != 2 ] && [ $i -lt 200 ]; do
+    sleep 0.05
+    i=$((i + 1))
+done
+# 40 connections opened first, then every request sent at one barrier; 4
+# rounds (the queue emptied between them): without the lock about one round
+# in three queued 7
+MQBAD=""
+for round in 1 2 3 4; do
+    "$PY" - "$U1" "$U2" "$MQLONG" "$T/mq" <<'PYEOF'
+import http.client, sys, threading, urllib.parse
+urls, body, out = sys.argv[1:3], sys.argv[3], sys.argv[4]
+bar = threading.Barrier(40)
+def one(k):
+    u = urllib.parse.urlsplit(urls[k % 2])
+    c = http.client.HTTPConnection(u.hostname, u.port, timeout=30)
+    c.connect()
+    bar.wait()
+    try:
+        c.request("POST", "/v1/jobs", body, {"Content-Type": "application/json"})
+        code = c.getresponse().status
+    except Exception as e:
+        code = type(e).__name__
+    open("%s.%d" % (out, k), "w").write("%s\n" % code)
+ts = [threading.Thread(target=one, args=(k,)) for k in range(40)]
+for t in ts: t.start()
+for t in ts: t.join()
+PYEOF
+    codes=$(cat "$T"/mq.[0-9]* | sort | uniq -c | tr -s ' \n' ' ')
+    queued=$(psql_db mq "SELECT count(*) FROM jobs WHERE status = 'queued'")
+    [ "$queued" = 6 ] && [ "$(cat "$T"/mq.[0-9]* | grep -c '^202$')" = 6 ] &&
+        [ "$(cat "$T"/mq.[0-9]* | grep -c '^429$')" = 34 ] ||
+        MQBAD="$MQBAD round $round: queued $queued, answers $codes;"
+    rm -f "$T"/mq.[0-9]*
+    psql_db mq "UPDATE jobs SET status = 'cancelled' WHERE status = 'queued'" > /dev/null
+done
+[ -z "$MQBAD" ] && pass pg_max_queue_shared || fail pg_max_queue_shared "$MQBAD"
+kill -9 "$P1" "$P2" 2>/dev/null
+wait "$P1" "$P2" 2>/dev/null
 
 # --- 2. start-up faults: exit status 2, a message naming the cause, no password
 start_fails() { # NAME URI EXPECTED-TEXT

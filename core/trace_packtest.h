@@ -22,7 +22,7 @@
 #ifndef PT_CONSTS_GIVEN
 /* Per-ray broadcast constants of the pack test. */
 typedef struct PT_CONSTS {
-    PT_V ox, oy, oz, sx, sy, sz;
+    PT_V ox, oy, oz, sx, sy, nsz; /* nsz = -sz */
     unsigned fx, fy, fz; /* float offsets of axes kx, ky, kz in a vertex of a pack */
 } PT_CONSTS;
 
@@ -33,7 +33,7 @@ PT_FN void PT_INIT(PT_CONSTS *k, const trace_rs *s)
     k->oz = V(set1)(s->okz);
     k->sx = V(set1)(s->sx);
     k->sy = V(set1)(s->sy);
-    k->sz = V(set1)(s->sz);
+    k->nsz = V(set1)(-s->sz);
     k->fx = PT_LANES * s->kx;
     k->fy = PT_LANES * s->ky;
     k->fz = PT_LANES * s->kz;
@@ -56,37 +56,40 @@ PT_FN int PT_LEAF(const PT_PACK *packs, const trace_rs *s, const PT_CONSTS *k, u
             c->tris += left < PT_LANES ? left : PT_LANES;
             c->packs++;
         }
-        PT_V ax0 = V(sub)(V(load)(f + k->fx), k->ox), ay0 = V(sub)(V(load)(f + k->fy), k->oy);
-        PT_V az0 = V(sub)(V(load)(f + k->fz), k->oz);
-        PT_V bx0 = V(sub)(V(load)(f + vs + k->fx), k->ox);
-        PT_V by0 = V(sub)(V(load)(f + vs + k->fy), k->oy);
-        PT_V bz0 = V(sub)(V(load)(f + vs + k->fz), k->oz);
-        PT_V cx0 = V(sub)(V(load)(f + 2 * vs + k->fx), k->ox);
-        PT_V cy0 = V(sub)(V(load)(f + 2 * vs + k->fy), k->oy);
-        PT_V cz0 = V(sub)(V(load)(f + 2 * vs + k->fz), k->oz);
+        /* The vertices relative to the origin, negated: o - v is exactly
+         * -(v - o) and lets the load be the subtraction's memory operand.
+         * The sheared coordinates below are then exactly negated too, the
+         * edge functions (products of two of them) exactly trace_tri_hit's,
+         * and T is trace_tri_hit's with nsz = -sz. */
+        PT_V ax0 = V(sub)(k->ox, V(load)(f + k->fx)), ay0 = V(sub)(k->oy, V(load)(f + k->fy));
+        PT_V az0 = V(sub)(k->oz, V(load)(f + k->fz));
+        PT_V bx0 = V(sub)(k->ox, V(load)(f + vs + k->fx));
+        PT_V by0 = V(sub)(k->oy, V(load)(f + vs + k->fy));
+        PT_V bz0 = V(sub)(k->oz, V(load)(f + vs + k->fz));
+        PT_V cx0 = V(sub)(k->ox, V(load)(f + 2 * vs + k->fx));
+        PT_V cy0 = V(sub)(k->oy, V(load)(f + 2 * vs + k->fy));
+        PT_V cz0 = V(sub)(k->oz, V(load)(f + 2 * vs + k->fz));
         PT_V ax = V(sub)(ax0, V(mul)(k->sx, az0)), ay = V(sub)(ay0, V(mul)(k->sy, az0));
         PT_V bx = V(sub)(bx0, V(mul)(k->sx, bz0)), by = V(sub)(by0, V(mul)(k->sy, bz0));
         PT_V cx = V(sub)(cx0, V(mul)(k->sx, cz0)), cy = V(sub)(cy0, V(mul)(k->sy, cz0));
         PT_V eu = V(sub)(V(mul)(cx, by), V(mul)(cy, bx));
         PT_V ev = V(sub)(V(mul)(ax, cy), V(mul)(ay, cx));
         PT_V ew = V(sub)(V(mul)(bx, ay), V(mul)(by, ax));
-        /* The early out of most packs: a lane can be accepted only when an
-         * edge function is exactly 0 (it is then retested with all three in
-         * double) or when no two have opposite signs, i.e. min >= 0 or
-         * max <= 0 (fewer operations than the exact masks below, which only
-         * the packs passing here compute). Unused lanes (NaN) fail both; a
-         * NaN lane passing is rejected below (its t is NaN). */
+        /* A lane can be accepted only when an edge function is exactly 0
+         * (zeq: then retested by trace_tri_hit, which recomputes all three
+         * in double) or when no two have opposite signs: min >= 0 or
+         * max <= 0. For a lane without a zero that is trace_tri_hit's test
+         * (one sign, not all zero); a NaN lane has a NaN t and is rejected
+         * below; unused lanes (NaN vertices) fail both. Most packs end here. */
         PT_M zeq = M(or)(M(or)(V(eq)(eu, zero), V(eq)(ev, zero)), V(eq)(ew, zero));
         PT_V emin = V(min)(ew, V(min)(eu, ev)), emax = V(max)(ew, V(max)(eu, ev));
-        if (!M(bits)(M(or)(M(or)(V(ge)(emin, zero), V(le)(emax, zero)), zeq)))
+        PT_M inside = M(or)(V(ge)(emin, zero), V(le)(emax, zero));
+        if (!M(bits)(M(or)(inside, zeq)))
             continue;
         unsigned zbits = (unsigned)M(bits)(zeq);
-        PT_M neg = M(or)(M(or)(V(lt)(eu, zero), V(lt)(ev, zero)), V(lt)(ew, zero));
-        PT_M pos = M(or)(M(or)(V(gt)(eu, zero), V(gt)(ev, zero)), V(gt)(ew, zero));
-        PT_M inside = M(andnot)(M(and)(neg, pos), M(or)(neg, pos)); /* one sign, not all zero */
         PT_V det = V(add)(V(add)(eu, ev), ew);
-        PT_V T = V(add)(V(add)(V(mul)(eu, V(mul)(k->sz, az0)), V(mul)(ev, V(mul)(k->sz, bz0))),
-                        V(mul)(ew, V(mul)(k->sz, cz0)));
+        PT_V T = V(add)(V(add)(V(mul)(eu, V(mul)(k->nsz, az0)), V(mul)(ev, V(mul)(k->nsz, bz0))),
+                        V(mul)(ew, V(mul)(k->nsz, cz0)));
         PT_V rcp = V(div)(one, det);
         PT_V t = V(mul)(T, rcp);
         PT_M ok = M(and)(M(and)(inside, V(neq)(det, zero)),

@@ -78,12 +78,11 @@ T8_INLINE void v8_store(float *p, __m256 a) { _mm256_storeu_ps(p, a); }
  * tcull (trace_box.h), so their values (hit masks, entry distances) do not
  * depend on the order of the axes. */
 typedef struct ray8 {
-    __m256 ox, oy, oz;   /* o[x'], o[y'], o[z'] */
-    __m256 ix, iy, sz;   /* inv[x'], inv[y'], inv[z'] (sz: the pack test's shear) */
-    __m256 jx, jy, jz;   /* invf[x'], invf[y'], invf[z'] */
-    __m256 nix, niy, niz, njx, njy, njz; /* -inv, -invf (the node test) */
-    __m256 sx, sy;       /* shear: d[x'] / d[z'], d[y'] / d[z'] as trace_rs has them */
-    unsigned fx, fy, fz; /* float offsets of x', y', z' in a pack's vertex (constants) */
+    __m256 ox, oy, oz;       /* o[x'], o[y'], o[z'] */
+    __m256 nix, niy, niz;    /* -inv[x'], -inv[y'], -inv[z'] */
+    __m256 njx, njy, njz;    /* -invf[x'], -invf[y'], -invf[z'] */
+    __m256 sx, sy, nsz;      /* shear: d[x'] / d[z'], d[y'] / d[z'] as trace_rs has them; -inv[z'] */
+    unsigned fx, fy, fz;     /* float offsets of x', y', z' in a pack's vertex (constants) */
 } ray8;
 
 #define AX1(kz) ((kz) == 2 ? 0u : (kz) + 1u)
@@ -94,10 +93,6 @@ T8_INLINE void ray8_init(ray8 *k, const trace_rs *s, const unsigned kz)
     const unsigned a1 = AX1(kz), a2 = AX2(kz);
     k->ox = _mm256_set1_ps(s->o[a1]), k->oy = _mm256_set1_ps(s->o[a2]);
     k->oz = _mm256_set1_ps(s->o[kz]);
-    k->ix = _mm256_set1_ps(s->inv[a1]), k->iy = _mm256_set1_ps(s->inv[a2]);
-    k->sz = _mm256_set1_ps(s->inv[kz]);
-    k->jx = _mm256_set1_ps(s->invf[a1]), k->jy = _mm256_set1_ps(s->invf[a2]);
-    k->jz = _mm256_set1_ps(s->invf[kz]);
     k->nix = _mm256_set1_ps(-s->inv[a1]), k->niy = _mm256_set1_ps(-s->inv[a2]);
     k->niz = _mm256_set1_ps(-s->inv[kz]);
     k->njx = _mm256_set1_ps(-s->invf[a1]), k->njy = _mm256_set1_ps(-s->invf[a2]);
@@ -105,26 +100,32 @@ T8_INLINE void ray8_init(ray8 *k, const trace_rs *s, const unsigned kz)
     /* trace_rs_shear's products: sx, sy for kx, ky, or swapped */
     k->sx = _mm256_set1_ps(s->kx == a1 ? s->sx : s->sy);
     k->sy = _mm256_set1_ps(s->kx == a1 ? s->sy : s->sx);
+    k->nsz = k->niz;
     k->fx = 8 * a1, k->fy = 8 * a2, k->fz = 8 * kz;
 }
 
-/* One axis of a slab test on eight lanes: lo, hi the planes' distances from
- * the origin; the near plane is hi where d < 0, i.e. where inv's sign bit is
- * set (inv is never NaN or -0); trace_slab's products. */
-T8_INLINE __m256 slab8_axis(__m256 dlo, __m256 dhi, __m256 inv, __m256 invf, __m256 *tf)
+/* One axis of a slab test on eight lanes: trace_slab's distances
+ * (plane - o) * inv computed as (o - plane) * -inv, which is the same value
+ * (IEEE negation is exact; a zero may change sign, which neither the
+ * extremes nor the hit tests see), so that a node's plane can be the memory
+ * operand of the subtraction. The near plane is hi where d < 0, i.e. where
+ * -inv's sign bit is clear (inv is never NaN or -0). */
+T8_INLINE __m256 slab8_axis(__m256 lo, __m256 hi, __m256 o, __m256 ninv, __m256 ninvf,
+                            __m256 *tf)
 {
-    *tf = v8_mul(_mm256_blendv_ps(dhi, dlo, inv), invf);
-    return v8_mul(_mm256_blendv_ps(dlo, dhi, inv), inv);
+    const __m256 dlo = v8_sub(o, lo), dhi = v8_sub(o, hi);
+    *tf = v8_mul(_mm256_blendv_ps(dlo, dhi, ninv), ninvf);
+    return v8_mul(_mm256_blendv_ps(dhi, dlo, ninv), ninv);
 }
 
 /* One axis of own_box8: the triangles' extent on the axis whose vertex rows
  * start at f + fa, then its slab distances, accumulated. */
-T8_INLINE void own_axis8(const float *f, unsigned fa, __m256 o, __m256 inv, __m256 invf,
+T8_INLINE void own_axis8(const float *f, unsigned fa, __m256 o, __m256 ninv, __m256 ninvf,
                          __m256 *tn, __m256 *tf)
 {
     const __m256 q0 = v8_load(f + fa), q1 = v8_load(f + 24 + fa), q2 = v8_load(f + 48 + fa);
     const __m256 lo = v8_min(q2, v8_min(q0, q1)), hi = v8_max(q2, v8_max(q0, q1));
-    __m256 tfa, tna = slab8_axis(v8_sub(lo, o), v8_sub(hi, o), inv, invf, &tfa);
+    __m256 tfa, tna = slab8_axis(lo, hi, o, ninv, ninvf, &tfa);
     *tn = v8_max(tna, *tn);
     *tf = v8_min(tfa, *tf);
 }
@@ -139,9 +140,9 @@ T8_INLINE unsigned own_box8(const float *f, __m256 t, const ray8 *k)
     __asm__("" : "+r"(f));
     const __m256 zero = _mm256_setzero_ps();
     __m256 tn = zero, tf = v8_mul(v8_add(t, zero), v8_set1(TRACE_CULL)); /* -0 -> +0, as offered */
-    own_axis8(f, k->fx, k->ox, k->ix, k->jx, &tn, &tf);
-    own_axis8(f, k->fy, k->oy, k->iy, k->jy, &tn, &tf);
-    own_axis8(f, k->fz, k->oz, k->sz, k->jz, &tn, &tf);
+    own_axis8(f, k->fx, k->ox, k->nix, k->njx, &tn, &tf);
+    own_axis8(f, k->fy, k->oy, k->niy, k->njy, &tn, &tf);
+    own_axis8(f, k->fz, k->oz, k->niz, k->njz, &tn, &tf);
     return (unsigned)m8_bits(v8_le(tn, tf));
 }
 
@@ -225,19 +226,6 @@ T8_INLINE int rs8_root_miss(const trace_bvh *tb, const rs8_vec *v, float tcull)
     return !(_mm_cvtss_f32(tn) <= _mm_cvtss_f32(tf));
 }
 
-/* One axis of node8_hit: trace_slab's distances (plane - o) * inv computed
- * as (o - plane) * -inv, which is the same value (IEEE negation is exact; a
- * zero may change sign, which neither the extremes below nor the hit test
- * see), so that the plane is the memory operand of the subtraction. The near
- * plane is hi where d < 0, i.e. where -inv's sign bit is clear. */
-T8_INLINE __m256 node8_axis(const float *lo, const float *hi, __m256 o, __m256 ninv, __m256 ninvf,
-                            __m256 *tf)
-{
-    const __m256 dlo = v8_sub(o, v8_load(lo)), dhi = v8_sub(o, v8_load(hi));
-    *tf = v8_mul(_mm256_blendv_ps(dlo, dhi, ninv), ninvf);
-    return v8_mul(_mm256_blendv_ps(dhi, dlo, ninv), ninv);
-}
-
 /* The slab tests of the eight children of n at culling distance tc: bit j
  * set when child j is hit, *t0 the entry distances (the extremes as a
  * pairwise tree like node4_hit, trace_wide.c). Axis a's planes are at the
@@ -249,9 +237,9 @@ T8_INLINE unsigned node8_hit(const trace_node8 *n, const ray8 *k, __m256 tc, __m
     const unsigned a1 = AX1(kz), a2 = AX2(kz);
     const __m256 zero = _mm256_setzero_ps();
     __m256 tfx, tfy, tfz;
-    __m256 tnx = node8_axis(lo + 8 * a1, hi + 8 * a1, k->ox, k->nix, k->njx, &tfx);
-    __m256 tny = node8_axis(lo + 8 * a2, hi + 8 * a2, k->oy, k->niy, k->njy, &tfy);
-    __m256 tnz = node8_axis(lo + 8 * kz, hi + 8 * kz, k->oz, k->niz, k->njz, &tfz);
+    __m256 tnx = slab8_axis(v8_load(lo + 8 * a1), v8_load(hi + 8 * a1), k->ox, k->nix, k->njx, &tfx);
+    __m256 tny = slab8_axis(v8_load(lo + 8 * a2), v8_load(hi + 8 * a2), k->oy, k->niy, k->njy, &tfy);
+    __m256 tnz = slab8_axis(v8_load(lo + 8 * kz), v8_load(hi + 8 * kz), k->oz, k->niz, k->njz, &tfz);
     *t0 = _mm256_max_ps(tnz, _mm256_max_ps(_mm256_max_ps(tnx, zero), _mm256_max_ps(tny, zero)));
     __m256 t1 = _mm256_min_ps(tfz, _mm256_min_ps(_mm256_min_ps(tfx, tc), _mm256_min_ps(tfy, tc)));
     return (unsigned)m8_bits(v8_le(*t0, t1));

@@ -373,6 +373,45 @@ static void t_avx2_path(void)
     mesh_free(&m);
 }
 
+/* The 8-wide walks are compiled once per dominant axis of the ray and leave
+ * the watertight test's kx, ky unswapped when d[kz] < 0 (trace_wide8.c);
+ * their set-up fills the ray state on SSE lanes. Rays of every dominant axis
+ * and sign on the cube [-1, 1]^3 (vertices on multiples of 0.5), many of
+ * them along the grid lines (edge functions exactly 0: the double-precision
+ * retest), give every walk's hits bit for bit and the reference's. */
+static void t_axes_and_signs(void)
+{
+    mesh_t m;
+    CHECK(mk_cube(&m, 4, ORIGIN, 1.0) == 0);
+    bvh_t t;
+    trace_bvh tb;
+    CHECK(mk_tree(&m, BVH_BUILD_SAH_BINNED, 1, &t, &tb) == 0);
+    static const float lat[3] = {0.0f, 0.125f, -0.25f};
+    cmp_stats cs = {0};
+    int fail = 0, hits = 0;
+    for (int kz = 0; kz < 3 && !fail; kz++)
+        for (int sg = -1; sg <= 1 && !fail; sg += 2)
+            for (int i = 0; i < 81 * 9 && !fail; i++) {
+                const int ka = (kz + 1) % 3, kb = (kz + 2) % 3;
+                trace_ray r;
+                r.o[kz] = -5.0f * (float)sg;
+                r.o[ka] = -1.0f + 0.25f * (float)(i % 9);
+                r.o[kb] = -1.0f + 0.25f * (float)(i / 9 % 9);
+                r.d[kz] = (float)sg;
+                r.d[ka] = lat[i / 81 % 3];
+                r.d[kb] = lat[i / 243 % 3];
+                r.tmax = INFINITY;
+                fail = check_ray(&m, &tb, &r, 1.0, &cs);
+                trace_hit h;
+                hits += trace_closest4(&tb, &r, &h, NULL);
+            }
+    trace_bvh_free(&tb);
+    bvh_free(&t);
+    mesh_free(&m);
+    CHECKF(!fail, "%s", cs.msg);
+    CHECKF(hits > 6 * 81 * 9 / 2, "%d hits", hits);
+}
+
 /* Edge-case rays on a cube [-1, 1]^3 (4 x 4 quads per face). */
 static void t_edge_rays(void)
 {
@@ -779,6 +818,7 @@ static const test_case cases[] = {
     {"counters", t_counters},
     {"avx2_path", t_avx2_path},
     {"edge_rays", t_edge_rays},
+    {"axes_and_signs", t_axes_and_signs},
     {"degenerate_never_hit", t_degenerate},
     {"deep_10k_duplicates", t_deep_10k_duplicates},
     {"deep_at_stack_limit", t_deep_at_stack_limit},

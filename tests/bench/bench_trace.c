@@ -20,6 +20,10 @@
  *     bench_brute_ray, for each of our paths and trees and for Embree's hits
  *     file. Timings are CPU seconds of the tracing thread.
  *
+ *   bench_trace pass FILE RAYS
+ *     casts each ray once through the fast path on the binned tree (for
+ *     instruction counts under callgrind, see cmd_pass).
+ *
  * Records: trace (REPS timing samples per tree and path, each the mean of
  * passes over at least BENCH_MIN_SAMPLE seconds, per ray kind), gain (per
  * repetition and path: the time gain binned -> optimized in %, all rays and
@@ -464,6 +468,59 @@ out:
     return status;
 }
 
+/* One pass of the fast path (trace_closest4 / trace_occluded4) over the
+ * rays of RAYS on the binned SAH tree with one triangle per leaf, each ray
+ * once: the work callgrind counts against bench_embree trace's (README),
+ *   valgrind --tool=callgrind --toggle-collect=trace_closest4 \
+ *       --toggle-collect=trace_occluded4 build/bench/bench_trace pass FILE RAYS */
+static int cmd_pass(const char *path, const char *rays_path)
+{
+    char err[512], name[256];
+    mesh_t m;
+    bench_rays rs;
+    if (bench_load_mesh("bench_trace", path, &m, name, sizeof name))
+        return 1;
+    if (bench_rays_read(rays_path, &rs)) {
+        fprintf(stderr, "bench_trace: cannot read rays %s\n", rays_path);
+        mesh_free(&m);
+        return 1;
+    }
+    bvh_build_opts bo;
+    bvh_build_opts_default(&bo);
+    bo.max_leaf = 1;
+    bvh_t t;
+    trace_bvh tb;
+    int rc = 1;
+    if (bvh_build(&m, &bo, &t, err, sizeof err)) {
+        fprintf(stderr, "bench_trace: %s: %s\n", path, err);
+        goto out;
+    }
+    if (trace_bvh_build_layout(&tb, &t, &m, TRACE_LAYOUT_FAST, err, sizeof err)) {
+        fprintf(stderr, "bench_trace: %s: %s\n", path, err);
+        bvh_free(&t);
+        goto out;
+    }
+    size_t hits = 0, occl = 0;
+    for (size_t i = 0; i < rs.n; i++) {
+        const float *q = rs.r + 7 * i;
+        trace_ray r = {{q[0], q[1], q[2]}, {q[3], q[4], q[5]}, q[6]};
+        trace_hit h;
+        if (i < rs.nprimary)
+            hits += (size_t)trace_closest4(&tb, &r, &h, NULL);
+        else
+            occl += (size_t)trace_occluded4(&tb, &r, NULL, NULL);
+    }
+    bench_rec("pass", "scene=%s kind=%s rays=%zu primary=%zu hits=%zu occluded=%zu", name,
+              trace_walk_kind(&tb, 1, 0), rs.n, rs.nprimary, hits, occl);
+    trace_bvh_free(&tb);
+    bvh_free(&t);
+    rc = 0;
+out:
+    bench_rays_free(&rs);
+    mesh_free(&m);
+    return rc;
+}
+
 int main(int argc, char **argv)
 {
     if ((argc == 6 || argc == 7) && !strcmp(argv[1], "wide"))
@@ -474,8 +531,11 @@ int main(int argc, char **argv)
     if (argc == 8 && !strcmp(argv[1], "run"))
         return cmd_run(argv[2], argv[3], atoi(argv[4]) > 0 ? atoi(argv[4]) : 5,
                        strtod(argv[5], NULL), strtod(argv[6], NULL), argv[7]);
+    if (argc == 4 && !strcmp(argv[1], "pass"))
+        return cmd_pass(argv[2], argv[3]);
     fprintf(stderr, "usage: bench_trace rays FILE W H OUT.rays\n"
                     "       bench_trace run FILE RAYS REPS WORK BUDGET EMBREE_HITS|-\n"
-                    "       bench_trace wide FILE RAYS REPS ITERS [fit]\n");
+                    "       bench_trace wide FILE RAYS REPS ITERS [fit]\n"
+                    "       bench_trace pass FILE RAYS\n");
     return 2;
 }

@@ -55,6 +55,7 @@ typedef struct opt_view {
     uint32_t draws;      /* random words it drew */
     int abort;           /* the plan cannot be made (the caller moves the node itself) */
     int norec;           /* reads are not recorded (the fast mode) */
+    int places;          /* a fast-mode plan: the second insertion is not made */
     int grow;            /* the fast mode's chunk overlay: no write cap, the hash grows */
     size_t hw;           /* (grow) the most entries a chunk used */
     uint32_t ntg, tg[2], tgp[2]; /* the places found (node, its parent) */

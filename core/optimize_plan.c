@@ -288,7 +288,14 @@ static void p_insert_at(opt_ctx *w, uint32_t I, uint32_t Q)
     uint32_t s = opt_plan_search(w, ilo, ihi);
     if (v->abort)
         return;
-    p_insert_next_to(w, I, Q, p_climb_ties(w, s, I));
+    uint32_t N = p_climb_ties(w, s, I);
+    if (v->places && v->ntg == 1) { /* the last place of a fast-mode plan: */
+        v->tg[1] = N;                /* nothing reads the tree after it */
+        v->tgp[1] = opt_vget(v, nodes, N)->parent;
+        v->ntg = 2;
+        return;
+    }
+    p_insert_next_to(w, I, Q, N);
 }
 
 /* Removes x and its parent P (x's sibling takes P's place); returns P. */
@@ -395,6 +402,7 @@ static void plan_loop(plan_job *j, uint32_t tid)
         v->draws = 0;
         v->abort = 0;
         v->norec = j->fast;
+        v->places = j->fast;
         v->ntg = 0;
         w->oom = 0;
         size_t r0 = v->nrd, d0 = w->ndlog;

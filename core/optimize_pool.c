@@ -4,9 +4,10 @@
  * counters, so whichever threads take part do all of it: a phase returns once
  * the caller has run out of work and every thread that joined has finished,
  * without waiting for one that has not woken up yet (a descheduled thread on
- * a busy machine). Between phases a thread first spins a little (phases follow
- * each other within microseconds inside a batch), then blocks on a condition
- * variable (the machines are shared: no long spinning).
+ * a busy machine). Between phases a thread first spins up to POOL_SPIN_S
+ * (phases follow each other within microseconds inside a batch, and a
+ * blocked thread takes tens of microseconds to wake), then blocks on a
+ * condition variable (the machines are shared: no long spinning).
  *
  * CPU accounting: each phase's thread CPU times give the phase's work (their
  * sum) and its span (their maximum); the caller's CPU outside phases plus the
@@ -18,7 +19,7 @@
 
 #include "optimize_internal.h"
 
-#define POOL_SPIN 256 /* polls of the phase counter before blocking (a few us) */
+#define POOL_SPIN_S 100e-6 /* seconds a thread polls before it blocks */
 
 typedef struct pool_thread {
     struct opt_pool *pool;
@@ -63,14 +64,33 @@ double opt_thread_cpu(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+/* Polls *v until (value & mask) == want is false (want_eq 0) or true
+ * (want_eq 1), or POOL_SPIN_S have passed; returns the last value read. */
+static uint64_t spin(atomic_uint_fast64_t *v, uint64_t mask, uint64_t want, int want_eq)
+{
+    uint64_t x = atomic_load(v);
+    double t0 = 0;
+    for (unsigned i = 0; ((x & mask) == want) != want_eq; i++) {
+        cpu_relax();
+        if ((i & 63) == 63) { /* the clock now and then (a few ns a read) */
+            double t = opt_now();
+            if (t0 == 0)
+                t0 = t;
+            else if (t - t0 > POOL_SPIN_S)
+                break;
+        }
+        x = atomic_load(v);
+    }
+    return x;
+}
+
 static void *pool_main(void *a)
 {
     pool_thread *pt = a;
     opt_pool *p = pt->pool;
     uint64_t seen = 0;
     for (;;) {
-        for (int i = 0; i < POOL_SPIN && atomic_load(&p->gen) == seen; i++)
-            cpu_relax();
+        spin(&p->gen, ~0ull, seen, 0); /* until a new phase starts */
         pthread_mutex_lock(&p->mu);
         while (atomic_load(&p->gen) == seen && !p->quit)
             pthread_cond_wait(&p->go, &p->mu);
@@ -157,10 +177,8 @@ void opt_pool_run(opt_pool *p, void (*fn)(void *arg, uint32_t tid), void *arg)
     double mine = opt_thread_cpu() - c0;
     /* all work is handed out: close the phase, wait for those in it */
     uint64_t st = atomic_fetch_or(&p->state, ST_CLOSED) | ST_CLOSED;
-    for (int i = 0; i < POOL_SPIN && (st & ST_COUNT); i++) {
-        cpu_relax();
-        st = atomic_load(&p->state);
-    }
+    if (st & ST_COUNT)
+        st = spin(&p->state, ST_COUNT, 0, 1); /* until the last one left */
     if (st & ST_COUNT) {
         pthread_mutex_lock(&p->mu);
         while (atomic_load(&p->state) & ST_COUNT)

@@ -561,6 +561,7 @@ int opt_run(bvh_t *t, const mesh_t *m, const opt_params *pin, opt_result *r, cha
     double main_cpu = opt_thread_cpu() - cpu0;
     r->cpu_seconds = main_cpu + pc.workers;
     r->span_seconds = main_cpu - pc.caller_in + pc.span;
+    r->balanced_seconds = main_cpu - pc.caller_in + pc.work / r->threads;
     r->cost = bvh_cost(t, p.cost);
     r->iterations = it;
     r->best_iteration = s.best_it;

@@ -109,6 +109,12 @@ typedef struct opt_result {
                                 parallel phases plus each phase's longest thread (the
                                 wall time with a free core per thread; optimize_pool.c);
                                 = cpu_seconds on one thread */
+    double balanced_seconds; /* the critical path if each phase's work (the CPU time
+                                of all threads in it) were split evenly over the
+                                threads: the caller's CPU time outside the phases plus
+                                that work / threads; what a busy machine, whose
+                                scheduling makes the threads take turns, does not
+                                blur; = cpu_seconds on one thread */
     uint64_t iterations;     /* batches / sweeps run (a cut-short last one counts) */
     uint64_t moved;          /* nodes moved in total (removals or rotations applied) */
     const char *stop_reason; /* "max_iterations" | "time_limit" | "target_cost" |

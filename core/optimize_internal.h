@@ -276,7 +276,7 @@ int opt_materialize(opt_ctx *c);
 /* CPU seconds of a pool's run (optimize_pool.c): its worker threads' whole
  * lives, the sum of each phase's longest thread, the caller's share of them. */
 typedef struct opt_pool_cpu {
-    double workers, span, caller_in;
+    double workers, span, caller_in, work; /* work: all threads' CPU in phases */
 } opt_pool_cpu;
 double opt_thread_cpu(void); /* CPU seconds of the calling thread */
 /* Starts n - 1 threads (the caller is the n-th); returns the pool's size,

@@ -70,7 +70,7 @@ size_t opt_par_stop(opt_ctx *c, opt_pool_cpu *cpu)
 {
     size_t bytes = 0;
     if (cpu)
-        *cpu = (opt_pool_cpu){0, 0, 0};
+        *cpu = (opt_pool_cpu){0, 0, 0, 0};
     opt_pool_stop(c->pool, cpu);
     opt_plan_free(c);
     free(c->cost_area);

@@ -4,10 +4,11 @@
  * counters, so whichever threads take part do all of it: a phase returns once
  * the caller has run out of work and every thread that joined has finished,
  * without waiting for one that has not woken up yet (a descheduled thread on
- * a busy machine). Between phases a thread first spins up to POOL_SPIN_S
+ * a busy machine). Between phases a thread first polls for up to POOL_SPIN_S
  * (phases follow each other within microseconds inside a batch, and a
- * blocked thread takes tens of microseconds to wake), then blocks on a
- * condition variable (the machines are shared: no long spinning).
+ * blocked thread takes tens of microseconds to wake; less while its polls
+ * keep running out, as on a busy machine), then blocks on a condition
+ * variable (the machines are shared: no long spinning).
  *
  * CPU accounting: each phase's thread CPU times give the phase's work (their
  * sum) and its span (their maximum); the caller's CPU outside phases plus the
@@ -19,7 +20,8 @@
 
 #include "optimize_internal.h"
 
-#define POOL_SPIN_S 100e-6 /* seconds a thread polls before it blocks */
+#define POOL_SPIN_S 100e-6 /* seconds a thread polls at most before it blocks */
+#define POOL_SPIN_MIN 2e-6 /* ... and at least */
 
 typedef struct pool_thread {
     struct opt_pool *pool;
@@ -27,6 +29,7 @@ typedef struct pool_thread {
     uint64_t phase_gen;   /* the last phase it took part in */
     double phase_cpu;     /* its CPU seconds in that phase */
     double life_cpu;      /* CPU seconds over its life (set when it ends) */
+    double spin;          /* seconds it polls for the next phase (see spin) */
 } pool_thread;
 
 struct opt_pool {
@@ -45,6 +48,8 @@ struct opt_pool {
     void (*fn)(void *, uint32_t);
     void *fnarg;
     double span, caller_in; /* sum of phase maxima; the caller's CPU inside phases */
+    double work;          /* sum of all threads' CPU inside phases */
+    double spin;          /* seconds the caller polls for a phase's last thread */
 };
 
 #define ST_CLOSED (1ull << 31)
@@ -65,8 +70,12 @@ double opt_thread_cpu(void)
 }
 
 /* Polls *v until (value & mask) == want is false (want_eq 0) or true
- * (want_eq 1), or POOL_SPIN_S have passed; returns the last value read. */
-static uint64_t spin(atomic_uint_fast64_t *v, uint64_t mask, uint64_t want, int want_eq)
+ * (want_eq 1), or *budget seconds have passed; returns the last value read.
+ * The budget adapts: halved when the poll ran out (the other thread is not
+ * running: a busy machine, where polling only burns its time slice),
+ * doubled when it succeeded, within POOL_SPIN_MIN .. POOL_SPIN_S. */
+static uint64_t spin(atomic_uint_fast64_t *v, uint64_t mask, uint64_t want, int want_eq,
+                     double *budget)
 {
     uint64_t x = atomic_load(v);
     double t0 = 0;
@@ -74,13 +83,16 @@ static uint64_t spin(atomic_uint_fast64_t *v, uint64_t mask, uint64_t want, int 
         cpu_relax();
         if ((i & 63) == 63) { /* the clock now and then (a few ns a read) */
             double t = opt_now();
-            if (t0 == 0)
+            if (t0 == 0) {
                 t0 = t;
-            else if (t - t0 > POOL_SPIN_S)
-                break;
+            } else if (t - t0 > *budget) {
+                *budget = *budget / 2 > POOL_SPIN_MIN ? *budget / 2 : POOL_SPIN_MIN;
+                return x;
+            }
         }
         x = atomic_load(v);
     }
+    *budget = *budget * 2 < POOL_SPIN_S ? *budget * 2 : POOL_SPIN_S;
     return x;
 }
 
@@ -90,7 +102,7 @@ static void *pool_main(void *a)
     opt_pool *p = pt->pool;
     uint64_t seen = 0;
     for (;;) {
-        spin(&p->gen, ~0ull, seen, 0); /* until a new phase starts */
+        spin(&p->gen, ~0ull, seen, 0, &pt->spin); /* until a new phase starts */
         pthread_mutex_lock(&p->mu);
         while (atomic_load(&p->gen) == seen && !p->quit)
             pthread_cond_wait(&p->go, &p->mu);
@@ -148,8 +160,9 @@ uint32_t opt_pool_start(opt_pool **out, uint32_t n)
     atomic_init(&p->gen, 0);
     atomic_init(&p->state, 0);
     p->n = 1;
+    p->spin = POOL_SPIN_S;
     for (uint32_t i = 1; i < n; i++) {
-        p->arg[i] = (pool_thread){p, i, 0, 0, 0};
+        p->arg[i] = (pool_thread){p, i, 0, 0, 0, POOL_SPIN_S};
         if (pthread_create(&p->th[i], NULL, pool_main, &p->arg[i]))
             break; /* fewer threads: the run reports how many it had */
         p->n++;
@@ -178,18 +191,22 @@ void opt_pool_run(opt_pool *p, void (*fn)(void *arg, uint32_t tid), void *arg)
     /* all work is handed out: close the phase, wait for those in it */
     uint64_t st = atomic_fetch_or(&p->state, ST_CLOSED) | ST_CLOSED;
     if (st & ST_COUNT)
-        st = spin(&p->state, ST_COUNT, 0, 1); /* until the last one left */
+        st = spin(&p->state, ST_COUNT, 0, 1, &p->spin); /* until the last one left */
     if (st & ST_COUNT) {
         pthread_mutex_lock(&p->mu);
         while (atomic_load(&p->state) & ST_COUNT)
             pthread_cond_wait(&p->done, &p->mu);
         pthread_mutex_unlock(&p->mu);
     }
-    double mx = mine;
+    double mx = mine, sum = mine;
     for (uint32_t i = 1; i < p->n; i++)
-        if (p->arg[i].phase_gen == g && p->arg[i].phase_cpu > mx)
-            mx = p->arg[i].phase_cpu;
+        if (p->arg[i].phase_gen == g) {
+            sum += p->arg[i].phase_cpu;
+            if (p->arg[i].phase_cpu > mx)
+                mx = p->arg[i].phase_cpu;
+        }
     p->span += mx;
+    p->work += sum;
     p->caller_in += mine;
 }
 
@@ -210,6 +227,7 @@ void opt_pool_stop(opt_pool *p, opt_pool_cpu *cpu)
         cpu->workers = workers;
         cpu->span = p->span;
         cpu->caller_in = p->caller_in;
+        cpu->work = p->work;
     }
     pthread_cond_destroy(&p->go);
     pthread_cond_destroy(&p->done);

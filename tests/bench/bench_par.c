@@ -174,10 +174,11 @@ int main(int argc, char **argv)
         }
         bench_rec("par",
                   "scene=%s tris=%u threads=%u used=%u batches=%llu sec=%.9g cpu_sec=%.9g "
-                  "proc_cpu_sec=%.9g span_sec=%.9g cost=%.9g moved=%llu planned=%llu "
+                  "proc_cpu_sec=%.9g span_sec=%.9g balanced_sec=%.9g cost=%.9g moved=%llu planned=%llu "
                   "extra_bytes=%zu thread_bytes=%zu same_tree=%d repeat=%d exact=%d",
                   scene, m.ntris, th[k], r.threads, (unsigned long long)r.iterations, r.seconds,
-                  r.cpu_seconds, cpu, r.span_seconds, r.cost, (unsigned long long)r.moved,
+                  r.cpu_seconds, cpu, r.span_seconds, r.balanced_seconds, r.cost,
+                  (unsigned long long)r.moved,
                   (unsigned long long)r.planned, r.extra_bytes, r.thread_bytes, same, repeat,
                   g_exact);
         if (have_ref && k > 0)

@@ -25,10 +25,14 @@ void rep_partable(FILE *f, const db *d)
             "*Fixed work*: exactly *batches* batches, no convergence stop: wall ms per batch, the "
             "critical path per batch (the optimizer's span_seconds: CPU time of the calling "
             "thread outside parallel phases plus each phase's longest thread, i.e. the wall "
-            "time with a free core per thread and free synchronization), speed-ups against "
-            "1 thread on both, and the CPU overhead (all threads' CPU time over 1 thread's). "
-            "*Planned*: moves applied at the places a plan found (the rest were searched again "
-            "by the calling thread). *Same wall time*: runs of "
+            "time with a free core per thread and free synchronization), the balanced path "
+            "(balanced_seconds: the same with each phase's work split evenly over the threads, "
+            "which a busy machine's scheduling does not blur), speed-ups against "
+            "1 thread on all three, and the CPU overhead (all threads' CPU time over 1 "
+            "thread's, their polls between phases included). "
+            "*Planned*: moves applied at the places a plan found, in %% of all moves (the rest: "
+            "picks searched again by the calling thread, and the treelet sweeps' "
+            "restructurings). *Same wall time*: runs of "
             "*budget* seconds (no convergence stop), best cost at %g s and at the budget, and "
             "the wall time until the run reached 1 thread's best cost at the budget (and its "
             "ratio to the budget). The machine's cores are shared "
@@ -36,10 +40,11 @@ void rep_partable(FILE *f, const db *d)
             "speed-up; the critical path is the figure less sensitive to that.\n\n",
             sh);
     fprintf(f, "| scene | triangles | threads | rerun | 1 thread's tree | batches | wall ms/batch | "
-               "critical path ms/batch | speed-up wall | speed-up critical path | CPU vs 1 "
-               "thread | planned %% | budget s | cost at %g s | cost at budget | time to 1 "
-               "thread's cost at budget |\n"
-               "|---|---:|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+               "critical path ms/batch | balanced ms/batch | speed-up wall | speed-up critical "
+               "path | speed-up balanced | CPU vs 1 thread | planned %% | budget s | cost at %g s | "
+               "cost at budget | time to 1 thread's cost at budget |\n"
+               "|---|---:|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+               "---:|\n",
                sh);
     char b[12][64];
     for (size_t i = 0; i < ns; i++) {
@@ -63,14 +68,16 @@ void rep_partable(FILE *f, const db *d)
                 snprintf(tts, sizeof tts, "-");
             fprintf(f,
                     "| %s | %.0f | %s | %s | %s | %.0f | %s | %s | %s | %s | %s | %s | %s | %s | "
-                    "%s | %s |\n",
+                    "%s | %s | %s | %s |\n",
                     sc[i], rec_num(r, "tris"), rec_get(r, "threads"),
                     k == 0 ? "-" : rec_num(r, "repeat") == 1 ? "same" : "**differs**",
                     k == 0 ? "-" : rec_num(r, "same_tree") == 1 ? "yes" : "no", nb,
                     fmt_num(b[0], 64, 1e3 * rec_num(r, "sec") / nb, 1),
                     fmt_num(b[1], 64, 1e3 * rec_num(r, "span_sec") / nb, 1),
+                    fmt_num(b[9], 64, 1e3 * rec_num(r, "balanced_sec") / nb, 1),
                     fmt_ratio(b[2], 64, rec_num(r1, "sec"), rec_num(r, "sec")),
                     fmt_ratio(b[3], 64, rec_num(r1, "span_sec"), rec_num(r, "span_sec")),
+                    fmt_ratio(b[10], 64, rec_num(r1, "balanced_sec"), rec_num(r, "balanced_sec")),
                     fmt_ratio(b[4], 64, rec_num(r, "cpu_sec"), rec_num(r1, "cpu_sec")),
                     fmt_num(b[5], 64, moved > 0 ? 100 * rec_num(r, "planned") / moved : NAN, 1),
                     fmt_num(b[8], 64, lim, 0), fmt_num(b[6], 64, l ? rec_num(l, "cost_short") : NAN, 3),

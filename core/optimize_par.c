@@ -24,9 +24,13 @@
  * boxes are exact unions of their children, as every builder and edit makes
  * them).
  *
- * Undo log. A sweep's edits are not logged: when the current tree must be kept
- * as the way back to the best one, the best tree is copied out first (as the
- * one-thread run does once its log grows past its cap). */
+ * Undo log. When the current tree must be kept as the way back to the best
+ * one, each worker logs its pieces' edits and the caller appends the logs to
+ * its own (the pieces are disjoint, so the order of the workers does not
+ * matter for undoing); a log grown past its cap is then copied out as on one
+ * thread (opt_step_done). A sweep that would log more than the cap (16 entries
+ * per dirty node bound a treelet's edits) copies the best tree out first,
+ * while the log is short. */
 #include <stdlib.h>
 #include <string.h>
 
@@ -305,10 +309,45 @@ static uint32_t make_cut(const bvh_t *t, uint32_t *fr, uint32_t want)
     return k;
 }
 
+/* Appends the workers' logs of a sweep to the caller's (pieces are disjoint:
+ * each node's entries are in one worker's log, in order, so any order of the
+ * workers undoes it); returns -1 when the log cannot grow. */
+static int logs_append(opt_ctx *c)
+{
+    for (uint32_t i = 0; i < c->nthreads; i++) {
+        opt_ctx *w = &c->wk[i];
+        while (c->caplog - c->nlog < w->nlog) {
+            size_t cap = c->caplog;
+            opt_log_grow(c);
+            if (c->caplog == cap)
+                return -1;
+        }
+        memcpy(c->log + c->nlog, w->log, w->nlog * sizeof *w->log);
+        c->nlog += w->nlog;
+        w->nlog = 0;
+        w->log_keep = 0;
+    }
+    return 0;
+}
+
+/* Nodes marked dirty (edited since the last sweep): a bound on the sweep's
+ * treelet roots. */
+static size_t dirty_count(const opt_ctx *c)
+{
+    size_t nb = ((size_t)c->t->nnodes + 7) / 8, k = 0;
+    for (size_t i = 0; i < nb; i++)
+        k += (size_t)__builtin_popcount(c->dirty[i]);
+    return k;
+}
+
 uint64_t opt_par_treelet_sweep(opt_ctx *c, int n)
 {
     bvh_t *t = c->t;
-    if (c->log_keep && opt_materialize(c)) {
+    /* a sweep over much of the tree (the first one: all dirty) would log
+     * past the cap anyway: the best tree is copied out before it, while the
+     * log is short; else the sweep is logged (below) */
+    if (c->log_keep && (!c->dirty || c->nlog + 16 * dirty_count(c) > c->cap_log) &&
+        opt_materialize(c)) {
         c->oom = 1;
         return 0;
     }
@@ -345,6 +384,11 @@ uint64_t opt_par_treelet_sweep(opt_ctx *c, int n)
     for (uint32_t i = 0; i < c->nthreads; i++) {
         c->wk[i].ndlog = 0;
         c->wk[i].stop = 0;
+        /* the way back to the best tree: the workers log their edits (never
+         * copying the tree themselves), the caller takes the logs after */
+        c->wk[i].nlog = 0;
+        c->wk[i].log_keep = c->log_keep;
+        c->wk[i].cap_log = SIZE_MAX;
     }
     sweep_job j = {.c = c, .pc = pc, .order = order, .npc = npc, .n = n};
     atomic_init(&j.next, 0);
@@ -352,6 +396,9 @@ uint64_t opt_par_treelet_sweep(opt_ctx *c, int n)
     for (uint32_t i = 0; i < c->nthreads; i++)
         c->wk[i].refit_stop1 = 0;
     opt_par_take_stop(c);
+    if (c->log_keep && logs_append(c))
+        c->oom = 1;
+    opt_step_done(c); /* the tree is consistent: a long log is copied out */
 
     uint64_t moved = 0;
     int complete = !c->stop && !c->oom;

@@ -722,6 +722,10 @@ static void apply_flush(opt_ctx *c)
     } else {
         bvh_node *nodes = c->t->nodes;
         for (size_t e = 0; e < v->nov; e++) {
+#if defined(__GNUC__)
+            if (e + 16 < v->nov) /* the tree's nodes are cache misses: ask early */
+                __builtin_prefetch(&nodes[v->idx[e + 16]], 1);
+#endif
             opt_touch(c, v->idx[e]);
             nodes[v->idx[e]] = v->node[e];
         }

@@ -322,7 +322,8 @@ static int logs_append(opt_ctx *c)
             if (c->caplog == cap)
                 return -1;
         }
-        memcpy(c->log + c->nlog, w->log, w->nlog * sizeof *w->log);
+        if (w->nlog)
+            memcpy(c->log + c->nlog, w->log, w->nlog * sizeof *w->log);
         c->nlog += w->nlog;
         w->nlog = 0;
         w->log_keep = 0;

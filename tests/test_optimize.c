@@ -816,6 +816,30 @@ static int same_for_threads(const mesh_t *m, bvh_builder b, opt_params p, char *
     return ok;
 }
 
+/* The insertion settings the thread tests run (variant 0-3): the defaults,
+ * reject_worse without tabu, random selection with treelet 10, area
+ * selection with large batches. */
+static opt_params threads_variant(uint64_t seed, int variant)
+{
+    opt_params p = quiet(OPT_INSERTION, 24);
+    p.seed = seed;
+    p.batch = 0.03;
+    p.sweep_every = 3;
+    if (variant == 1) {
+        p.reject_worse = 1;
+        p.tabu = 0;
+    } else if (variant == 2) {
+        p.selection = OPT_SEL_RANDOM;
+        p.treelet = 10;
+    } else if (variant == 3) {
+        p.selection = OPT_SEL_AREA;
+        p.random_mix = 0;
+        p.stall_batches = 0;
+        p.batch = 0.2;
+    }
+    return p;
+}
+
 static void test_threads_same_tree(void)
 {
     char why[300];
@@ -823,22 +847,7 @@ static void test_threads_same_tree(void)
     for (uint64_t seed = 1; seed <= 2; seed++) {
         CHECK(test_soup(&m, 4000, 200 + seed, 0.05) == 0);
         for (int variant = 0; variant < 4; variant++) {
-            opt_params p = quiet(OPT_INSERTION, 24);
-            p.seed = seed;
-            p.batch = 0.03;
-            p.sweep_every = 3;
-            if (variant == 1) {
-                p.reject_worse = 1;
-                p.tabu = 0;
-            } else if (variant == 2) {
-                p.selection = OPT_SEL_RANDOM;
-                p.treelet = 10;
-            } else if (variant == 3) {
-                p.selection = OPT_SEL_AREA;
-                p.random_mix = 0;
-                p.stall_batches = 0;
-                p.batch = 0.2;
-            }
+            opt_params p = threads_variant(seed, variant);
             int ok = same_for_threads(&m, seed == 1 ? BVH_BUILD_SAH_BINNED : BVH_BUILD_MEDIAN, p,
                                       why, sizeof why);
             CHECKF(ok, "soup seed %llu, variant %d: %s", (unsigned long long)seed, variant, why);
@@ -932,22 +941,7 @@ static void test_threads_fast(void)
     for (uint64_t seed = 1; seed <= 2; seed++) {
         CHECK(test_soup(&m, 4000, 200 + seed, 0.05) == 0);
         for (int variant = 0; variant < 4; variant++) {
-            opt_params p = quiet(OPT_INSERTION, 24);
-            p.seed = seed;
-            p.batch = 0.03;
-            p.sweep_every = 3;
-            if (variant == 1) {
-                p.reject_worse = 1;
-                p.tabu = 0;
-            } else if (variant == 2) {
-                p.selection = OPT_SEL_RANDOM;
-                p.treelet = 10;
-            } else if (variant == 3) {
-                p.selection = OPT_SEL_AREA;
-                p.random_mix = 0;
-                p.stall_batches = 0;
-                p.batch = 0.2;
-            }
+            opt_params p = threads_variant(seed, variant);
             int ok = fast_repeatable(&m, seed == 1 ? BVH_BUILD_SAH_BINNED : BVH_BUILD_MEDIAN, p,
                                      0.01, why, sizeof why);
             CHECKF(ok, "soup seed %llu, variant %d: %s", (unsigned long long)seed, variant, why);

@@ -126,6 +126,8 @@ typedef struct opt_ctx {
     size_t nchg, capchg;
     int root_chg;        /* the root moved in this chunk */
     int par_fast;        /* plans are applied as places (see optimize_plan.c) */
+    int nested;          /* fast mode: every box contains its children's (checked at
+                            the start; every edit keeps it), see optimize_plan.c */
     double *cost_area;   /* opt_par_cost's buffers (NULL until used) */
     uint32_t *cost_n;
     struct opt_ctx *apc; /* fast mode: the caller's context applying a chunk's moves

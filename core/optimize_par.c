@@ -36,6 +36,24 @@
 
 #include "optimize_internal.h"
 
+/* 1 when every inner node's box contains its children's boxes (the builders
+ * make them exact unions; refits keep them so). */
+static int boxes_nested(const bvh_t *t)
+{
+    const bvh_node *nodes = t->nodes;
+    for (uint32_t i = 0; i < t->nnodes; i++) {
+        const bvh_node *n = &nodes[i];
+        if (bvh_is_leaf(n))
+            continue;
+        if (n->left >= t->nnodes || n->right >= t->nnodes)
+            return 0;
+        const bvh_node *a = &nodes[n->left], *b = &nodes[n->right];
+        if (!aabb_contains(n->lo, n->hi, a->lo, a->hi) || !aabb_contains(n->lo, n->hi, b->lo, b->hi))
+            return 0;
+    }
+    return 1;
+}
+
 void opt_par_start(opt_ctx *c, uint32_t threads)
 {
     c->nthreads = 1;
@@ -68,6 +86,8 @@ void opt_par_start(opt_ctx *c, uint32_t threads)
     c->pool = pool;
     c->nthreads = n;
     c->par_fast = !c->p->threads_exact && !c->p->reject_worse;
+    if (c->par_fast)
+        c->nested = boxes_nested(c->t);
 }
 
 size_t opt_par_stop(opt_ctx *c, opt_pool_cpu *cpu)

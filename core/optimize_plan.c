@@ -637,14 +637,26 @@ static int apply_init(opt_ctx *c)
     return 0;
 }
 
+/* 1 when node u's box is not inside box a: then u is not below the node
+ * whose box a is, and neither is any ancestor of u (boxes contain their
+ * children's boxes: opt_ctx.nested). */
+static inline int outside(const bvh_node *u, const bvh_node *a)
+{
+    return u->lo[0] < a->lo[0] || u->lo[1] < a->lo[1] || u->lo[2] < a->lo[2] ||
+           u->hi[0] > a->hi[0] || u->hi[1] > a->hi[1] || u->hi[2] > a->hi[2];
+}
+
 /* 1 when plan pl (made on an earlier tree) still fits x in the tree the view
  * shows: x has the plan's parent and children, and both places the plan found
  * are in the tree at the time each insertion is made (not x's removed pair
  * nor below it, nor below the child still to be inserted) with the parents
  * the plan saw there. All is decided before the move: L goes next to N1
  * under x, so N2's parent then is x for N1 and L, N1's parent for x, G for
- * x's sibling S (whose parent P goes), and its own otherwise. */
-static int fits(opt_view *v, const bvh_node *nodes, uint32_t x, const opt_plan *pl)
+ * x's sibling S (whose parent P goes), and its own otherwise. "Below x" is
+ * decided by walking up from the place, with nested boxes only as far as the
+ * first node whose box is not inside x's (nothing above it is below x): a
+ * few levels instead of the path to the root. */
+static int fits(opt_view *v, const bvh_node *nodes, uint32_t x, const opt_plan *pl, int nested)
 {
     const bvh_node *xn = opt_vget(v, nodes, x);
     uint32_t P = xn->parent, L = pl->L, R = pl->R;
@@ -655,9 +667,14 @@ static int fits(opt_view *v, const bvh_node *nodes, uint32_t x, const opt_plan *
     uint32_t N1 = pl->N1, N2 = pl->N2;
     if (N1 == x || N1 == P || (N1 == S ? G : opt_vget(v, nodes, N1)->parent) != pl->pn1)
         return 0;
-    for (uint32_t u = N1; u != BVH_NONE; u = opt_vget(v, nodes, u)->parent)
+    for (uint32_t u = N1; u != BVH_NONE;) {
         if (u == x)
             return 0; /* below x: removed with it */
+        const bvh_node *un = opt_vget(v, nodes, u);
+        if (nested && outside(un, xn))
+            break;
+        u = un->parent;
+    }
     if (N2 == R || N2 == P)
         return 0;
     uint32_t p2 = N2 == N1 || N2 == L ? x
@@ -666,9 +683,15 @@ static int fits(opt_view *v, const bvh_node *nodes, uint32_t x, const opt_plan *
                                       : opt_vget(v, nodes, N2)->parent;
     if (p2 != pl->pn2)
         return 0;
-    for (uint32_t u = N2; u != BVH_NONE && u != x; u = opt_vget(v, nodes, u)->parent)
+    const bvh_node *rn = opt_vget(v, nodes, R);
+    for (uint32_t u = N2; u != BVH_NONE && u != x;) {
         if (u == R)
             return 0; /* below R: not in the tree while R is inserted */
+        const bvh_node *un = opt_vget(v, nodes, u);
+        if (nested && outside(un, rn))
+            break;
+        u = un->parent;
+    }
     return 1;
 }
 
@@ -694,7 +717,7 @@ static uint64_t apply_chunk(opt_ctx *c, size_t a, size_t n, const opt_plan *plan
         const opt_plan *pl = &plans[k];
         uint32_t P = xn->parent;
         v->rng = pick_rng(rng, k);
-        if (pl->ok && fits(v, nodes, x, pl)) {
+        if (pl->ok && fits(v, nodes, x, pl, c->nested)) {
             p_remove_pair(ap, x);
             p_insert_next_to(ap, pl->L, x, pl->N1);
             p_insert_next_to(ap, pl->R, P, pl->N2);

@@ -7,8 +7,9 @@
  * a busy machine). Between phases a thread first polls for up to POOL_SPIN_S
  * (phases follow each other within microseconds inside a batch, and a
  * blocked thread takes tens of microseconds to wake; less while its polls
- * keep running out, as on a busy machine), then blocks on a condition
- * variable (the machines are shared: no long spinning).
+ * keep running out, as on a busy machine, and again twice as long as a wait
+ * that ended within POOL_SPIN_S after it blocked), then blocks on a
+ * condition variable (the machines are shared: no long spinning).
  *
  * CPU accounting: each phase's thread CPU times give the phase's work (their
  * sum) and its span (their maximum); the caller's CPU outside phases plus the
@@ -73,7 +74,8 @@ double opt_thread_cpu(void)
  * (want_eq 1), or *budget seconds have passed; returns the last value read.
  * The budget adapts: halved when the poll ran out (the other thread is not
  * running: a busy machine, where polling only burns its time slice),
- * doubled when it succeeded, within POOL_SPIN_MIN .. POOL_SPIN_S. */
+ * doubled when it succeeded, within POOL_SPIN_MIN .. POOL_SPIN_S; and after
+ * a poll that ran out, spin_waited sets it from how long the wait lasted. */
 static uint64_t spin(atomic_uint_fast64_t *v, uint64_t mask, uint64_t want, int want_eq,
                      double *budget)
 {
@@ -96,16 +98,35 @@ static uint64_t spin(atomic_uint_fast64_t *v, uint64_t mask, uint64_t want, int 
     return x;
 }
 
+/* After a poll that ran out and a block: a wait that a poll of at most
+ * POOL_SPIN_S would have seen end sets the budget to twice its length (on a
+ * machine with a free core the waits between phases are short and regular,
+ * and a blocked thread takes tens of microseconds to wake: without this, one
+ * long wait, e.g. the caller's serial work between batches, leaves the
+ * budget below the short waits, and every later one blocks); a longer wait
+ * leaves it halved. */
+static void spin_waited(double *budget, double waited)
+{
+    if (waited <= POOL_SPIN_S) {
+        double b = 2 * waited;
+        *budget = b < POOL_SPIN_MIN ? POOL_SPIN_MIN : b > POOL_SPIN_S ? POOL_SPIN_S : b;
+    }
+}
+
 static void *pool_main(void *a)
 {
     pool_thread *pt = a;
     opt_pool *p = pt->pool;
     uint64_t seen = 0;
     for (;;) {
+        double ts = opt_now();
         spin(&p->gen, ~0ull, seen, 0, &pt->spin); /* until a new phase starts */
         pthread_mutex_lock(&p->mu);
+        int blocked = atomic_load(&p->gen) == seen && !p->quit;
         while (atomic_load(&p->gen) == seen && !p->quit)
             pthread_cond_wait(&p->go, &p->mu);
+        if (blocked)
+            spin_waited(&pt->spin, opt_now() - ts);
         if (p->quit) {
             pthread_mutex_unlock(&p->mu);
             break;
@@ -189,6 +210,7 @@ void opt_pool_run(opt_pool *p, void (*fn)(void *arg, uint32_t tid), void *arg)
     fn(arg, 0);
     double mine = opt_thread_cpu() - c0;
     /* all work is handed out: close the phase, wait for those in it */
+    double w0 = opt_now();
     uint64_t st = atomic_fetch_or(&p->state, ST_CLOSED) | ST_CLOSED;
     if (st & ST_COUNT)
         st = spin(&p->state, ST_COUNT, 0, 1, &p->spin); /* until the last one left */
@@ -197,6 +219,7 @@ void opt_pool_run(opt_pool *p, void (*fn)(void *arg, uint32_t tid), void *arg)
         while (atomic_load(&p->state) & ST_COUNT)
             pthread_cond_wait(&p->done, &p->mu);
         pthread_mutex_unlock(&p->mu);
+        spin_waited(&p->spin, opt_now() - w0);
     }
     double mx = mine, sum = mine;
     for (uint32_t i = 1; i < p->n; i++)

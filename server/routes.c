@@ -45,6 +45,31 @@ int route_store(req_t *r)
     return -1;
 }
 
+/* Answers a lookup of {id} that found nothing (rc 0) or failed (rc < 0). */
+static int lookup_answer(req_t *r, int rc, const char *what)
+{
+    if (rc < 0)
+        route_db_error(r);
+    else if (rc == 0)
+        http_error(r, 404, "not_found", NULL, "no %s with id '%.64s'", what, r->id);
+    return rc == 1;
+}
+
+int route_job(req_t *r, job_row *j)
+{
+    if (route_store(r))
+        return 0;
+    return lookup_answer(r, util_id_valid('j', r->id) ? r->s->st->job_get(r->s, r->id, j) : 0, "job");
+}
+
+int route_batch(req_t *r, batch_row *b)
+{
+    if (route_store(r))
+        return 0;
+    return lookup_answer(r, util_id_valid('b', r->id) ? r->s->st->batch_get(r->s, r->id, b) : 0,
+                         "batch");
+}
+
 void route_db_error(req_t *r)
 {
     char why[160];

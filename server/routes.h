@@ -56,6 +56,11 @@ void h_schema(req_t *r);
  * database_unavailable (with Retry-After). */
 int route_store(req_t *r);
 
+/* 1 if {id} names a job / a batch (row filled), else 0 after answering 503
+ * (store unreachable), 404 not_found or the database error. */
+int route_job(req_t *r, job_row *j);
+int route_batch(req_t *r, batch_row *b);
+
 /* ?limit= (default def, 1..max). 0, or -1 after answering 400. */
 int route_limit(req_t *r, int def, int max, int *out);
 

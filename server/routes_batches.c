@@ -63,19 +63,6 @@ static cJSON *batch_full(req_t *r, const batch_row *b)
     return o;
 }
 
-/* 1 if {id} names a batch (row filled), else answers 404 / 5xx. */
-static int batch_exists(req_t *r, batch_row *b)
-{
-    if (route_store(r))
-        return 0;
-    int rc = util_id_valid('b', r->id) ? r->s->st->batch_get(r->s, r->id, b) : 0;
-    if (rc < 0)
-        route_db_error(r);
-    else if (rc == 0)
-        http_error(r, 404, "not_found", NULL, "no batch with id '%.64s'", r->id);
-    return rc == 1;
-}
-
 /* The batch object as an answer (with Location when created, and the
  * replay header); NULL after answering the error. *final: every member is
  * final. */
@@ -290,7 +277,7 @@ void h_batch_list(req_t *r)
 void h_batch_get(req_t *r)
 {
     batch_row b;
-    if (!batch_exists(r, &b))
+    if (!route_batch(r, &b))
         return;
     cJSON *o = batch_full(r, &b);
     batch_row_free(&b);
@@ -328,7 +315,7 @@ static int stop_local(void *ctx, const job_row *j, const char *name)
 void h_batch_cancel(req_t *r)
 {
     batch_row b;
-    if (!batch_exists(r, &b))
+    if (!route_batch(r, &b))
         return;
     char id[ID_BUF];
     memcpy(id, b.id, ID_BUF);
@@ -396,7 +383,7 @@ void h_batch_table(req_t *r)
     }
     int csv = fmt && !strcmp(fmt, "csv");
     batch_row b;
-    if (!batch_exists(r, &b))
+    if (!route_batch(r, &b))
         return;
     table_ctx t = {0};
     cJSON *o = NULL;

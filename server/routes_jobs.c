@@ -165,23 +165,10 @@ void h_job_list(req_t *r)
     route_send_page(r, o, arr, more);
 }
 
-/* 1 if the {id} names a job (answers 404 / 500 otherwise). */
-static int job_exists(req_t *r, job_row *j)
-{
-    if (route_store(r))
-        return 0;
-    int rc = util_id_valid('j', r->id) ? r->s->st->job_get(r->s, r->id, j) : 0;
-    if (rc < 0)
-        route_db_error(r);
-    else if (rc == 0)
-        http_error(r, 404, "not_found", NULL, "no job with id '%.64s'", r->id);
-    return rc == 1;
-}
-
 void h_job_get(req_t *r)
 {
     job_row j;
-    if (!job_exists(r, &j))
+    if (!route_job(r, &j))
         return;
     http_send_json(r, 200, jobstore_json(r->s, &j));
     job_row_free(&j);
@@ -206,7 +193,7 @@ static void wait_final_elsewhere(srv_t *s, const char *id, double timeout_s)
 void h_job_cancel(req_t *r)
 {
     job_row j;
-    if (!job_exists(r, &j))
+    if (!route_job(r, &j))
         return;
     char id[ID_BUF];
     memcpy(id, j.id, ID_BUF);

@@ -11,18 +11,6 @@
 #include "stream.h"
 #include "util.h"
 
-static int find_job(req_t *r, job_row *j)
-{
-    if (route_store(r))
-        return 0;
-    int rc = util_id_valid('j', r->id) ? r->s->st->job_get(r->s, r->id, j) : 0;
-    if (rc < 0)
-        route_db_error(r);
-    else if (rc == 0)
-        http_error(r, 404, "not_found", NULL, "no job with id '%.64s'", r->id);
-    return rc == 1;
-}
-
 /* The job has no such output: 409 while it may still get one, else 404. */
 static void no_output(req_t *r, const job_row *j, const char *what)
 {
@@ -134,7 +122,7 @@ void h_job_history(req_t *r)
         return;
     }
     job_row j;
-    if (!find_job(r, &j))
+    if (!route_job(r, &j))
         return;
     hist_state *h = calloc(1, sizeof *h);
     if (!h) {
@@ -358,7 +346,7 @@ void h_job_bvh(req_t *r)
     }
     int binary = fmt && !strcmp(fmt, "binary");
     job_row j;
-    if (!find_job(r, &j))
+    if (!route_job(r, &j))
         return;
     bvh_state *b = open_result(r, &j, RES_BVH, "BVH");
     job_row_free(&j);
@@ -385,7 +373,7 @@ void h_job_bvh(req_t *r)
 void h_job_render(req_t *r)
 {
     job_row j;
-    if (!find_job(r, &j))
+    if (!route_job(r, &j))
         return;
     cJSON *res = j.result ? json_parse_trusted(j.result) : NULL;
     cJSON *render = res ? cJSON_DetachItemFromObjectCaseSensitive(res, "render") : NULL;
@@ -419,7 +407,7 @@ static ssize_t png_reader(void *cls, uint64_t pos, char *out, size_t max)
 static void send_png(req_t *r, int kind)
 {
     job_row j;
-    if (!find_job(r, &j))
+    if (!route_job(r, &j))
         return;
     bvh_state *b = open_result(r, &j, kind, kind == RES_PNG ? "image" : "heat map");
     job_row_free(&j);

@@ -37,7 +37,7 @@ args=$(grep -hoE '[^a-z_]db_(prep|bind|exec|row|int)\([a-z]*, [^,)]*' "$S"/*.c |
 [ -z "$bad$args" ] && pass security_sql_constant || fail security_sql_constant "$bad $args"
 # every use of the URL's {id} is the validity check, the lookup it guards, or an error message
 # (routes_ui.c: a file name compared with the compiled-in names, ui_*_find)
-bad=$(grep -n 'r->id' "$S"/routes*.c | grep -v "util_id_valid('[mjb]', r->id) ?" | grep -v "with id '%.64s'\", r->id" |
+bad=$(grep -n 'r->id' "$S"/routes*.c | grep -v "util_id_valid('[mjb]', r->id) ?" | grep -v "with id '%.64s'\",\( what,\)\? r->id" |
       grep -v "ui_[a-z]*_find(r->id)" | grep -v "with name '%.64s'\", what, r->id")
 [ -z "$bad" ] && pass security_url_ids_validated_first || fail security_url_ids_validated_first "$bad"
 [ "$FAILS" -eq 0 ]

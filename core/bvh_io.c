@@ -45,6 +45,23 @@ int bvh_read(const void *data, size_t len, bvh_t *out, double offset[3], char *e
  * every entry exactly once, tris a permutation of 0..ntris-1, boxes finite
  * with lo <= hi, and each inner box containing its children's boxes. (That a
  * leaf's box contains its triangles needs the mesh: bvh_validate.) */
+int bvh_io_check_write(const bvh_t *t, const double **offset, bvh_write_fn fn, const char *who,
+                       char *err, size_t errlen)
+{
+    static const double zero[3] = {0, 0, 0};
+    if (!t || !fn)
+        return bvh_seterr(err, errlen, BVH_EINVAL, "%s: no tree or no sink", who);
+    if (t->nnodes == 0 || t->root >= t->nnodes || !t->nodes || (t->ntris && !t->tris))
+        return bvh_seterr(err, errlen, BVH_EINVAL, "cannot write an empty tree (root %u of %u nodes)",
+                          t->root, t->nnodes);
+    if (!*offset)
+        *offset = zero;
+    for (int k = 0; k < 3; k++)
+        if (!isfinite((*offset)[k]))
+            return bvh_seterr(err, errlen, BVH_EINVAL, "offset[%d] is not finite", k);
+    return 0;
+}
+
 int bvh_io_check(bvh_t *t, char *err, size_t errlen)
 {
     uint32_t nn = t->nnodes, nt = t->ntris;

@@ -64,17 +64,9 @@ static double get_f64(const unsigned char *b)
 int bvh_write_binary(const bvh_t *t, const double offset[3], bvh_write_fn fn, void *ctx,
                      char *err, size_t errlen)
 {
-    static const double zero[3] = {0, 0, 0};
-    if (!t || !fn)
-        return bvh_seterr(err, errlen, BVH_EINVAL, "bvh_write_binary: no tree or no sink");
-    if (t->nnodes == 0 || t->root >= t->nnodes || !t->nodes || (t->ntris && !t->tris))
-        return bvh_seterr(err, errlen, BVH_EINVAL, "cannot write an empty tree (root %u of %u nodes)",
-                          t->root, t->nnodes);
-    if (!offset)
-        offset = zero;
-    for (int k = 0; k < 3; k++)
-        if (!isfinite(offset[k]))
-            return bvh_seterr(err, errlen, BVH_EINVAL, "offset[%d] is not finite", k);
+    int rc = bvh_io_check_write(t, &offset, fn, "bvh_write_binary", err, errlen);
+    if (rc)
+        return rc;
 
     unsigned char buf[4096];
     memset(buf, 0, BIN_HEADER);

@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "bvh_io.h"
+#include "bvh_io_internal.h"
 #include "err.h"
 #include "json_out.h"
 
@@ -30,17 +31,9 @@ static void write_vec3f(json_out *j, const char *key, const float v[3])
 int bvh_write_json(const bvh_t *t, const double offset[3], bvh_write_fn fn, void *ctx,
                    char *err, size_t errlen)
 {
-    static const double zero[3] = {0, 0, 0};
-    if (!t || !fn)
-        return bvh_seterr(err, errlen, BVH_EINVAL, "bvh_write_json: no tree or no sink");
-    if (t->nnodes == 0 || t->root >= t->nnodes || !t->nodes || (t->ntris && !t->tris))
-        return bvh_seterr(err, errlen, BVH_EINVAL, "cannot write an empty tree (root %u of %u nodes)",
-                          t->root, t->nnodes);
-    if (!offset)
-        offset = zero;
-    for (int k = 0; k < 3; k++)
-        if (!isfinite(offset[k]))
-            return bvh_seterr(err, errlen, BVH_EINVAL, "offset[%d] is not finite", k);
+    int rc = bvh_io_check_write(t, &offset, fn, "bvh_write_json", err, errlen);
+    if (rc)
+        return rc;
 
     json_out j;
     json_init(&j, fn, ctx, 0);

@@ -214,8 +214,9 @@ static inline trace_wide_off trace_wide_offsets(const trace_rs *s, unsigned widt
 /* The hit children in mask (a bit per slot, `width` slots) ordered by entry
  * distance tn, nearest first, ties in slot order (insertion sort): writes
  * their slots to ks, returns how many. Width is a constant at every call:
- * four slots are scanned in a fixed loop the compiler unrolls, eight by
- * their set bits (each measured the faster there). */
+ * four slots are scanned in a fixed loop the compiler unrolls, more by
+ * their set bits (each measured the faster there; the 8-wide walk now sorts
+ * with a network instead, trace_wide8.c sort8_keys). */
 TRACE_INLINE int trace_order_hits(unsigned mask, const float *tn, int *ks, int width)
 {
     int m = 0;

@@ -20,8 +20,9 @@
  * Traversal: closest hit tests a node's hit leaves at the node, then visits
  * the hit inner children nearest first (farther ones pushed with their entry
  * distance, skipped when a hit has moved the culling distance in front of
- * them); any hit keeps (node, children left) pairs, one per level, and
- * visits children in slot order (measured: ordering does not pay there). */
+ * them; three or more ordered by a sorting network, sort8_keys); any hit
+ * keeps (node, children left) pairs, one per level, and visits children in
+ * slot order (measured: ordering does not pay there). */
 #include <math.h>
 
 #include "trace.h"
@@ -233,9 +234,9 @@ T8_INLINE int rs8_root_miss(const trace_bvh *tb, const rs8_vec *v, float tcull)
 T8_INLINE unsigned node8_hit(const trace_node8 *n, const ray8 *k, __m256 tc, __m256 *t0,
                              const unsigned kz)
 {
-    const float *lo = &n->lo[0][0], *hi = &n->hi[0][0];
     const unsigned a1 = AX1(kz), a2 = AX2(kz);
     const __m256 zero = _mm256_setzero_ps();
+    const float *lo = &n->lo[0][0], *hi = &n->hi[0][0];
     __m256 tfx, tfy, tfz;
     __m256 tnx = slab8_axis(v8_load(lo + 8 * a1), v8_load(hi + 8 * a1), k->ox, k->nix, k->njx, &tfx);
     __m256 tny = slab8_axis(v8_load(lo + 8 * a2), v8_load(hi + 8 * a2), k->oy, k->niy, k->njy, &tfy);
@@ -245,11 +246,52 @@ T8_INLINE unsigned node8_hit(const trace_node8 *n, const ray8 *k, __m256 tc, __m
     return (unsigned)m8_bits(v8_le(*t0, t1));
 }
 
+/* The hit inner children im (at least three) of a node ordered nearest
+ * first, without branches: keys of the entry distance's float bits (t0 >=
+ * +0 and never NaN, so the bits order as integers) with the slot in the low
+ * three bits, INT_MAX for the other slots, sorted ascending by a 19-exchange
+ * network in six layers. Dropping the distance's three low bits only
+ * reorders near-equal distances, and the order never changes the hit
+ * (trace_common.h). *nearest gets the first slot by a minimum over the lanes
+ * (the next node's address waits for it, not for the whole network).
+ * Against the insertion sort it replaces (trace_order_hits): 5-6 % fewer
+ * instructions per pass over the bench rays (core/README.md). */
+T8_INLINE __m256i sort8_keys(__m256 t0, unsigned im, int *nearest)
+{
+    const __m256i iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    const __m256i bit = _mm256_sllv_epi32(_mm256_set1_epi32(1), iota);
+    const __m256i sel = _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32((int)im), bit), bit);
+    __m256i k =
+        _mm256_or_si256(_mm256_and_si256(_mm256_castps_si256(t0), _mm256_set1_epi32(~7)), iota);
+    k = _mm256_blendv_epi8(_mm256_set1_epi32(0x7FFFFFFF), k, sel);
+    /* the nearest slot by a minimum over the lanes (shorter than the whole
+     * network: the next node's address waits for it) */
+    __m256i m = _mm256_min_epi32(k, _mm256_shuffle_epi32(k, 0x4E));
+    m = _mm256_min_epi32(m, _mm256_shuffle_epi32(m, 0xB1));
+    m = _mm256_min_epi32(m, _mm256_permute2x128_si256(m, m, 1));
+    *nearest = _mm_cvtsi128_si32(_mm256_castsi256_si128(m)) & 7;
+    __m256i p;
+#define CX(perm, imm)                                                                             \
+    p = (perm);                                                                                   \
+    k = _mm256_blend_epi32(_mm256_min_epi32(k, p), _mm256_max_epi32(k, p), imm)
+    CX(_mm256_shuffle_epi32(k, 0x4E), 0xCC);                       /* (0,2)(1,3)(4,6)(5,7) */
+    CX(_mm256_permute4x64_epi64(k, 0x4E), 0xF0);                   /* (0,4)(1,5)(2,6)(3,7) */
+    CX(_mm256_shuffle_epi32(k, 0xB1), 0xAA);                       /* (0,1)(2,3)(4,5)(6,7) */
+    CX(_mm256_permutevar8x32_epi32(k, _mm256_setr_epi32(0, 1, 4, 5, 2, 3, 6, 7)), 0x30); /* (2,4)(3,5) */
+    CX(_mm256_permutevar8x32_epi32(k, _mm256_setr_epi32(0, 4, 2, 6, 1, 5, 3, 7)), 0x50); /* (1,4)(3,6) */
+    CX(_mm256_permutevar8x32_epi32(k, _mm256_setr_epi32(0, 2, 1, 4, 3, 6, 5, 7)), 0x54); /* (1,2)(3,4)(5,6) */
+#undef CX
+    return k;
+}
+
 /* Closest-hit traversal; needs tb->stack8 <= 7 * TRACE_STACK8 (trace.h: at
  * most seven pushes per node on the path). The hit leaf children of a node
  * are tested at the node; its hit inner children that still pass at the
  * culling distance are then visited nearest first, the others pushed
- * farthest first. */
+ * farthest first. The stack is a pair of arrays (node, entry distance), so
+ * that three or more children are pushed by one 8-lane store each, sp
+ * moving by their count less one (the arrays have room for the lanes
+ * beyond). */
 T8_INLINE void trav8_closest(const trace_bvh *tb, const trace_rs *s, trace_best *b,
                              trace_counters *c, const unsigned kz)
 {
@@ -259,7 +301,8 @@ T8_INLINE void trav8_closest(const trace_bvh *tb, const trace_rs *s, trace_best 
         leaf8(tb->p8, s, &k, tb->root8_ref & ~TRACE_LEAF, tb->root8_cnt, b, 0, c);
         return;
     }
-    trace_near_ent st[7 * TRACE_STACK8 + 1];
+    uint32_t st_ref[7 * TRACE_STACK8 + 8];
+    float st_tn[7 * TRACE_STACK8 + 8];
     unsigned sp = 0;
     uint32_t ni = tb->root8_ref;
     for (;;) {
@@ -285,32 +328,45 @@ T8_INLINE void trav8_closest(const trace_bvh *tb, const trace_rs *s, trace_best 
                 ni = n->ref[__builtin_ctz(im)];
                 continue;
             }
-            float tns[8];
-            _mm256_storeu_ps(tns, t0);
             int j0 = __builtin_ctz(im);
-            im &= im - 1;
-            int j1 = __builtin_ctz(im);
-            im &= im - 1;
-            int nr = tns[j1] < tns[j0] ? j1 : j0, fr = j0 ^ j1 ^ nr;
-            if (!im) { /* two: push the farther, go to the nearer */
-                st[sp].ref = n->ref[fr];
-                st[sp].tn = tns[fr];
+            unsigned im2 = im & (im - 1);
+            if (!(im2 & (im2 - 1))) { /* two: push the farther, go to the nearer */
+                float tns[8];
+                _mm256_storeu_ps(tns, t0);
+                int j1 = __builtin_ctz(im2);
+                int nr = tns[j1] < tns[j0] ? j1 : j0, fr = j0 ^ j1 ^ nr;
+                st_ref[sp] = n->ref[fr];
+                st_tn[sp] = tns[fr];
                 sp++;
                 ni = n->ref[nr];
                 continue;
             }
-            /* three or more: nearest next, the others pushed farthest first */
-            int ks[8], m = trace_order_hits(im | 1u << j0 | 1u << j1, tns, ks, 8);
-            for (int i = m - 1; i > 0; i--) {
-                st[sp].ref = n->ref[ks[i]];
-                st[sp].tn = tns[ks[i]];
-                sp++;
-            }
-            ni = n->ref[ks[0]];
+            /* three or more: sorted keys; the nearest next, the others pushed
+             * farthest first (all eight lanes stored, sp moved by m - 1) */
+            int nearest;
+            __m256i key = sort8_keys(t0, im, &nearest);
+            unsigned m = (unsigned)__builtin_popcount(im);
+            const __m256i iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+            __m256i lanes = _mm256_and_si256(key, _mm256_set1_epi32(7));
+            __m256i rev = _mm256_permutevar8x32_epi32(
+                lanes, _mm256_sub_epi32(_mm256_set1_epi32((int)m - 1), iota));
+            const __m256i refs = _mm256_load_si256((const __m256i *)(const void *)n->ref);
+            _mm256_storeu_si256((__m256i *)(void *)(st_ref + sp),
+                                _mm256_permutevar8x32_epi32(refs, rev));
+            _mm256_storeu_ps(st_tn + sp, _mm256_permutevar8x32_ps(t0, rev));
+            sp += m - 1;
+            ni = n->ref[nearest];
             continue;
         }
-        if (!trace_pop_near(st, &sp, b->tcull, &ni))
-            return;
+        for (;;) {
+            if (!sp)
+                return;
+            --sp;
+            if (st_tn[sp] <= b->tcull) {
+                ni = st_ref[sp];
+                break;
+            }
+        }
     }
 }
 

@@ -334,13 +334,8 @@ static int cmd_trace(const char *path, const char *rays_path, int reps, const ch
     char name[256];
     mesh_t m;
     bench_rays rs;
-    if (bench_load_mesh("bench_embree", path, &m, name, sizeof name))
+    if (bench_load_scene("bench_embree", path, rays_path, &m, &rs, name, sizeof name))
         return 1;
-    if (bench_rays_read(rays_path, &rs)) {
-        fprintf(stderr, "bench_embree: cannot read rays %s\n", rays_path);
-        mesh_free(&m);
-        return 1;
-    }
     RTCDevice dev = new_device();
     double commit = 0, commit_wall = 0;
     RTCScene sc = dev ? make_scene(dev, &m, &commit, &commit_wall) : NULL;

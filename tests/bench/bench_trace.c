@@ -20,9 +20,14 @@
  *     bench_brute_ray, for each of our paths and trees and for Embree's hits
  *     file. Timings are CPU seconds of the tracing thread.
  *
- *   bench_trace pass FILE RAYS
- *     casts each ray once through the fast path on the binned tree (for
- *     instruction counts under callgrind, see cmd_pass).
+ *   bench_trace pass FILE RAYS [robust]
+ *     casts each ray once through the fast path (or the binary robust one)
+ *     on the binned tree (for instruction counts under callgrind, see
+ *     cmd_pass).
+ *
+ *   bench_trace check FILE RAYS WORK
+ *     run's check against the reference alone, on the binned tree (leaf 1),
+ *     every path; BENCH_CHECK_VERBOSE=1 lists the disagreeing rays.
  *
  * Records: trace (REPS timing samples per tree and path, each the mean of
  * passes over at least BENCH_MIN_SAMPLE seconds, per ray kind), gain (per
@@ -75,24 +80,70 @@ typedef struct ref_sample {
     double *t;
 } ref_sample;
 
+/* The reference on an evenly strided sample of rs: as many rays as `work`
+ * brute-force ray/triangle tests allow, at least 50. Returns -1 when out of
+ * memory. */
+static int ref_sample_make(ref_sample *s, const mesh_t *m, const bench_rays *rs, double work,
+                           const char *name)
+{
+    size_t sample = (size_t)(work / (m->ntris ? m->ntris : 1));
+    if (sample < 50)
+        sample = 50;
+    if (sample > rs->n)
+        sample = rs->n;
+    s->n = 0;
+    s->ray = malloc((sample ? sample : 1) * sizeof *s->ray);
+    s->tri = malloc((sample ? sample : 1) * sizeof *s->tri);
+    s->t = malloc((sample ? sample : 1) * sizeof *s->t);
+    if (!s->ray || !s->tri || !s->t)
+        return -1;
+    double t0 = bench_now();
+    for (size_t k = 0; k < sample; k++) {
+        size_t i = (size_t)((double)k * (double)rs->n / (double)sample);
+        s->ray[k] = i;
+        s->tri[k] = bench_brute_ray(m->pos, m->idx, m->ntris, rs->r + 7 * i, i >= rs->nprimary,
+                                    &s->t[k]);
+    }
+    s->n = sample;
+    bench_rec("reference", "scene=%s sample=%zu sec=%.6g", name, sample, bench_now() - t0);
+    return 0;
+}
+
+static void ref_sample_free(ref_sample *s)
+{
+    free(s->ray);
+    free(s->tri);
+    free(s->t);
+    memset(s, 0, sizeof *s);
+}
+
+/* Counts the sample's disagreements with the reference (see the top of this
+ * file); with verbose, also lists each disagreeing ray. */
 static void check(const char *scene, const char *who, const ref_sample *s, const bench_rays *rs,
-                  const int32_t *tri, const float *t)
+                  const int32_t *tri, const float *t, int verbose)
 {
     size_t hitmiss = 0, tdiff = 0, ties = 0;
     for (size_t k = 0; k < s->n; k++) {
         size_t i = s->ray[k];
         int ref_hit = s->tri[k] >= 0, got = tri[i] >= 0;
+        const char *bad = NULL;
         if (ref_hit != got) {
             hitmiss++;
-            continue;
+            bad = "hitmiss";
+        } else if (i < rs->nprimary && got) {
+            double tr = s->t[k], tg = t[i];
+            if (fabs(tg - tr) > 1e-4 * fabs(tr)) {
+                tdiff++;
+                bad = "tdiff";
+            } else if (tri[i] != s->tri[k]) {
+                ties++;
+            }
         }
-        if (i >= rs->nprimary || !got)
-            continue;
-        double tr = s->t[k], tg = t[i];
-        if (fabs(tg - tr) > 1e-4 * fabs(tr))
-            tdiff++;
-        else if (tri[i] != s->tri[k])
-            ties++;
+        if (bad && verbose)
+            bench_rec("mismatch_ray", "scene=%s tracer=%s ray=%zu kind=%s what=%s ref_tri=%d "
+                      "ref_t=%.9g tri=%d t=%.9g", scene, who, i,
+                      i < rs->nprimary ? "closest" : "shadow", bad, (int)s->tri[k], s->t[k],
+                      (int)tri[i], (double)t[i]);
     }
     bench_rec("mismatch", "scene=%s tracer=%s sample=%zu hitmiss=%zu tdiff=%zu ties=%zu", scene,
               who, s->n, hitmiss, tdiff, ties);
@@ -112,24 +163,10 @@ static int cmd_run(const char *path, const char *rays_path, int reps, double wor
     char err[512], name[256];
     mesh_t m;
     bench_rays rs;
-    if (bench_load_mesh("bench_trace", path, &m, name, sizeof name))
+    if (bench_load_scene("bench_trace", path, rays_path, &m, &rs, name, sizeof name))
         return 1;
-    if (bench_rays_read(rays_path, &rs)) {
-        fprintf(stderr, "bench_trace: cannot read %s\n", rays_path);
-        mesh_free(&m);
-        return 1;
-    }
 
-    /* Reference on an evenly strided sample. */
     ref_sample s = {0};
-    size_t sample = (size_t)(work / (m.ntris ? m.ntris : 1));
-    if (sample < 50)
-        sample = 50;
-    if (sample > rs.n)
-        sample = rs.n;
-    s.ray = malloc((sample ? sample : 1) * sizeof *s.ray);
-    s.tri = malloc((sample ? sample : 1) * sizeof *s.tri);
-    s.t = malloc((sample ? sample : 1) * sizeof *s.t);
     int32_t *tri = malloc((rs.n ? rs.n : 1) * sizeof *tri);
     float *tt = malloc((rs.n ? rs.n : 1) * sizeof *tt);
     int status = 1;
@@ -139,16 +176,8 @@ static int cmd_run(const char *path, const char *rays_path, int reps, double wor
     memset(tbs, 0, sizeof tbs);
     opt_result orr;
     memset(&orr, 0, sizeof orr);
-    if (!s.ray || !s.tri || !s.t || !tri || !tt)
+    if (ref_sample_make(&s, &m, &rs, work, name) || !tri || !tt)
         goto out;
-    double t0 = bench_now();
-    for (size_t k = 0; k < sample; k++) {
-        size_t i = (size_t)((double)k * (double)rs.n / (double)sample);
-        s.ray[k] = i;
-        s.tri[k] = bench_brute_ray(m.pos, m.idx, m.ntris, rs.r + 7 * i, i >= rs.nprimary, &s.t[k]);
-    }
-    s.n = sample;
-    bench_rec("reference", "scene=%s sample=%zu sec=%.6g", name, sample, bench_now() - t0);
 
     /* binned SAH, leaf 1; the same collapsed to leaves of up to 4; the same
      * optimized with the default insertion parameters for `budget` seconds */
@@ -228,7 +257,7 @@ static int cmd_run(const char *path, const char *rays_path, int reps, double wor
             bench_trace_set(tb, &rs, (bench_path)p, 0, tri, tt, &res);
             char who[64];
             snprintf(who, sizeof who, "%s/%s", pname, tree_names[ti]);
-            check(name, who, &s, &rs, tri, tt);
+            check(name, who, &s, &rs, tri, tt, 0);
             bench_trace_set(tb, &rs, (bench_path)p, 1, NULL, NULL, &res);
             uint64_t all = res.prim.rays + res.shadow.rays;
             bench_rec("trace_work",
@@ -257,7 +286,7 @@ static int cmd_run(const char *path, const char *rays_path, int reps, double wor
         if (bench_hits_read(embree_hits, &n, &etri, &et) || n != rs.n)
             fprintf(stderr, "bench_trace: %s: unusable Embree hits %s\n", path, embree_hits);
         else
-            check(name, "embree", &s, &rs, etri, et);
+            check(name, "embree", &s, &rs, etri, et, 0);
         free(etri);
         free(et);
     }
@@ -268,9 +297,7 @@ out:
         bvh_free(&trees[ti]);
     }
     opt_result_free(&orr);
-    free(s.ray);
-    free(s.tri);
-    free(s.t);
+    ref_sample_free(&s);
     free(tri);
     free(tt);
     bench_rays_free(&rs);
@@ -331,13 +358,8 @@ static int cmd_wide(const char *path, const char *rays_path, int reps, uint64_t 
     char err[512], name[256];
     mesh_t m;
     bench_rays rs;
-    if (bench_load_mesh("bench_trace", path, &m, name, sizeof name))
+    if (bench_load_scene("bench_trace", path, rays_path, &m, &rs, name, sizeof name))
         return 1;
-    if (bench_rays_read(rays_path, &rs)) {
-        fprintf(stderr, "bench_trace: cannot read %s\n", rays_path);
-        mesh_free(&m);
-        return 1;
-    }
     int nv = 0, status = 1, per_tree = 2 + (fit ? FIT_MODELS : 0);
     bvh_t trees[WT_COUNT];
     wide_var v[WT_COUNT * (2 + FIT_MODELS)];
@@ -468,54 +490,104 @@ out:
     return status;
 }
 
-/* One pass of the fast path (trace_closest4 / trace_occluded4) over the
- * rays of RAYS on the binned SAH tree with one triangle per leaf, each ray
- * once: the work callgrind counts against bench_embree trace's (README),
- *   valgrind --tool=callgrind --toggle-collect=trace_closest4 \
- *       --toggle-collect=trace_occluded4 build/bench/bench_trace pass FILE RAYS */
-static int cmd_pass(const char *path, const char *rays_path)
+/* The binned SAH tree with one triangle per leaf and its traversal layouts
+ * (`layouts`, trace_bvh_build_layout). Returns -1 with the reason printed. */
+static int binned_layout(const char *path, const mesh_t *m, unsigned layouts, bvh_t *t,
+                         trace_bvh *tb)
 {
-    char err[512], name[256];
-    mesh_t m;
-    bench_rays rs;
-    if (bench_load_mesh("bench_trace", path, &m, name, sizeof name))
-        return 1;
-    if (bench_rays_read(rays_path, &rs)) {
-        fprintf(stderr, "bench_trace: cannot read rays %s\n", rays_path);
-        mesh_free(&m);
-        return 1;
-    }
+    char err[512];
     bvh_build_opts bo;
     bvh_build_opts_default(&bo);
     bo.max_leaf = 1;
+    if (bvh_build(m, &bo, t, err, sizeof err)) {
+        fprintf(stderr, "bench_trace: %s: %s\n", path, err);
+        return -1;
+    }
+    if (trace_bvh_build_layout(tb, t, m, layouts, err, sizeof err)) {
+        fprintf(stderr, "bench_trace: %s: %s\n", path, err);
+        bvh_free(t);
+        return -1;
+    }
+    return 0;
+}
+
+/* One pass of the fast path (trace_closest4 / trace_occluded4; with
+ * `robust`, the binary walk: trace_closest / trace_occluded) over the rays
+ * of RAYS on the binned SAH tree with one triangle per leaf, each ray once:
+ * the work callgrind counts against bench_embree trace's (README),
+ *   valgrind --tool=callgrind --toggle-collect=trace_closest4 \
+ *       --toggle-collect=trace_occluded4 build/bench/bench_trace pass FILE RAYS */
+static int cmd_pass(const char *path, const char *rays_path, int robust)
+{
+    char name[256];
+    mesh_t m;
+    bench_rays rs;
+    if (bench_load_scene("bench_trace", path, rays_path, &m, &rs, name, sizeof name))
+        return 1;
     bvh_t t;
     trace_bvh tb;
     int rc = 1;
-    if (bvh_build(&m, &bo, &t, err, sizeof err)) {
-        fprintf(stderr, "bench_trace: %s: %s\n", path, err);
+    if (binned_layout(path, &m, robust ? TRACE_LAYOUT_BINARY : TRACE_LAYOUT_FAST, &t, &tb))
         goto out;
-    }
-    if (trace_bvh_build_layout(&tb, &t, &m, TRACE_LAYOUT_FAST, err, sizeof err)) {
-        fprintf(stderr, "bench_trace: %s: %s\n", path, err);
-        bvh_free(&t);
-        goto out;
-    }
     size_t hits = 0, occl = 0;
     for (size_t i = 0; i < rs.n; i++) {
         const float *q = rs.r + 7 * i;
         trace_ray r = {{q[0], q[1], q[2]}, {q[3], q[4], q[5]}, q[6]};
         trace_hit h;
         if (i < rs.nprimary)
-            hits += (size_t)trace_closest4(&tb, &r, &h, NULL);
+            hits += (size_t)(robust ? trace_closest(&tb, &r, &h, NULL)
+                                    : trace_closest4(&tb, &r, &h, NULL));
         else
-            occl += (size_t)trace_occluded4(&tb, &r, NULL, NULL);
+            occl += (size_t)(robust ? trace_occluded(&tb, &r, NULL, NULL)
+                                    : trace_occluded4(&tb, &r, NULL, NULL));
     }
     bench_rec("pass", "scene=%s kind=%s rays=%zu primary=%zu hits=%zu occluded=%zu", name,
-              trace_walk_kind(&tb, 1, 0), rs.n, rs.nprimary, hits, occl);
+              robust ? "bvh2" : trace_walk_kind(&tb, 1, 0), rs.n, rs.nprimary, hits, occl);
     trace_bvh_free(&tb);
     bvh_free(&t);
     rc = 0;
 out:
+    bench_rays_free(&rs);
+    mesh_free(&m);
+    return rc;
+}
+
+/* bench_trace check FILE RAYS WORK: cmd_run's check against the reference
+ * alone (no timing, no optimization): the same sample (WORK as there) against
+ * every path on the binned SAH tree with one triangle per leaf. With
+ * BENCH_CHECK_VERBOSE=1 in the environment, also each disagreeing ray. */
+static int cmd_check(const char *path, const char *rays_path, double work)
+{
+    char name[256];
+    mesh_t m;
+    bench_rays rs;
+    if (bench_load_scene("bench_trace", path, rays_path, &m, &rs, name, sizeof name))
+        return 1;
+    const char *v = getenv("BENCH_CHECK_VERBOSE");
+    int verbose = v && strcmp(v, "0"), rc = 1;
+    ref_sample s = {0};
+    int32_t *tri = malloc((rs.n ? rs.n : 1) * sizeof *tri);
+    float *tt = malloc((rs.n ? rs.n : 1) * sizeof *tt);
+    bvh_t t;
+    trace_bvh tb;
+    if (!tri || !tt || ref_sample_make(&s, &m, &rs, work, name) ||
+        binned_layout(path, &m, TRACE_LAYOUT_ALL, &t, &tb))
+        goto out;
+    int npaths = tb.n8 ? 3 : 2;
+    for (int p = 0; p < npaths; p++) {
+        bench_trace_res res;
+        bench_trace_set(&tb, &rs, (bench_path)p, 0, tri, tt, &res);
+        char who[64];
+        snprintf(who, sizeof who, "%s/binned_leaf1", bench_path_name((bench_path)p));
+        check(name, who, &s, &rs, tri, tt, verbose);
+    }
+    trace_bvh_free(&tb);
+    bvh_free(&t);
+    rc = 0;
+out:
+    ref_sample_free(&s);
+    free(tri);
+    free(tt);
     bench_rays_free(&rs);
     mesh_free(&m);
     return rc;
@@ -531,11 +603,14 @@ int main(int argc, char **argv)
     if (argc == 8 && !strcmp(argv[1], "run"))
         return cmd_run(argv[2], argv[3], atoi(argv[4]) > 0 ? atoi(argv[4]) : 5,
                        strtod(argv[5], NULL), strtod(argv[6], NULL), argv[7]);
-    if (argc == 4 && !strcmp(argv[1], "pass"))
-        return cmd_pass(argv[2], argv[3]);
+    if ((argc == 4 || (argc == 5 && !strcmp(argv[4], "robust"))) && !strcmp(argv[1], "pass"))
+        return cmd_pass(argv[2], argv[3], argc == 5);
+    if (argc == 5 && !strcmp(argv[1], "check"))
+        return cmd_check(argv[2], argv[3], strtod(argv[4], NULL));
     fprintf(stderr, "usage: bench_trace rays FILE W H OUT.rays\n"
                     "       bench_trace run FILE RAYS REPS WORK BUDGET EMBREE_HITS|-\n"
                     "       bench_trace wide FILE RAYS REPS ITERS [fit]\n"
-                    "       bench_trace pass FILE RAYS\n");
+                    "       bench_trace pass FILE RAYS [robust]\n"
+                    "       bench_trace check FILE RAYS WORK\n");
     return 2;
 }

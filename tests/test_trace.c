@@ -382,10 +382,9 @@ static void t_avx2_path(void)
 static void t_axes_and_signs(void)
 {
     mesh_t m;
-    CHECK(mk_cube(&m, 4, ORIGIN, 1.0) == 0);
     bvh_t t;
     trace_bvh tb;
-    CHECK(mk_tree(&m, BVH_BUILD_SAH_BINNED, 1, &t, &tb) == 0);
+    CHECK(mk_cube_tree(&m, &t, &tb) == 0);
     static const float lat[3] = {0.0f, 0.125f, -0.25f};
     cmp_stats cs = {0};
     int fail = 0, hits = 0;
@@ -416,10 +415,9 @@ static void t_axes_and_signs(void)
 static void t_edge_rays(void)
 {
     mesh_t m;
-    CHECK(mk_cube(&m, 4, ORIGIN, 1.0) == 0);
     bvh_t t;
     trace_bvh tb;
-    CHECK(mk_tree(&m, BVH_BUILD_SAH_BINNED, 1, &t, &tb) == 0);
+    CHECK(mk_cube_tree(&m, &t, &tb) == 0);
     cmp_stats cs = {0};
     trace_hit h;
     /* axis-parallel: two zero direction components */

@@ -88,11 +88,9 @@ static void t_portable_equals_simd(void)
 static void t_portable_edge_rays(void)
 {
     mesh_t m;
-    const double c[3] = {0, 0, 0};
-    CHECK(mk_cube(&m, 4, c, 1.0) == 0);
     bvh_t t;
     trace_bvh tb;
-    CHECK(mk_tree(&m, BVH_BUILD_SAH_BINNED, 1, &t, &tb) == 0);
+    CHECK(mk_cube_tree(&m, &t, &tb) == 0);
     trace_ray rs[] = {{{-5, 1, 0.2f}, {1, 0, 0}, INFINITY},
                       {{-5, 0.5f, 0.5f}, {1, 0, 0}, INFINITY},
                       {{0.3f, 5, 0.2f}, {-0.0f, -1, 0}, INFINITY},

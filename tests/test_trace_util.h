@@ -175,6 +175,21 @@ static inline int mk_tree(const mesh_t *m, bvh_builder b, uint32_t max_leaf, bvh
     return 0;
 }
 
+/* The edge-case cube of the tracer tests: [-1, 1]^3 with 4 x 4 quads per
+ * face, and its binned SAH tree (leaf 1) with the traversal layouts.
+ * Returns 0, or -1 with nothing allocated. */
+static inline int mk_cube_tree(mesh_t *m, bvh_t *t, trace_bvh *tb)
+{
+    const double c[3] = {0, 0, 0};
+    if (mk_cube(m, 4, c, 1.0))
+        return -1;
+    if (mk_tree(m, BVH_BUILD_SAH_BINNED, 1, t, tb)) {
+        mesh_free(m);
+        return -1;
+    }
+    return 0;
+}
+
 /* Half the largest extent of the mesh (mesh frame is centred). */
 /* A spine of k >= 1 nodes each with two inner children (the spine's next
  * node and a pair of leaves; the last holds two pairs) over 2k + 2 random

@@ -1,7 +1,6 @@
 /* trace_tri.c - the out-of-line parts of the watertight ray/triangle test
  * (trace_tri.h): its double-precision fallback, the exponent that rescales
  * extreme ray directions. */
-#include <float.h>
 #include <math.h>
 
 #include "trace.h"
@@ -38,7 +37,7 @@ int trace_tri_hit_double(const trace_rs *s, const float *r, float tlim, float *t
      * limit on the float t that is offered (the running best's tlim would
      * otherwise make the answer depend on the order of the tests) */
     const double tt = (eu * z[0] + ev * z[1] + ew * z[2]) / (det * dz);
-    const float tf = tt <= FLT_MAX ? (float)tt + 0.0f : INFINITY; /* -0 -> +0 */
+    const float tf = (float)tt + 0.0f; /* -0 -> +0 */
     if (!(tt >= 0.0 && tf <= tlim))
         return 0;
     *t = tf;

@@ -134,8 +134,8 @@ static inline void trace_pack_lane(const float *v0, unsigned lanes, unsigned l,
 
 /* After a pack test: offers the lanes in `bits` (accepted by the SIMD test,
  * their own boxes' slab test included, t, u, w in ts, us, ws) and those in
- * `zbits` (the float test not proven right: decided by trace_tri_hit_double,
- * then by trace_offer), in lane order.
+ * `zbits` (an edge function exactly 0: retested by trace_tri_hit for its
+ * double-precision recomputation, then by trace_offer), in lane order.
  * Returns 1 when any_hit and a triangle was accepted. */
 TRACE_INLINE int trace_pack_offer(const trace_rs *s, const float *v0, const uint32_t *id,
                                   unsigned lanes, unsigned bits, unsigned zbits, const float *ts,
@@ -151,8 +151,7 @@ TRACE_INLINE int trace_pack_offer(const trace_rs *s, const float *v0, const uint
             continue;
         }
         trace_pack_lane(v0, lanes, l, v);
-        if (trace_tri_hit_double(s, v, b->t, &tt, &u, &w) &&
-            trace_offer(s, v, id[l], tt, u, w, b) &&
+        if (trace_tri_hit(s, v, b->t, &tt, &u, &w) && trace_offer(s, v, id[l], tt, u, w, b) &&
             any_hit)
             return 1;
     }

@@ -9,7 +9,6 @@
 
 #include <math.h>
 #include <stdint.h>
-#include <string.h>
 
 #include "trace.h"
 #include "trace_common.h"
@@ -38,9 +37,6 @@ static inline m4 m4_or(m4 a, m4 b) { return _mm_or_ps(a, b); }
 static inline m4 m4_and(m4 a, m4 b) { return _mm_and_ps(a, b); }
 static inline m4 m4_andnot(m4 a, m4 b) { return _mm_andnot_ps(a, b); } /* ~a & b */
 static inline int m4_bits(m4 a) { return _mm_movemask_ps(a); }
-/* bitwise on the lanes' bits: v4_andnot(-0.0, x) = |x|, v4_xor(x, -0.0) = -x */
-static inline v4 v4_andnot(v4 a, v4 b) { return _mm_andnot_ps(a, b); } /* ~a & b */
-static inline v4 v4_xor(v4 a, v4 b) { return _mm_xor_ps(a, b); }
 static inline void v4_store(float *p, v4 a) { _mm_storeu_ps(p, a); }
 #else
 /* Portable emulation: the same IEEE operations lane by lane. */
@@ -79,20 +75,6 @@ static inline m4 m4_or(m4 a, m4 b) { M4_MAP(a.m[i] | b.m[i]); }
 static inline m4 m4_and(m4 a, m4 b) { M4_MAP(a.m[i] & b.m[i]); }
 static inline m4 m4_andnot(m4 a, m4 b) { M4_MAP((!a.m[i]) & b.m[i]); }
 static inline int m4_bits(m4 a) { return a.m[0] | a.m[1] << 1 | a.m[2] << 2 | a.m[3] << 3; }
-static inline uint32_t v4_u(float x)
-{
-    uint32_t u;
-    memcpy(&u, &x, sizeof u);
-    return u;
-}
-static inline float v4_f(uint32_t u)
-{
-    float x;
-    memcpy(&x, &u, sizeof x);
-    return x;
-}
-static inline v4 v4_andnot(v4 a, v4 b) { V4_MAP(v4_f(~v4_u(a.f[i]) & v4_u(b.f[i]))); }
-static inline v4 v4_xor(v4 a, v4 b) { V4_MAP(v4_f(v4_u(a.f[i]) ^ v4_u(b.f[i]))); }
 static inline void v4_store(float *p, v4 a)
 {
     for (int i = 0; i < 4; i++)

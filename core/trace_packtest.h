@@ -41,9 +41,9 @@ PT_FN void PT_INIT(PT_CONSTS *k, const trace_rs *s)
 #endif
 
 /* Tests the cnt triangles of the packs from packs[first] (ceil(cnt / lanes)
- * packs); lanes where trace_tri_hit would take its double-precision
- * fallback go through trace_tri_hit_double (trace_pack_offer), lane by lane
- * and only those. Returns 1 when any_hit and a triangle was accepted. */
+ * packs); lanes where an edge function is exactly 0 go through
+ * trace_tri_hit itself (for its double-precision recomputation). Returns 1
+ * when any_hit and a triangle was accepted. */
 PT_FN int PT_LEAF(const PT_PACK *packs, const trace_rs *s, const PT_CONSTS *k, uint32_t first,
                   uint32_t cnt, trace_best *b, int any_hit, trace_counters *c)
 {
@@ -75,52 +75,26 @@ PT_FN int PT_LEAF(const PT_PACK *packs, const trace_rs *s, const PT_CONSTS *k, u
         PT_V eu = V(sub)(V(mul)(cx, by), V(mul)(cy, bx));
         PT_V ev = V(sub)(V(mul)(ax, cy), V(mul)(ay, cx));
         PT_V ew = V(sub)(V(mul)(bx, ay), V(mul)(by, ax));
-        /* The fallback's bound B per lane (trace_tri.h), with
-         * trace_tri_hit's operations (max is exact, so its order does not
-         * matter; |x| of the negated coordinates is trace_tri_hit's). A lane
-         * can be accepted only when no two edge functions have opposite
-         * signs beyond B: min(max(U, V, W), -min(U, V, W)) <= B, which holds
-         * for every lane inside (then it is <= 0) and for every lane whose
-         * edges' signs B leaves in doubt; unused lanes (NaN vertices) fail
-         * it. Most packs end here. */
-        const PT_V sgn = V(set1)(-0.0f);
-        PT_V A = V(max)(V(max)(V(max)(V(andnot)(sgn, ax), V(andnot)(sgn, ay)),
-                               V(max)(V(andnot)(sgn, bx), V(andnot)(sgn, by))),
-                        V(max)(V(andnot)(sgn, cx), V(andnot)(sgn, cy)));
-        PT_V Z = V(max)(V(max)(V(andnot)(sgn, az0), V(andnot)(sgn, bz0)), V(andnot)(sgn, cz0));
-        PT_V ea = V(add)(A, V(mul)(V(set1)(TRACE_TRI_EZ), Z));
-        PT_V B = V(mul)(V(mul)(V(add)(ea, Z), ea), V(set1)(TRACE_TRI_EK));
+        /* A lane can be accepted only when an edge function is exactly 0
+         * (zeq: then retested by trace_tri_hit, which recomputes all three
+         * in double) or when no two have opposite signs: min >= 0 or
+         * max <= 0. For a lane without a zero that is trace_tri_hit's test
+         * (one sign, not all zero); a NaN lane has a NaN t and is rejected
+         * below; unused lanes (NaN vertices) fail both. Most packs end here. */
+        PT_M zeq = M(or)(M(or)(V(eq)(eu, zero), V(eq)(ev, zero)), V(eq)(ew, zero));
         PT_V emin = V(min)(ew, V(min)(eu, ev)), emax = V(max)(ew, V(max)(eu, ev));
-        PT_M cand = V(le)(V(min)(emax, V(xor)(emin, sgn)), B);
-        if (!M(bits)(cand))
+        PT_M inside = M(or)(V(ge)(emin, zero), V(le)(emax, zero));
+        if (!M(bits)(M(or)(inside, zeq)))
             continue;
-        /* The candidates: a lane with an edge function within B goes to
-         * trace_tri_hit_double (near); the others are inside (one sign, det
-         * not 0) and then take t from float unless its bound says otherwise
-         * (trace_tri_t_unsure's operations: unsure lanes go to double too). */
-        PT_V emn = V(min)(V(min)(V(andnot)(sgn, eu), V(andnot)(sgn, ev)), V(andnot)(sgn, ew));
-        PT_M near = M(and)(cand, V(le)(emn, B));
+        unsigned zbits = (unsigned)M(bits)(zeq);
         PT_V det = V(add)(V(add)(eu, ev), ew);
-        PT_M inside = M(andnot)(near, M(and)(M(or)(V(ge)(emin, zero), V(le)(emax, zero)),
-                                             V(neq)(det, zero)));
-        PT_V za = V(mul)(k->nsz, az0), zb = V(mul)(k->nsz, bz0), zc = V(mul)(k->nsz, cz0);
-        PT_V T = V(add)(V(add)(V(mul)(eu, za), V(mul)(ev, zb)), V(mul)(ew, zc));
+        PT_V T = V(add)(V(add)(V(mul)(eu, V(mul)(k->nsz, az0)), V(mul)(ev, V(mul)(k->nsz, bz0))),
+                        V(mul)(ew, V(mul)(k->nsz, cz0)));
         PT_V rcp = V(div)(one, det);
         PT_V t = V(mul)(T, rcp);
-        PT_V S = V(add)(V(add)(V(andnot)(sgn, V(sub)(za, t)), V(andnot)(sgn, V(sub)(zb, t))),
-                        V(andnot)(sgn, V(sub)(zc, t)));
-        PT_V zm = V(max)(V(max)(V(andnot)(sgn, za), V(andnot)(sgn, zb)), V(andnot)(sgn, zc));
-        PT_V err = V(add)(V(mul)(V(mul)(B, S), V(andnot)(sgn, rcp)),
-                          V(mul)(zm, V(set1)(TRACE_TRI_ET)));
-        PT_V tmax = V(set1)(s->tmax);
-        PT_M unsure = M(and)(M(and)(V(ge)(t, V(xor)(err, sgn)), V(le)(t, V(add)(tmax, err))),
-                             M(or)(V(gt)(err, V(mul)(V(set1)(TRACE_TRI_TAU), V(andnot)(sgn, t))),
-                                   V(le)(V(andnot)(sgn, V(sub)(t, tmax)), err)));
-        unsure = M(and)(inside, unsure);
-        PT_M ok = M(andnot)(unsure, M(and)(inside, M(and)(V(ge)(t, zero),
-                                                          V(le)(t, V(set1)(b->t)))));
-        unsigned bits = (unsigned)M(bits)(ok);
-        unsigned zbits = (unsigned)M(bits)(M(or)(near, unsure));
+        PT_M ok = M(and)(M(and)(inside, V(neq)(det, zero)),
+                         M(and)(V(ge)(t, zero), V(le)(t, V(set1)(b->t))));
+        unsigned bits = (unsigned)M(bits)(ok) & ~zbits;
         zbits &= left >= PT_LANES ? (1u << PT_LANES) - 1u : (1u << left) - 1u;
         if (!bits && !zbits)
             continue;

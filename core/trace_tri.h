@@ -7,58 +7,11 @@
  * edge functions U, V, W at the origin. A vertex shared by two triangles is
  * transformed identically in both, and an edge's function in one triangle is
  * the exact negation of the other's, so a ray through a shared edge or vertex
- * is inside at least one of them. No floating-point contraction (FMA) may be
- * applied: it would break that symmetry (GCC does not contract in ISO C mode;
- * clang is told so below).
- *
- * Double-precision fallback. In float the test can still disagree with exact
- * arithmetic on the same float inputs (o, d, the vertices): near an edge the
- * rounding of the translation, the shear and the 2x2 determinant can flip an
- * edge function's sign (a long sliver seen along its length is missed, or hit
- * through its edge), and t = T / det can be far off or of the wrong sign
- * where T cancels. So the float result is used only where an error bound
- * proves it right; elsewhere (rare) the test is redone in double
- * (trace_tri_hit_double: the same shear and edge functions from the float
- * inputs, whose errors are ~2^-29 of float's). The bounds (u = 2^-24, first
- * order in u; the constants cover the second-order terms):
- *
- *   Per triangle, A = the largest |x|, |y| of its sheared vertices, Z = the
- *   largest |z| of the translated ones. Each sheared coordinate x = (p_x - o_x)
- *   - s_x (p_z - o_z) is computed with an error below 2u|x| + 5u Z (u for the
- *   translation, u for the subtraction, 4 roundings in s_x (p_z - o_z), whose
- *   magnitude is at most Z: |s_x| <= 1 as kz is dominant). An edge function
- *   U = c_x b_y - c_y b_x then carries (a) the 2x2 determinant's rounding, at
- *   most gamma_2 (|c_x b_y| + |c_y b_x|) <= 4u A^2 (one rounding per product,
- *   one for the difference: gamma_2 = 2u / (1 - 2u)), and (b) the inputs'
- *   error, at most 4 A (2uA + 5uZ) plus second order 50 u^2 (A + Z)^2:
- *   |U_float - U_exact| <= E = 20u (A + Z)(A + 2.5u Z), likewise V and W.
- *   The fallback is taken when any |U|, |V|, |W| <= B = 2E, computed as
- *   B = K (a + Z) a with a = A + 2^-22 Z and K = 40u (1 + 2^-10) (the margin
- *   covers the roundings of B itself). The factor 2 makes every edge's sign
- *   the exact one whichever way it is computed: outside the fallback |U_exact|
- *   > E, far above double's error, so float and double agree; an edge shared
- *   by two triangles whose bounds differ (they depend on the third vertex)
- *   gets the exact sign in both, and an edge through which the ray passes
- *   exactly (U_exact = 0) falls back in both, where double negates exactly.
- *   Watertightness holds as in exact arithmetic. An edge function exactly 0
- *   (what the paper recomputes in double) is one case of this.
- *
- *   With every |edge| > B and one sign, det = U + V + W > 6E. t is the
- *   barycentric mean of z_i = sz (p_z - o_z) (the vertices' distances along
- *   the ray) and moves by sum_i dU_i (z_i - t) / det when the edge functions
- *   move by dU_i (an identity), so |t_float - t_exact| <= err = B S / |det| +
- *   2^-19 Zt, with S = sum_i |z_i - t| and Zt = max_i |z_i| (22u Zt covers the
- *   roundings of the z_i, of T, det, 1/det and T/det; B = 2E covers the
- *   first-order terms' growth up to det's relative error of 1/2). The
- *   fallback is taken when err > 2^-15 |t| (t to 3e-5 relative, the bench
- *   counts 1e-4 as a mismatch), which covers a t whose sign is uncertain,
- *   and when t lies within err of the ray's tmax (a shadow ray's verdict).
- *   Lanes outside [-err, tmax + err] are rejected in float.
- *
- * Every decision depends on the ray and the triangle only (tmax is the ray's
- * own, never the running best), and the scalar, SSE and pack tests evaluate
- * the same IEEE operations, so each triangle gets the same answer and t from
- * every walk (see trace_common.h). */
+ * is inside at least one of them. When an edge function is exactly 0 it is
+ * recomputed in double (products of floats are exact there), as the paper
+ * prescribes. No floating-point contraction (FMA) may be applied: it would
+ * break that symmetry (GCC does not contract in ISO C mode; clang is told so
+ * below). */
 #ifndef BVH_TRACE_TRI_H
 #define BVH_TRACE_TRI_H
 
@@ -115,46 +68,14 @@ typedef struct trace_rs {
  * magnitude is maxabs into [0.5, 1) (trace_tri.c). */
 int trace_rs_rescale_exp(float maxabs);
 
-/* The watertight test of trace_tri_hit redone in double (trace_tri.c): the
- * same axes, shear, edge functions, det and T from the float inputs, t =
- * T / det; accepted when the edge functions have one sign (not all zero), det
- * is not 0 and 0 <= t <= tlim; writes t, u, w rounded to float. */
-int trace_tri_hit_double(const trace_rs *s, const float *r, float tlim, float *t, float *u,
-                         float *w);
+/* The three edge functions of the watertight test. */
+typedef struct trace_edges {
+    float u, v, w;
+} trace_edges;
 
-/* The fallback's constants (see the top of this file): B = TRACE_TRI_EK *
- * (a + Z) * a with a = A + TRACE_TRI_EZ * Z; err = B * S * |1 / det| +
- * TRACE_TRI_ET * Zt; the fallback when err > TRACE_TRI_TAU * |t|. */
-#define TRACE_TRI_EK (5.0048828125f / 2097152.0f) /* 40 u (1 + 2^-10), u = 2^-24 */
-#define TRACE_TRI_EZ (1.0f / 4194304.0f)          /* 2^-22 */
-#define TRACE_TRI_ET (1.0f / 524288.0f)           /* 2^-19 */
-#define TRACE_TRI_TAU (1.0f / 32768.0f)           /* 2^-15 */
-
-/* max and min as SSE's maxss/minss compute them (the second operand when
- * either is NaN), which every caller can use; fmaxf/fminf would be calls. */
-static inline float trace_maxf(float a, float b) { return a > b ? a : b; }
-static inline float trace_minf(float a, float b) { return a < b ? a : b; }
-
-/* B of a triangle from its A and Z. */
-static inline float trace_tri_bound(float A, float Z)
-{
-    const float a = A + TRACE_TRI_EZ * Z;
-    return (a + Z) * a * TRACE_TRI_EK;
-}
-
-/* 1 when a float t of a triangle inside all of whose edge functions exceed
- * B (z_i = sz (p_z - o_z), rcp = 1 / det) may be off by more than the
- * fallback allows or decide 0 <= t <= tmax wrongly; the packs evaluate the
- * same operations lane by lane (trace_packtest.h). */
-static inline int trace_tri_t_unsure(float B, float za, float zb, float zc, float t, float rcp,
-                                     float tmax)
-{
-    const float S = (fabsf(za - t) + fabsf(zb - t)) + fabsf(zc - t);
-    const float zm = trace_maxf(trace_maxf(fabsf(za), fabsf(zb)), fabsf(zc));
-    const float err = B * S * fabsf(rcp) + zm * TRACE_TRI_ET;
-    return (t >= -err) & (t <= tmax + err) &
-           ((err > TRACE_TRI_TAU * fabsf(t)) | (fabsf(t - tmax) <= err));
-}
+/* Edge functions in double for the case where one is exactly 0 (trace_tri.c);
+ * returned by value so that callers keep theirs in registers. */
+trace_edges trace_tri_edges_double(float ax, float ay, float bx, float by, float cx, float cy);
 
 #if defined(__GNUC__)
 #define TRACE_UNLIKELY(x) __builtin_expect(!!(x), 0)
@@ -238,9 +159,7 @@ TRACE_INLINE int trace_rs_init(trace_rs *s, const trace_ray *r)
 
 /* Watertight test of the stored triangle r (TRACE_TRI_FLOATS, trace.h; no
  * backface culling). On a hit with 0 <= t <= tlim writes t and the
- * barycentrics of vertex 1 (u) and vertex 2 (w) and returns 1. Where the
- * float result is not proven right, trace_tri_hit_double decides (top of this
- * file). */
+ * barycentrics of vertex 1 (u) and vertex 2 (w) and returns 1. */
 TRACE_INLINE int trace_tri_hit(const trace_rs *s, const float *r, float tlim, float *t, float *u,
                                 float *w)
 {
@@ -252,30 +171,23 @@ TRACE_INLINE int trace_tri_hit(const trace_rs *s, const float *r, float tlim, fl
     const float ax = ax0 - s->sx * az0, ay = ay0 - s->sy * az0;
     const float bx = bx0 - s->sx * bz0, by = by0 - s->sy * bz0;
     const float cx = cx0 - s->sx * cz0, cy = cy0 - s->sy * cz0;
-    const float eu = cx * by - cy * bx;
-    const float ev = ax * cy - ay * cx;
-    const float ew = bx * ay - by * ax;
-    const float A = trace_maxf(trace_maxf(trace_maxf(fabsf(ax), fabsf(ay)), trace_maxf(fabsf(bx), fabsf(by))),
-                          trace_maxf(fabsf(cx), fabsf(cy)));
-    const float Z = trace_maxf(trace_maxf(fabsf(az0), fabsf(bz0)), fabsf(cz0));
-    const float B = trace_tri_bound(A, Z);
-    if (TRACE_UNLIKELY(!(trace_minf(trace_minf(fabsf(eu), fabsf(ev)), fabsf(ew)) > B)))
-        return trace_tri_hit_double(s, r, tlim, t, u, w);
-    /* Inside when the edge functions have one sign (none is 0 here) and det
-     * is not 0; evaluated without branches (a miss is the common case and
-     * its reason unpredictable). */
+    float eu = cx * by - cy * bx;
+    float ev = ax * cy - ay * cx;
+    float ew = bx * ay - by * ax;
+    if (TRACE_UNLIKELY((eu == 0.0f) | (ev == 0.0f) | (ew == 0.0f))) {
+        trace_edges e = trace_tri_edges_double(ax, ay, bx, by, cx, cy);
+        eu = e.u, ev = e.v, ew = e.w;
+    }
+    /* Accepted when the edge functions have one sign (not all zero), det is
+     * not 0 and 0 <= t <= tlim. Evaluated without branches (a miss is the
+     * common case and its reason unpredictable): one branch at the end. */
     int neg = (eu < 0.0f) | (ev < 0.0f) | (ew < 0.0f);
     int pos = (eu > 0.0f) | (ev > 0.0f) | (ew > 0.0f);
     const float det = eu + ev + ew;
-    if (!(!(neg & pos) & (det != 0.0f)))
-        return 0;
-    const float za = s->sz * az0, zb = s->sz * bz0, zc = s->sz * cz0;
-    const float T = eu * za + ev * zb + ew * zc;
+    const float T = eu * (s->sz * az0) + ev * (s->sz * bz0) + ew * (s->sz * cz0);
     const float rcp = 1.0f / det;
     const float tt = T * rcp;
-    if (TRACE_UNLIKELY(trace_tri_t_unsure(B, za, zb, zc, tt, rcp, s->tmax)))
-        return trace_tri_hit_double(s, r, tlim, t, u, w);
-    if (!((tt >= 0.0f) & (tt <= tlim)))
+    if (!(!(neg & pos) & (det != 0.0f) & (tt >= 0.0f) & (tt <= tlim)))
         return 0;
     *t = tt + 0.0f; /* -0 -> +0 */
     *u = ev * rcp;
@@ -302,18 +214,11 @@ TRACE_INLINE void trace_tri1_init(trace_tri1_consts *k, const trace_rs *s)
     k->sz = _mm_set1_ps(s->sz);
 }
 
-/* The maximum of lanes 0..2 of v, in every one of them (lane 3 is not read). */
-TRACE_INLINE __m128 trace_hmax3(__m128 v)
-{
-    const __m128 m = _mm_max_ps(v, _mm_shuffle_ps(v, v, _MM_SHUFFLE(3, 0, 2, 1)));
-    return _mm_max_ps(m, _mm_shuffle_ps(v, v, _MM_SHUFFLE(3, 1, 0, 2)));
-}
-
 /* trace_tri_hit with the three vertices in the lanes of SSE registers: the
  * same operations on the same operands (the edge functions from lane
  * rotations: lane 0 = cx by - cy bx, lane 1 = ax cy - ay cx, lane 2 = bx ay -
- * by ax; A, Z, B and the near test lane-wise (max is exact, so its order does
- * not matter); det and T summed left to right), so the same answers. */
+ * by ax; det and T summed left to right), so the same answers. An edge
+ * function exactly 0 goes through trace_tri_hit (double recomputation). */
 TRACE_INLINE int trace_tri_hit1(const trace_rs *s, const trace_tri1_consts *k, const float *r,
                                  float tlim, float *t, float *u, float *w)
 {
@@ -327,33 +232,21 @@ TRACE_INLINE int trace_tri_hit1(const trace_rs *s, const trace_tri1_consts *k, c
     const __m128 x2 = _mm_shuffle_ps(x, x, _MM_SHUFFLE(3, 1, 0, 2)); /* cx ax bx */
     const __m128 y2 = _mm_shuffle_ps(y, y, _MM_SHUFFLE(3, 1, 0, 2));
     const __m128 e = _mm_sub_ps(_mm_mul_ps(x2, y1), _mm_mul_ps(y2, x1)); /* eu ev ew */
-    const __m128 sign = _mm_set1_ps(-0.0f), zero = _mm_setzero_ps();
-    const __m128 A = trace_hmax3(_mm_max_ps(_mm_andnot_ps(sign, x), _mm_andnot_ps(sign, y)));
-    const __m128 Z = trace_hmax3(_mm_andnot_ps(sign, z0));
-    const __m128 a = _mm_add_ps(A, _mm_mul_ps(_mm_set1_ps(TRACE_TRI_EZ), Z));
-    const __m128 B = _mm_mul_ps(_mm_mul_ps(_mm_add_ps(a, Z), a), _mm_set1_ps(TRACE_TRI_EK));
-    if (TRACE_UNLIKELY(_mm_movemask_ps(_mm_cmpnlt_ps(B, _mm_andnot_ps(sign, e))) & 7))
-        return trace_tri_hit_double(s, r, tlim, t, u, w);
+    const __m128 zero = _mm_setzero_ps();
+    if (TRACE_UNLIKELY(_mm_movemask_ps(_mm_cmpeq_ps(e, zero)) & 7))
+        return trace_tri_hit(s, r, tlim, t, u, w);
     const int neg = _mm_movemask_ps(_mm_cmplt_ps(e, zero)) & 7;
     const int pos = _mm_movemask_ps(_mm_cmpgt_ps(e, zero)) & 7;
     const __m128 ev = _mm_shuffle_ps(e, e, _MM_SHUFFLE(3, 3, 3, 1));
     const __m128 ew = _mm_shuffle_ps(e, e, _MM_SHUFFLE(3, 3, 3, 2));
     const __m128 det = _mm_add_ss(_mm_add_ss(e, ev), ew);
-    if (!(!(neg && pos) & (_mm_cvtss_f32(det) != 0.0f)))
-        return 0;
-    const __m128 zz = _mm_mul_ps(k->sz, z0); /* za zb zc */
-    const __m128 p = _mm_mul_ps(e, zz);
+    const __m128 p = _mm_mul_ps(e, _mm_mul_ps(k->sz, z0));
     const __m128 T = _mm_add_ss(_mm_add_ss(p, _mm_shuffle_ps(p, p, _MM_SHUFFLE(3, 3, 3, 1))),
                                 _mm_shuffle_ps(p, p, _MM_SHUFFLE(3, 3, 3, 2)));
     const __m128 rcp = _mm_div_ss(_mm_set_ss(1.0f), det);
     const __m128 tt = _mm_mul_ss(T, rcp);
     const float tv = _mm_cvtss_f32(tt);
-    float zs[4];
-    _mm_storeu_ps(zs, zz);
-    if (TRACE_UNLIKELY(trace_tri_t_unsure(_mm_cvtss_f32(B), zs[0], zs[1], zs[2], tv,
-                                          _mm_cvtss_f32(rcp), s->tmax)))
-        return trace_tri_hit_double(s, r, tlim, t, u, w);
-    if (!((tv >= 0.0f) & (tv <= tlim)))
+    if (!(!(neg && pos) & (_mm_cvtss_f32(det) != 0.0f) & (tv >= 0.0f) & (tv <= tlim)))
         return 0;
     *t = tv + 0.0f; /* -0 -> +0 */
     *u = _mm_cvtss_f32(_mm_mul_ss(ev, rcp));

@@ -64,8 +64,6 @@ T8_INLINE __m256 m8_or(__m256 a, __m256 b) { return _mm256_or_ps(a, b); }
 T8_INLINE __m256 m8_and(__m256 a, __m256 b) { return _mm256_and_ps(a, b); }
 T8_INLINE __m256 m8_andnot(__m256 a, __m256 b) { return _mm256_andnot_ps(a, b); } /* ~a & b */
 T8_INLINE int m8_bits(__m256 a) { return _mm256_movemask_ps(a); }
-T8_INLINE __m256 v8_andnot(__m256 a, __m256 b) { return _mm256_andnot_ps(a, b); } /* ~a & b */
-T8_INLINE __m256 v8_xor(__m256 a, __m256 b) { return _mm256_xor_ps(a, b); }
 T8_INLINE void v8_store(float *p, __m256 a) { _mm256_storeu_ps(p, a); }
 
 /* The per-ray broadcasts of the 8-wide walks, shared by the slab tests and
